@@ -1,0 +1,91 @@
+cmake_minimum_required(VERSION 3.20)
+project(FreeForm VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+option(FREEFORM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(FREEFORM_BUILD_APPS "Build ffbuild and the benchmarks" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+# Dependencies, all from Debian's packages (scripts/install-deps.sh installs them).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(assimp REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARPACK REQUIRED IMPORTED_TARGET arpack)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+
+configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/freeform/version.hpp @ONLY)
+
+# The library: numerics are header templates in include/; the heavy parsers (assimp, CGAL,
+# HDF5) and the ARPACK/CHOLMOD solve are compiled here so engines do not compile them.
+add_library(freeform SHARED
+  src/core/log.cpp
+  src/core/hash.cpp
+  src/geometry/mesh_reader.cpp
+  src/geometry/mesh_solid.cpp
+  src/eigen/arpack_shift_invert.cpp
+  src/modes/build_modes.cpp
+  src/io/build_config.cpp
+  src/io/hdf5_util.cpp
+  src/io/mode_file.cpp
+)
+add_library(FreeForm::freeform ALIAS freeform)
+set_target_properties(freeform PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0 OUTPUT_NAME freeform)
+target_include_directories(freeform
+  PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/src
+    ${CHOLMOD_INCLUDE_DIR})
+target_include_directories(freeform SYSTEM PUBLIC $<BUILD_INTERFACE:${NANOFLANN_INCLUDE_DIR}>)
+target_link_libraries(freeform
+  PUBLIC Eigen3::Eigen TBB::tbb spdlog::spdlog
+  PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL assimp::assimp HDF5::HDF5 PkgConfig::ARPACK PkgConfig::XXHASH
+          ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+target_compile_options(freeform PRIVATE -Wall -Wextra)
+# CGAL asks for -frounding-math for its exact predicates
+set_source_files_properties(src/geometry/mesh_solid.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
+
+if(FREEFORM_BUILD_APPS)
+  find_package(CLI11 REQUIRED)
+  add_executable(ffbuild apps/ffbuild.cpp)
+  target_link_libraries(ffbuild PRIVATE FreeForm::freeform CLI11::CLI11)
+  add_executable(ffbench_build apps/ffbench_build.cpp)
+  target_link_libraries(ffbench_build PRIVATE FreeForm::freeform CLI11::CLI11)
+  install(TARGETS ffbuild RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+
+# Installable package: find_package(FreeForm) gives FreeForm::freeform.
+install(TARGETS freeform EXPORT FreeFormTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/freeform DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/freeform/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/freeform)
+install(EXPORT FreeFormTargets NAMESPACE FreeForm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+configure_package_config_file(cmake/FreeFormConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+
+if(FREEFORM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

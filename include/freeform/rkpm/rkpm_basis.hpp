@@ -1,0 +1,181 @@
+#pragma once
+// Reproducing kernel shape functions and their gradients at a set of points (METHOD.md
+// section 2):
+//   Psi_k(X) = H(0)^T M(X)^{-1} H((X - X_k)/a) phi_k(X),  M(X) = sum_k H H^T phi_k,
+//   H(y) = [1, y1, y2, y3]^T,
+// with d(M^{-1}) = -M^{-1} dM M^{-1} for the gradient. The result is linear-complete:
+// sum_k Psi_k = 1 and sum_k Psi_k X_k = X to rounding. A moment matrix whose condition number
+// exceeds the limit (too few, or coplanar, covering kernels) is an error naming the point;
+// it is never inverted silently.
+#include <Eigen/Dense>
+#include <tbb/parallel_for.h>
+
+#include <array>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <vector>
+
+#include "freeform/core/error.hpp"
+#include "freeform/core/types.hpp"
+#include "freeform/rkpm/kernel_set.hpp"
+#include "freeform/rkpm/window.hpp"
+
+namespace freeform::rkpm {
+
+/// Shape-function values and gradients at P points in compressed rows: row p holds the
+/// kernels covering point p (columns ascending) and Psi, dPsi/dx, dPsi/dy, dPsi/dz.
+struct BasisAtPoints {
+  long rows = 0, cols = 0;
+  std::vector<long> row_start{0};  ///< P + 1 offsets
+  std::vector<int> col;
+  std::vector<double> value;
+  std::vector<Eigen::Vector3d> gradient;
+
+  long nonzeros() const { return long(col.size()); }
+  /// As an Eigen sparse matrix (P x K) of values, for tests and products.
+  SparseRowMatrix value_matrix() const {
+    SparseRowMatrix m(rows, cols);
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(col.size());
+    for (long p = 0; p < rows; ++p)
+      for (long e = row_start[size_t(p)]; e < row_start[size_t(p + 1)]; ++e) t.emplace_back(p, col[size_t(e)], value[size_t(e)]);
+    m.setFromTriplets(t.begin(), t.end());
+    return m;
+  }
+};
+
+/// The worst-conditioned moment matrix seen, and where.
+struct MomentStats {
+  double max_condition = 0;
+  long worst_point = -1;
+  Eigen::Vector3d worst_position = Eigen::Vector3d::Zero();
+  int min_covering = 0;
+};
+
+struct BasisOptions {
+  GaussianWindow window;
+  /// error when cond(M(X)) exceeds this (the 2-norm condition number of the 4 x 4 moment matrix)
+  double max_condition = 1e8;
+  bool with_gradients = true;
+};
+
+/// Evaluates the RKPM shape functions of `kernels` at `points` (P x 3).
+/// Throws freeform::Error if a point is covered by fewer than 4 kernels or its moment matrix
+/// is ill-conditioned; `stats` (optional) receives the worst condition number and its place.
+inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points& points,
+                                         const BasisOptions& options = {}, MomentStats* stats = nullptr) {
+  using Mat4 = Eigen::Matrix4d;
+  using Vec4 = Eigen::Vector4d;
+  const long P = points.rows();
+  const double inv_a = 1.0 / kernels.basis_scale();
+
+  // first pass: each point's covering kernels, values and gradients, in per-point buffers
+  struct Row { std::vector<int> col; std::vector<double> val; std::vector<Eigen::Vector3d> grad; };
+  std::vector<Row> rows(static_cast<size_t>(P));
+  std::vector<double> condition(static_cast<size_t>(P), 0.0);
+  std::vector<int> covering_count(static_cast<size_t>(P), 0);
+
+  tbb::parallel_for(tbb::blocked_range<long>(0, P, 256), [&](const tbb::blocked_range<long>& range) {
+    std::vector<std::pair<Eigen::Index, double>> scratch;
+    std::vector<int> cover;
+    std::vector<double> phi;
+    std::vector<Eigen::Vector3d> dphi;
+    std::vector<Vec4> H;
+    for (long p = range.begin(); p != range.end(); ++p) {
+      const Eigen::Vector3d x = points.row(p).transpose();
+      kernels.covering(x.data(), scratch, cover);
+      const size_t n = cover.size();
+      covering_count[size_t(p)] = int(n);
+      if (n < 4) { condition[size_t(p)] = std::numeric_limits<double>::infinity(); continue; }
+      phi.resize(n);
+      dphi.resize(n);
+      H.resize(n);
+      Mat4 M = Mat4::Zero();
+      std::array<Mat4, 3> dM{Mat4::Zero(), Mat4::Zero(), Mat4::Zero()};
+      for (size_t e = 0; e < n; ++e) {
+        const int k = cover[e];
+        const Eigen::Vector3d d = x - kernels.centres().row(k).transpose();
+        const double a = kernels.radii()(k), r = d.norm();
+        phi[e] = options.window.value(r / a);
+        dphi[e] = r > 0 ? Eigen::Vector3d(options.window.derivative(r / a) / (a * r) * d) : Eigen::Vector3d::Zero();
+        H[e] << 1.0, d * inv_a;
+        M.noalias() += phi[e] * H[e] * H[e].transpose();
+        if (options.with_gradients)
+          for (int c = 0; c < 3; ++c) {
+            Vec4 dH = Vec4::Zero();
+            dH(c + 1) = inv_a;
+            dM[size_t(c)].noalias() += dphi[e](c) * H[e] * H[e].transpose() + phi[e] * (dH * H[e].transpose() + H[e] * dH.transpose());
+          }
+      }
+      Eigen::SelfAdjointEigenSolver<Mat4> eig(M, Eigen::EigenvaluesOnly);
+      const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(3);
+      const double cond = lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
+      condition[size_t(p)] = cond;
+      if (!(cond <= options.max_condition)) continue;
+      const Eigen::LDLT<Mat4> ldlt(M);
+      const Vec4 b = ldlt.solve(Vec4::UnitX());  // M^{-1} H(0)
+      std::array<Vec4, 3> db;
+      if (options.with_gradients)
+        for (int c = 0; c < 3; ++c) db[size_t(c)] = -ldlt.solve(dM[size_t(c)] * b);
+      Row& row = rows[size_t(p)];
+      row.col.reserve(n);
+      row.val.reserve(n);
+      for (size_t e = 0; e < n; ++e) {
+        const double bh = b.dot(H[e]);
+        const double psi = bh * phi[e];
+        if (psi == 0.0 && dphi[e].isZero()) continue;
+        row.col.push_back(cover[e]);
+        row.val.push_back(psi);
+        if (options.with_gradients) {
+          Eigen::Vector3d g;
+          for (int c = 0; c < 3; ++c) g(c) = db[size_t(c)].dot(H[e]) * phi[e] + b(c + 1) * inv_a * phi[e] + bh * dphi[e](c);
+          row.grad.push_back(g);
+        }
+      }
+    }
+  });
+
+  MomentStats worst;
+  worst.min_covering = std::numeric_limits<int>::max();
+  for (long p = 0; p < P; ++p) {
+    worst.min_covering = std::min(worst.min_covering, covering_count[size_t(p)]);
+    if (!(condition[size_t(p)] <= worst.max_condition)) {
+      worst.max_condition = condition[size_t(p)];
+      worst.worst_point = p;
+      worst.worst_position = points.row(p).transpose();
+    }
+  }
+  if (P == 0) worst.min_covering = 0;
+  if (stats) *stats = worst;
+  if (P > 0 && !(worst.max_condition <= options.max_condition)) {
+    std::ostringstream msg;
+    const Eigen::Vector3d& w = worst.worst_position;
+    msg << "RKPM moment matrix is singular or ill-conditioned at point " << worst.worst_point << " ("
+        << w.x() << ", " << w.y() << ", " << w.z() << "): condition number " << worst.max_condition
+        << " (limit " << options.max_condition << "), covered by " << covering_count[size_t(worst.worst_point)]
+        << " kernels (at least 4 non-coplanar ones are needed); increase --kernel-radius or decrease --kernel-spacing";
+    throw Error(msg.str());
+  }
+
+  BasisAtPoints out;
+  out.rows = P;
+  out.cols = kernels.size();
+  out.row_start.resize(size_t(P + 1));
+  out.row_start[0] = 0;
+  for (long p = 0; p < P; ++p) out.row_start[size_t(p + 1)] = out.row_start[size_t(p)] + long(rows[size_t(p)].col.size());
+  const size_t nnz = size_t(out.row_start.back());
+  out.col.resize(nnz);
+  out.value.resize(nnz);
+  if (options.with_gradients) out.gradient.resize(nnz);
+  tbb::parallel_for(0L, P, [&](long p) {
+    const Row& r = rows[size_t(p)];
+    const size_t o = size_t(out.row_start[size_t(p)]);
+    std::copy(r.col.begin(), r.col.end(), out.col.begin() + long(o));
+    std::copy(r.val.begin(), r.val.end(), out.value.begin() + long(o));
+    if (options.with_gradients) std::copy(r.grad.begin(), r.grad.end(), out.gradient.begin() + long(o));
+  });
+  return out;
+}
+
+}  // namespace freeform::rkpm

@@ -1,0 +1,167 @@
+#include "freeform/io/build_config.hpp"
+
+#include <fstream>
+#include <cmath>
+#include <sstream>
+
+#include "io/json_reader.hpp"
+
+namespace freeform::io {
+
+using nlohmann::json;
+
+modes::BuildSettings parse_build_config(const std::string& text, const modes::BuildSettings& base,
+                                        const std::string& source) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw Error("config '" + source + "' is not valid JSON: " + e.what());
+  }
+  modes::BuildSettings s = base;
+  try {
+    JsonObject root(doc, "");
+    s.input = root.string("input", s.input);
+    s.modes = root.integer("modes", s.modes);
+    if (root.has("material")) {
+      JsonObject m = root.object("material");
+      s.material.youngs = m.number("E", s.material.youngs);
+      s.material.poisson = m.number("nu", s.material.poisson);
+      s.material.density = m.number("rho", s.material.density);
+      m.finish();
+    }
+    if (root.has("material_overrides")) {
+      const auto& list = root.raw("material_overrides");
+      require(list.is_array(), "material_overrides must be an array");
+      s.material_overrides.clear();
+      for (size_t i = 0; i < list.size(); ++i) {
+        JsonObject o(list[i], "material_overrides[" + std::to_string(i) + "]");
+        material::MaterialOverride mo;
+        mo.region = parse_region(o.object("region"));
+        if (o.has("E")) mo.youngs = o.number("E");
+        if (o.has("nu")) mo.poisson = o.number("nu");
+        if (o.has("rho")) mo.density = o.number("rho");
+        o.finish();
+        s.material_overrides.push_back(mo);
+      }
+    }
+    if (root.has("kernel")) {
+      JsonObject k = root.object("kernel");
+      s.kernel_spacing = k.number("spacing", s.kernel_spacing);
+      s.kernel_radius = k.number("radius", s.kernel_radius);
+      s.kernel_outer_layers = k.integer("outer_layers", s.kernel_outer_layers);
+      s.window_sigma = k.number("window_sigma", s.window_sigma);
+      s.max_moment_condition = k.number("max_moment_condition", s.max_moment_condition);
+      k.finish();
+    }
+    if (root.has("quadrature")) {
+      JsonObject q = root.object("quadrature");
+      s.quad_spacing = q.number("spacing", s.quad_spacing);
+      s.quad_cross_samples = q.integer("cross_samples", s.quad_cross_samples);
+      q.finish();
+    }
+    if (root.has("boundary")) {
+      JsonObject b = root.object("boundary");
+      auto regions = [&](const char* key, std::vector<geometry::Region>& out) {
+        if (!b.has(key)) return;
+        const auto& list = b.raw(key);
+        require(list.is_array(), b.where(key) + " must be an array of regions");
+        out.clear();
+        for (size_t i = 0; i < list.size(); ++i)
+          out.push_back(parse_region(JsonObject(list[i], b.where(key) + "[" + std::to_string(i) + "]")));
+      };
+      regions("held", s.held_regions);
+      regions("driven", s.driven_regions);
+      s.blend_width = b.number("blend_width", s.blend_width);
+      b.finish();
+    }
+    if (root.has("eigen")) {
+      JsonObject e = root.object("eigen");
+      s.eigensolver = e.string("solver", s.eigensolver);
+      s.eigen_tolerance = e.number("tolerance", s.eigen_tolerance);
+      s.complete_clusters = e.boolean("complete_clusters", s.complete_clusters);
+      e.finish();
+    }
+    root.finish();
+  } catch (const Error& e) {
+    throw Error("config '" + source + "': " + e.what());
+  } catch (const json::exception& e) {
+    throw Error("config '" + source + "': " + e.what());
+  }
+  return s;
+}
+
+modes::BuildSettings read_build_config(const std::string& path, const modes::BuildSettings& base) {
+  std::ifstream in(path);
+  require(in.good(), "cannot open config file '" + path + "'; check --config");
+  std::stringstream text;
+  text << in.rdbuf();
+  return parse_build_config(text.str(), base, path);
+}
+
+geometry::Region parse_region_spec(const std::string& spec, const std::string& option) {
+  const auto colon = spec.find(':');
+  const std::string kind = spec.substr(0, colon);
+  std::vector<double> v;
+  if (colon != std::string::npos) {
+    std::stringstream in(spec.substr(colon + 1));
+    std::string item;
+    while (std::getline(in, item, ',')) {
+      try {
+        size_t used = 0;
+        v.push_back(std::stod(item, &used));
+        require(used == item.size() && std::isfinite(v.back()), "");
+      } catch (...) {
+        throw Error(option + " '" + spec + "': '" + item + "' is not a number");
+      }
+    }
+  }
+  auto need = [&](size_t n, const char* form) {
+    require(v.size() == n, option + " '" + spec + "' must be of the form " + form);
+  };
+  if (kind == "box") {
+    need(6, "box:X0,Y0,Z0,X1,Y1,Z1");
+    const Eigen::Vector3d lo(v[0], v[1], v[2]), hi(v[3], v[4], v[5]);
+    require((hi.array() >= lo.array()).all(), option + " '" + spec + "': the max corner must not be below the min corner");
+    return geometry::Region::box(lo, hi);
+  }
+  if (kind == "sphere") {
+    need(4, "sphere:CX,CY,CZ,R");
+    require(v[3] > 0, option + " '" + spec + "': the radius must be positive");
+    return geometry::Region::sphere({v[0], v[1], v[2]}, v[3]);
+  }
+  if (kind == "halfspace") {
+    need(4, "halfspace:NX,NY,NZ,D");
+    const Eigen::Vector3d n(v[0], v[1], v[2]);
+    require(n.norm() > 0, option + " '" + spec + "': the normal must be nonzero");
+    return geometry::Region::half_space(n, v[3]);
+  }
+  throw Error(option + " '" + spec + "': unknown region kind '" + kind + "' (box, sphere or halfspace)");
+}
+
+std::string build_config_to_json(const modes::BuildSettings& s) {
+  json j;
+  j["input"] = s.input;
+  j["modes"] = s.modes;
+  j["material"] = {{"E", s.material.youngs}, {"nu", s.material.poisson}, {"rho", s.material.density}};
+  json overrides = json::array();
+  for (const auto& o : s.material_overrides) {
+    json e = {{"region", region_to_json(o.region)}};
+    if (o.youngs) e["E"] = *o.youngs;
+    if (o.poisson) e["nu"] = *o.poisson;
+    if (o.density) e["rho"] = *o.density;
+    overrides.push_back(e);
+  }
+  j["material_overrides"] = overrides;
+  j["kernel"] = {{"spacing", s.kernel_spacing}, {"radius", s.kernel_radius}, {"outer_layers", s.kernel_outer_layers},
+                 {"window_sigma", s.window_sigma}, {"max_moment_condition", s.max_moment_condition}};
+  j["quadrature"] = {{"spacing", s.quad_spacing}, {"cross_samples", s.quad_cross_samples}};
+  json held = json::array(), driven = json::array();
+  for (const auto& r : s.held_regions) held.push_back(region_to_json(r));
+  for (const auto& r : s.driven_regions) driven.push_back(region_to_json(r));
+  j["boundary"] = {{"held", held}, {"driven", driven}, {"blend_width", s.blend_width}};
+  j["eigen"] = {{"solver", s.eigensolver}, {"tolerance", s.eigen_tolerance}, {"complete_clusters", s.complete_clusters}};
+  return j.dump(2);
+}
+
+}  // namespace freeform::io

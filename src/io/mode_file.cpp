@@ -1,0 +1,206 @@
+#include "freeform/io/mode_file.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "freeform/io/atomic_file.hpp"
+#include "freeform/io/build_config.hpp"
+#include "freeform/version.hpp"
+#include "io/hdf5_util.hpp"
+
+namespace freeform::io {
+
+namespace {
+
+RowMatrixX region_table(const std::vector<geometry::Region>& regions) {
+  RowMatrixX t(long(regions.size()), 8);
+  for (size_t i = 0; i < regions.size(); ++i) {
+    const auto& r = regions[i];
+    t.row(long(i)) << double(int(r.kind)), r.a.x(), r.a.y(), r.a.z(), r.b.x(), r.b.y(), r.b.z(), r.scalar;
+  }
+  return t;
+}
+
+std::vector<geometry::Region> regions_from_table(const RowMatrixX& t, const std::string& where) {
+  std::vector<geometry::Region> out;
+  if (t.cols() != 8 && t.rows() > 0) throw Error(where + " must have 8 columns");
+  for (long i = 0; i < t.rows(); ++i) {
+    const int kind = int(t(i, 0));
+    require(kind >= 0 && kind <= 2 && t.row(i).allFinite(), where + " row " + std::to_string(i) + " is not a region");
+    geometry::Region r;
+    r.kind = geometry::Region::Kind(kind);
+    r.a = t.row(i).segment<3>(1).transpose();
+    r.b = t.row(i).segment<3>(4).transpose();
+    r.scalar = t(i, 7);
+    out.push_back(r);
+  }
+  return out;
+}
+
+void write_matrix(hid_t group, const std::string& name, const RowMatrixX& m, bool one_d = false) {
+  h5::write_doubles(group, name, m.data(), one_d ? hsize_t(m.size()) : hsize_t(m.rows()), hsize_t(m.cols()), one_d);
+}
+
+void write_xdmf(const modes::ModeSet& ms, const std::string& h5_path, const std::string& xdmf_path) {
+  AtomicOutput out(xdmf_path);
+  {
+    std::ofstream x(out.temp_path());
+    require(x.good(), "cannot write '" + xdmf_path + "'");
+    const std::string file = std::filesystem::path(h5_path).filename().string();
+    const long Q = ms.quadrature.size(), m = ms.weights.cols(), nd = ms.driven_weights.cols();
+    x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n  <Grid Name=\"quadrature\" GridType=\"Uniform\">\n";
+    x << "   <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << Q << "\" NodesPerElement=\"1\"/>\n";
+    x << "   <Geometry GeometryType=\"XYZ\">\n    <DataItem Dimensions=\"" << Q
+      << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file << ":/quadrature/points</DataItem>\n   </Geometry>\n";
+    auto scalar = [&](const std::string& name, const std::string& path) {
+      x << "   <Attribute Name=\"" << name << "\" AttributeType=\"Scalar\" Center=\"Node\">\n    <DataItem Dimensions=\"" << Q
+        << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file << ":" << path << "</DataItem>\n   </Attribute>\n";
+    };
+    scalar("volume", "/quadrature/volumes");
+    scalar("density", "/quadrature/density");
+    auto column = [&](const std::string& name, const std::string& path, long col, long cols) {
+      x << "   <Attribute Name=\"" << name << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << "    <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << Q << " 1\" Type=\"HyperSlab\">\n"
+        << "     <DataItem Dimensions=\"3 2\" Format=\"XML\">0 " << col << " 1 1 " << Q << " 1</DataItem>\n"
+        << "     <DataItem Dimensions=\"" << Q << " " << cols << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">"
+        << file << ":" << path << "</DataItem>\n    </DataItem>\n   </Attribute>\n";
+    };
+    for (long j = 0; j < m; ++j) column("mode_" + std::to_string(j), "/modes/weights", j, m);
+    for (long j = 0; j < nd; ++j) column("driven_" + std::to_string(j), "/modes/driven_weights", j, nd);
+    x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+    require(x.good(), "cannot write '" + xdmf_path + "' (disk full?)");
+  }
+  out.commit();
+}
+
+}  // namespace
+
+void write_mode_file(const modes::ModeSet& ms, const std::string& path, const std::string& xdmf_path) {
+  AtomicOutput out(path);
+  {
+    h5::Handle file = h5::create_file(out.temp_path());
+    const hid_t f = file.get();
+    {
+      h5::Handle g = h5::create_group(f, "modes");
+      write_matrix(g.get(), "eigenvalues", ms.eigen.eigenvalues.transpose(), true);
+      write_matrix(g.get(), "residuals", ms.eigen.residuals.transpose(), true);
+      write_matrix(g.get(), "weights", ms.weights);
+      write_matrix(g.get(), "driven_weights", ms.driven_weights);
+      h5::write_attribute(g.get(), "solver", ms.eigen.solver);
+      h5::write_attribute(g.get(), "sigma", ms.eigen.sigma);
+      h5::write_attribute(g.get(), "orthonormality_error", ms.eigen.orthonormality_error);
+      h5::write_attribute(g.get(), "iterations", long(ms.eigen.iterations));
+    }
+    {
+      h5::Handle g = h5::create_group(f, "quadrature");
+      write_matrix(g.get(), "points", ms.quadrature.points);
+      write_matrix(g.get(), "volumes", ms.quadrature.volumes.transpose(), true);
+      write_matrix(g.get(), "density", ms.materials.density.transpose(), true);
+      write_matrix(g.get(), "lame", ms.materials.lame);
+      h5::write_attribute(g.get(), "spacing", ms.quadrature.spacing);
+    }
+    {
+      h5::Handle g = h5::create_group(f, "basis");
+      const auto& b = ms.basis;
+      write_matrix(g.get(), "kernel_centres", b.kernels.centres());
+      write_matrix(g.get(), "kernel_radii", b.kernels.radii().transpose(), true);
+      write_matrix(g.get(), "coefficients", b.coefficients);
+      write_matrix(g.get(), "driven_coefficients", b.driven_coefficients);
+      write_matrix(g.get(), "held_regions", region_table(b.regions.held));
+      write_matrix(g.get(), "driven_regions", region_table(b.regions.driven));
+      h5::write_attribute(g.get(), "basis_scale", b.kernels.basis_scale());
+      h5::write_attribute(g.get(), "window", std::string("gaussian_c1: exp(-q^2/sigma^2) (1-q^2)^2, q = r/a"));
+      h5::write_attribute(g.get(), "window_sigma", b.basis_options.window.sigma);
+      h5::write_attribute(g.get(), "max_moment_condition", b.basis_options.max_condition);
+      h5::write_attribute(g.get(), "blend_width", b.regions.blend_width);
+      h5::write_attribute(g.get(), "active_kernels", ms.active_kernels);
+    }
+    {
+      h5::Handle g = h5::create_group(f, "meta");
+      h5::write_attribute(g.get(), "format_version", long(mode_file_format_version));
+      h5::write_attribute(g.get(), "tool_version", std::string(FREEFORM_VERSION));
+      h5::write_attribute(g.get(), "parameters", build_config_to_json(ms.settings));
+      h5::write_attribute(g.get(), "input", ms.settings.input);
+      h5::write_attribute(g.get(), "input_hash", ms.input_hash);
+      h5::write_attribute(g.get(), "enclosed_volume", ms.enclosed_volume);
+      h5::write_attribute(g.get(), "bounding_length", ms.bounding_length);
+      h5::write_attribute(g.get(), "max_moment_condition_seen", ms.moment.max_condition);
+      nlohmann::json timings = nlohmann::json::object();
+      for (const auto& [stage, t] : ms.timings) timings[stage] = t;
+      h5::write_attribute(g.get(), "timings", timings.dump());
+      nlohmann::json warnings = ms.warnings;
+      h5::write_attribute(g.get(), "warnings", warnings.dump());
+      RowMatrixX times(1, long(ms.timings.size()));
+      for (size_t i = 0; i < ms.timings.size(); ++i) times(0, long(i)) = ms.timings[i].second;
+      write_matrix(g.get(), "stage_seconds", times, true);
+    }
+    require(H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0, "cannot flush '" + out.temp_path() + "' (disk full?)");
+  }
+  out.commit();
+  if (!xdmf_path.empty()) write_xdmf(ms, path, xdmf_path);
+}
+
+modes::ModeSet read_mode_file(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  const hid_t f = file.get();
+  modes::ModeSet ms;
+  require(h5::exists(f, "/meta"), "'" + path + "' is not a FreeForm mode file (no /meta group)");
+  {
+    h5::Handle g(H5Gopen2(f, "/meta", H5P_DEFAULT), H5Gclose);
+    const long version = h5::read_long_attribute(g.get(), "format_version", path + ":/meta");
+    require(version == mode_file_format_version,
+            "'" + path + "' has mode file format version " + std::to_string(version) + " but this FreeForm (" +
+                FREEFORM_VERSION + ") reads version " + std::to_string(mode_file_format_version) + "; rebuild it with ffbuild");
+    ms.settings = parse_build_config(h5::read_string_attribute(g.get(), "parameters", path + ":/meta"), {},
+                                     path + ":/meta/parameters");
+    ms.input_hash = h5::read_string_attribute(g.get(), "input_hash", path + ":/meta");
+    ms.enclosed_volume = h5::read_double_attribute(g.get(), "enclosed_volume", path + ":/meta");
+    ms.bounding_length = h5::read_double_attribute(g.get(), "bounding_length", path + ":/meta");
+  }
+  ms.quadrature.points = h5::read_doubles(f, "/quadrature/points", path);
+  const long Q = ms.quadrature.points.rows();
+  require(ms.quadrature.points.cols() == 3, path + ": /quadrature/points must be Q x 3");
+  ms.quadrature.volumes = h5::read_doubles(f, "/quadrature/volumes", path).col(0);
+  ms.materials.density = h5::read_doubles(f, "/quadrature/density", path).col(0);
+  ms.materials.lame = h5::read_doubles(f, "/quadrature/lame", path);
+  require(ms.quadrature.volumes.size() == Q && ms.materials.density.size() == Q && ms.materials.lame.rows() == Q &&
+              ms.materials.lame.cols() == 2,
+          path + ": /quadrature datasets disagree in size");
+  ms.eigen.eigenvalues = h5::read_doubles(f, "/modes/eigenvalues", path).col(0);
+  ms.eigen.residuals = h5::read_doubles(f, "/modes/residuals", path).col(0);
+  ms.weights = h5::read_doubles(f, "/modes/weights", path);
+  ms.driven_weights = h5::read_doubles(f, "/modes/driven_weights", path);
+  const long m = ms.eigen.eigenvalues.size();
+  require(ms.weights.rows() == Q && ms.weights.cols() == m, path + ": /modes/weights must be Q x m");
+
+  const Points centres = h5::read_doubles(f, "/basis/kernel_centres", path);
+  const VectorX radii = h5::read_doubles(f, "/basis/kernel_radii", path).col(0);
+  require(centres.cols() == 3 && radii.size() == centres.rows(), path + ": /basis kernel datasets disagree");
+  {
+    h5::Handle g(H5Gopen2(f, "/basis", H5P_DEFAULT), H5Gclose);
+    const double scale = h5::read_double_attribute(g.get(), "basis_scale", path + ":/basis");
+    ms.basis.basis_options.window.sigma = h5::read_double_attribute(g.get(), "window_sigma", path + ":/basis");
+    ms.basis.basis_options.max_condition = h5::read_double_attribute(g.get(), "max_moment_condition", path + ":/basis");
+    ms.basis.regions.blend_width = h5::read_double_attribute(g.get(), "blend_width", path + ":/basis");
+    ms.active_kernels = h5::read_long_attribute(g.get(), "active_kernels", path + ":/basis");
+    require(std::isfinite(scale) && scale > 0 && ms.basis.basis_options.window.sigma > 0, path + ": /basis attributes are invalid");
+    ms.basis.kernels = rkpm::KernelSet(centres, radii, scale);
+  }
+  ms.basis.coefficients = h5::read_doubles(f, "/basis/coefficients", path);
+  ms.basis.driven_coefficients = h5::read_doubles(f, "/basis/driven_coefficients", path);
+  require(ms.basis.coefficients.rows() == centres.rows() && ms.basis.coefficients.cols() == m,
+          path + ": /basis/coefficients must be K x m");
+  ms.basis.regions.held = regions_from_table(h5::read_doubles(f, "/basis/held_regions", path), path + ":/basis/held_regions");
+  ms.basis.regions.driven = regions_from_table(h5::read_doubles(f, "/basis/driven_regions", path), path + ":/basis/driven_regions");
+  const long nd = long(ms.basis.regions.driven.size());
+  require(ms.basis.driven_coefficients.rows() == centres.rows() && ms.basis.driven_coefficients.cols() == nd &&
+              ms.driven_weights.cols() == nd,
+          path + ": driven handle datasets disagree with /basis/driven_regions");
+  ms.eigen.vectors = ms.basis.coefficients;
+  require(ms.weights.allFinite() && ms.basis.coefficients.allFinite() && ms.quadrature.points.allFinite(),
+          path + ": the mode file holds non-finite values (corrupted?)");
+  return ms;
+}
+
+}  // namespace freeform::io

@@ -1,0 +1,290 @@
+#include "freeform/modes/build_modes.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <regex>
+#include <sstream>
+
+#include "freeform/assembly/weight_hessian.hpp"
+#include "freeform/core/error.hpp"
+#include "freeform/core/hash.hpp"
+#include "freeform/core/log.hpp"
+#include "freeform/core/timer.hpp"
+#include "freeform/eigen/arpack_shift_invert.hpp"
+#include "freeform/eigen/dense_eigen.hpp"
+#include "freeform/eigen/sparse_cholesky.hpp"
+#include "freeform/geometry/mesh_solid.hpp"
+
+namespace freeform::modes {
+
+std::unique_ptr<geometry::Solid> make_solid(const std::string& input) {
+  require(!input.empty(), "no input given: pass a mesh file or box:LXxLYxLZ");
+  if (input.rfind("box:", 0) == 0) {
+    static const std::regex pattern(R"(box:([^x]+)x([^x]+)x([^x]+))");
+    std::smatch m;
+    require(std::regex_match(input, m, pattern), "box input '" + input + "' is not of the form box:LXxLYxLZ (e.g. box:5x1x1)");
+    Eigen::Vector3d size;
+    for (int d = 0; d < 3; ++d) {
+      try {
+        size_t used = 0;
+        size(d) = std::stod(m[size_t(d + 1)].str(), &used);
+        require(used == m[size_t(d + 1)].str().size(), "");
+      } catch (...) {
+        throw Error("box input '" + input + "': side '" + m[size_t(d + 1)].str() + "' is not a number");
+      }
+      require(std::isfinite(size(d)) && size(d) > 0, "box input '" + input + "': every side must be a positive length");
+    }
+    return std::make_unique<geometry::BoxSolid>(Eigen::Vector3d::Zero(), size);
+  }
+  return geometry::make_mesh_solid(geometry::read_triangle_mesh(input), input);
+}
+
+void validate(const BuildSettings& s) {
+  require(s.modes >= 1, "--modes must be at least 1 (got " + std::to_string(s.modes) + ")");
+  material::validate(s.material, "material");
+  for (size_t i = 0; i < s.material_overrides.size(); ++i) {
+    material::Material m = s.material;
+    const auto& o = s.material_overrides[i];
+    if (o.youngs) m.youngs = *o.youngs;
+    if (o.poisson) m.poisson = *o.poisson;
+    if (o.density) m.density = *o.density;
+    material::validate(m, "material_overrides[" + std::to_string(i) + "]");
+  }
+  require(std::isfinite(s.kernel_spacing) && s.kernel_spacing >= 0, "--kernel-spacing must be positive (or 0 for automatic)");
+  require(std::isfinite(s.quad_spacing) && s.quad_spacing >= 0, "--quad-spacing must be positive (or 0 for automatic)");
+  require(std::isfinite(s.kernel_radius) && s.kernel_radius >= 1.0,
+          "--kernel-radius (a multiple of the kernel spacing) must be at least 1; 2 to 3 is usual");
+  require(s.eigensolver == "auto" || s.eigensolver == "arpack" || s.eigensolver == "dense",
+          "--eigensolver must be auto, arpack or dense (got '" + s.eigensolver + "')");
+}
+
+BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
+  validate(in);
+  BuildSettings s = in;
+  const geometry::AABB box = solid.bounds();
+  require(box.extent().allFinite() && box.longest_side() > 0, "the input's bounding box is empty or not finite");
+  if (s.kernel_spacing == 0) s.kernel_spacing = std::cbrt(box.extent().cwiseMax(1e-3 * box.longest_side()).prod() / 320.0);
+  require(std::isfinite(s.kernel_spacing) && s.kernel_spacing > 0, "--kernel-spacing must be positive");
+  require(std::isfinite(s.kernel_radius) && s.kernel_radius >= 1.0,
+          "--kernel-radius (a multiple of the kernel spacing) must be at least 1; 2 to 3 is usual");
+  if (s.quad_spacing == 0) s.quad_spacing = s.kernel_spacing / 4.0;
+  require(std::isfinite(s.quad_spacing) && s.quad_spacing > 0, "--quad-spacing must be positive");
+  if (s.quad_spacing > 0.5 * s.kernel_spacing)
+    logger()->warn("quadrature spacing {} is coarser than half the kernel spacing {}: expect spurious soft modes "
+                   "(METHOD.md section 7); decrease --quad-spacing", s.quad_spacing, s.kernel_spacing);
+  require(s.quad_cross_samples >= 1 && s.quad_cross_samples <= 64, "quadrature cross samples must be in 1..64");
+  require(s.window_sigma > 0, "window sigma must be positive");
+  require(s.max_moment_condition > 1, "max moment condition must exceed 1");
+  require(s.kernel_outer_layers >= 0 && s.kernel_outer_layers <= 4, "kernel outer layers must be in 0..4");
+  if (s.blend_width == 0) s.blend_width = s.kernel_spacing;
+  require(std::isfinite(s.blend_width) && s.blend_width > 0, "blend width must be positive");
+  require(s.eigensolver == "auto" || s.eigensolver == "arpack" || s.eigensolver == "dense",
+          "--eigensolver must be auto, arpack or dense (got '" + s.eigensolver + "')");
+  require(s.eigen_tolerance > 0 && s.eigen_tolerance < 1e-2, "eigen tolerance must be in (0, 1e-2)");
+  return s;
+}
+
+ModeSet build_modes(const BuildSettings& settings) {
+  Stopwatch clock;
+  auto solid = make_solid(settings.input);
+  const double t_read = clock.seconds();
+  ModeSet out = build_modes(settings, *solid);
+  out.timings.insert(out.timings.begin(), {"read", t_read});
+  if (settings.input.rfind("box:", 0) != 0) out.input_hash = hash_file(settings.input);
+  return out;
+}
+
+ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
+  auto log = logger();
+  ModeSet out;
+  out.settings = resolve(raw, solid);
+  const BuildSettings& s = out.settings;
+  const geometry::AABB box = solid.bounds();
+  out.bounding_length = box.longest_side();
+  out.enclosed_volume = solid.enclosed_volume();
+  log->info("input: {}, bounding box {:.4g} x {:.4g} x {:.4g} m, enclosed volume {:.6g} m^3", solid.describe(),
+            box.extent().x(), box.extent().y(), box.extent().z(), out.enclosed_volume);
+  log->info("settings: kernel spacing {:.4g} m, kernel radius {:.4g} m ({} x spacing), quadrature spacing {:.4g} m, "
+            "blend width {:.4g} m", s.kernel_spacing, s.kernel_radius * s.kernel_spacing, s.kernel_radius,
+            s.quad_spacing, s.blend_width);
+
+  BoundaryRegions regions{s.held_regions, s.driven_regions, s.blend_width};
+  Stopwatch clock;
+  auto stage = [&](const char* name) {
+    out.timings.emplace_back(name, clock.seconds());
+    clock.restart();
+  };
+
+  // 1. quadrature over the free material
+  out.quadrature = quadrature::build_grid_quadrature(solid, {s.quad_spacing, s.quad_cross_samples}, regions.all());
+  out.materials = material::assign_materials(out.quadrature.points, s.material, s.material_overrides);
+  stage("quadrature");
+  log->info("quadrature: {} points, volume {:.6g} m^3{}", out.quadrature.size(), out.quadrature.total_volume(),
+            regions.empty() ? "" : " (free material, held and driven regions removed)");
+
+  // 2. kernels: a grid over the body, keeping the nodes whose support reaches a quadrature point
+  rkpm::KernelSet grid = rkpm::grid_kernels(box, s.kernel_spacing, s.kernel_radius, s.kernel_outer_layers);
+  {
+    std::vector<char> keep(static_cast<size_t>(grid.size()), 0);
+    std::vector<std::pair<Eigen::Index, double>> scratch;
+    std::vector<int> cover;
+    for (long q = 0; q < out.quadrature.size(); ++q) {
+      grid.covering(out.quadrature.points.row(q).data(), scratch, cover);
+      for (int k : cover) keep[size_t(k)] = 1;
+    }
+    out.basis.kernels = grid.subset(keep);
+  }
+  out.basis.basis_options.window.sigma = s.window_sigma;
+  out.basis.basis_options.max_condition = s.max_moment_condition;
+  out.basis.regions = regions;
+  rkpm::BasisAtPoints basis =
+      rkpm::evaluate_rkpm_basis(out.basis.kernels, out.quadrature.points, out.basis.basis_options, &out.moment);
+  apply_blend(regions, out.quadrature.points, basis);
+  stage("basis");
+  const long K = out.basis.kernels.size();
+  log->info("basis: {} kernels, {:.1f} per quadrature point, worst moment condition {:.3g} at ({:.4g}, {:.4g}, {:.4g})",
+            K, double(basis.nonzeros()) / double(std::max(1L, basis.rows)), out.moment.max_condition,
+            out.moment.worst_position.x(), out.moment.worst_position.y(), out.moment.worst_position.z());
+
+  // 3. kernels in the eigenproblem: all, less (boundary-aware) those centred inside a held or
+  //    driven region, whose blended functions are tiny and make spurious soft modes
+  std::vector<int> active_of(static_cast<size_t>(K), -1), kernel_of;
+  {
+    const auto excluded = regions.all();
+    for (long k = 0; k < K; ++k) {
+      const Eigen::Vector3d c = out.basis.kernels.centres().row(k).transpose();
+      bool inside = false;
+      for (const auto& r : excluded) inside = inside || r.contains(c);
+      if (!inside) { active_of[size_t(k)] = int(kernel_of.size()); kernel_of.push_back(int(k)); }
+    }
+  }
+  rkpm::BasisAtPoints active = basis;
+  {
+    long w = 0;
+    for (long p = 0; p < basis.rows; ++p) {
+      const long start = w;
+      for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e) {
+        const int a = active_of[size_t(basis.col[size_t(e)])];
+        if (a < 0) continue;
+        active.col[size_t(w)] = a;
+        active.value[size_t(w)] = basis.value[size_t(e)];
+        active.gradient[size_t(w)] = basis.gradient[size_t(e)];
+        ++w;
+      }
+      active.row_start[size_t(p)] = start;
+    }
+    active.row_start[size_t(basis.rows)] = w;
+    active.col.resize(size_t(w));
+    active.value.resize(size_t(w));
+    active.gradient.resize(size_t(w));
+    active.cols = long(kernel_of.size());
+  }
+  out.active_kernels = active.cols;
+  const VectorX lam4mu = out.materials.lame.col(0) + 4.0 * out.materials.lame.col(1);
+  const VectorX wh = out.quadrature.volumes.cwiseProduct(lam4mu);
+  const VectorX wm = out.quadrature.volumes.cwiseProduct(out.materials.density);
+  assembly::WeightSpaceMatrices mats = assembly::assemble_weight_space(active, wh, wm);
+  stage("assembly");
+  for (long i = 0; i < mats.mass.rows(); ++i)
+    require(mats.mass.coeff(i, i) > 0, "kernel " + std::to_string(kernel_of[size_t(i)]) +
+                                           " has an empty row in the mass matrix; decrease --kernel-spacing");
+  log->info("assembly: Hw and M are {} x {} with {} nonzeros each", mats.hessian.rows(), mats.hessian.cols(),
+            mats.hessian.nonZeros());
+
+  // 4. eigenmodes: the shift sits below the spectrum, at 1% of the lowest nonzero eigenvalue's scale
+  const long Ka = active.cols;
+  require(s.modes <= Ka - 1 || (s.eigensolver == "dense" && s.modes <= Ka),
+          "--modes " + std::to_string(s.modes) + " needs more kernels than the " + std::to_string(Ka) +
+              " in the basis; lower --modes or decrease --kernel-spacing");
+  const double stiffness_scale = wh.sum() / out.quadrature.total_volume();
+  const double density_scale = wm.sum() / out.quadrature.total_volume();
+  const double lambda_scale = stiffness_scale / density_scale / (out.bounding_length * out.bounding_length);
+  const double sigma = -1e-2 * lambda_scale;
+  const int extra = int(std::min<long>(4, Ka - 1 - s.modes));
+  const int nev = s.modes + std::max(0, extra);
+  const bool dense = s.eigensolver == "dense" || (s.eigensolver == "auto" && Ka < 400);
+  eigen::ArpackOptions aopt;
+  aopt.tolerance = s.eigen_tolerance;
+  out.eigen = dense ? eigen::solve_dense(mats.hessian, mats.mass, std::min<int>(nev, int(Ka)))
+                    : eigen::solve_arpack_shift_invert(mats.hessian, mats.mass, nev, sigma, aopt);
+  out.eigen.sigma = dense ? 0.0 : sigma;
+  // a cut inside a cluster of (near-)equal eigenvalues returns an arbitrary mix of the cluster
+  int m = s.modes;
+  auto same = [&](int a, int b) {
+    const double la = out.eigen.eigenvalues(a), lb = out.eigen.eigenvalues(b);
+    return std::abs(la - lb) <= 1e-6 * std::max({std::abs(la), std::abs(lb), 1e-6 * lambda_scale});
+  };
+  if (m < out.eigen.eigenvalues.size() && same(m - 1, m)) {
+    int end = m;
+    while (end < out.eigen.eigenvalues.size() && same(end - 1, end)) ++end;
+    if (s.complete_clusters && end < out.eigen.eigenvalues.size()) {
+      log->info("eigen: m = {} cuts a cluster of equal eigenvalues; extended to m = {} (--complete-clusters)", m, end);
+      m = end;
+    } else {
+      std::ostringstream w;
+      w << "m = " << m << " cuts a cluster of equal eigenvalues (lambda_" << m - 1 << " = " << out.eigen.eigenvalues(m - 1)
+        << ", lambda_" << m << " = " << out.eigen.eigenvalues(m)
+        << "): the last modes are an arbitrary mix of the cluster; use --complete-clusters or another --modes";
+      out.warnings.push_back(w.str());
+      log->warn("{}", w.str());
+    }
+  }
+  out.eigen.eigenvalues.conservativeResize(m);
+  out.eigen.vectors.conservativeResize(Eigen::NoChange, m);
+  out.eigen.residuals.conservativeResize(m);
+  stage("eigensolve");
+  const double worst_residual = out.eigen.residuals.maxCoeff();
+  log->info("eigen: {} modes by {}, lambda {:.6g} .. {:.6g} 1/s^2, max residual {:.2e}, |C^T M C - I| {:.2e}", m,
+            out.eigen.solver, out.eigen.eigenvalues(0), out.eigen.eigenvalues(m - 1), worst_residual,
+            out.eigen.orthonormality_error);
+  if (worst_residual > 1e-6) {
+    std::string w = "largest eigen residual " + std::to_string(worst_residual) + " exceeds 1e-6";
+    out.warnings.push_back(w);
+    log->warn("{}", w);
+  }
+  require(out.eigen.vectors.allFinite() && out.eigen.eigenvalues.allFinite(), "the eigen-solve produced non-finite values");
+
+  // 5. driven handles: harmonic completion of the 0/1 profile in the blended space
+  const long nd = long(regions.driven.size());
+  MatrixX driven_active(Ka, nd);
+  if (nd > 0) {
+    MatrixX rhs = MatrixX::Zero(Ka, nd);
+    for (long p = 0; p < active.rows; ++p) {
+      for (long r = 0; r < nd; ++r) {
+        Eigen::Vector3d gb;
+        regions.driven_profile(size_t(r), out.quadrature.points.row(p).transpose(), &gb);
+        if (gb.isZero()) continue;
+        for (long e = active.row_start[size_t(p)]; e < active.row_start[size_t(p + 1)]; ++e)
+          rhs(active.col[size_t(e)], r) -= wh(p) * active.gradient[size_t(e)].dot(gb);
+      }
+    }
+    driven_active = eigen::solve_spd(mats.hessian, rhs);
+    stage("driven");
+  }
+
+  // 6. coefficients over all kernels (zero rows for left-out ones) and weights at the quadrature points
+  out.basis.coefficients = MatrixX::Zero(K, m);
+  out.basis.driven_coefficients = MatrixX::Zero(K, nd);
+  for (long a = 0; a < Ka; ++a) {
+    out.basis.coefficients.row(kernel_of[size_t(a)]) = out.eigen.vectors.row(a);
+    if (nd > 0) out.basis.driven_coefficients.row(kernel_of[size_t(a)]) = driven_active.row(a);
+  }
+  // weights at the quadrature points straight from the blended basis already in hand
+  out.weights = RowMatrixX::Zero(active.rows, m);
+  out.driven_weights = RowMatrixX::Zero(active.rows, nd);
+  tbb::parallel_for(0L, active.rows, [&](long p) {
+    for (long e = active.row_start[size_t(p)]; e < active.row_start[size_t(p + 1)]; ++e) {
+      const double v = active.value[size_t(e)];
+      out.weights.row(p) += v * out.eigen.vectors.row(active.col[size_t(e)]);
+      if (nd > 0) out.driven_weights.row(p) += v * driven_active.row(active.col[size_t(e)]);
+    }
+    for (long r = 0; r < nd; ++r) {
+      Eigen::Vector3d gb;
+      out.driven_weights(p, r) += regions.driven_profile(size_t(r), out.quadrature.points.row(p).transpose(), &gb);
+    }
+  });
+  stage("weights");
+  return out;
+}
+
+}  // namespace freeform::modes
