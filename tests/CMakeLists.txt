@@ -1,1 +1,28 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+set(FREEFORM_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "the shared test data (read in place)")
+
+add_executable(freeform_tests
+  test_rkpm.cpp
+  test_quadrature.cpp
+  test_assembly_eigen.cpp
+  test_boundary_modes.cpp
+  test_mode_file.cpp
+  test_ffbuild_cli.cpp
+)
+target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5)
+target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(freeform_tests PRIVATE
+  FREEFORM_SHARED_DATA="${FREEFORM_SHARED_DATA}"
+  FREEFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  FFBUILD_PATH="$<TARGET_FILE:ffbuild>")
+add_dependencies(freeform_tests ffbuild)
+gtest_discover_tests(freeform_tests DISCOVERY_TIMEOUT 60)
+
+# The installed package: install into a scratch prefix, then build and run a consumer against it.
+add_test(NAME installed_package_consumer
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)

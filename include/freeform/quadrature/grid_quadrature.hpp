@@ -23,7 +23,7 @@ namespace freeform::quadrature {
 struct Quadrature {
   Points points;
   VectorX volumes;
-  double spacing = 0;     ///< grid cell size h_q
+  double spacing = 0;     ///< largest cell side (cells are fitted to the bounding box, <= the requested h_q)
   double total_volume() const { return volumes.sum(); }
   long size() const { return points.rows(); }
 };
@@ -58,17 +58,19 @@ inline Quadrature build_grid_quadrature(const geometry::Solid& solid, const Grid
   require(options.cross_samples >= 1, "quadrature cross samples must be at least 1");
   const geometry::AABB box = solid.bounds();
   require(!box.empty() && box.longest_side() > 0, "the solid has an empty bounding box");
-  const double h = options.spacing;
+  // The grid is fitted to the bounding box: n_d = ceil(extent_d / h) cells per axis of size
+  // extent_d / n_d <= h, so no cell sticks out of the box and a box body has no partial cells.
   const Eigen::Vector3d ext = box.extent();
-  const long nx = std::max(1L, long(std::ceil(ext.x() / h - 1e-9)));
-  const long ny = std::max(1L, long(std::ceil(ext.y() / h - 1e-9)));
-  const long nz = std::max(1L, long(std::ceil(ext.z() / h - 1e-9)));
+  const long nx = std::max(1L, long(std::ceil(ext.x() / options.spacing - 1e-9)));
+  const long ny = std::max(1L, long(std::ceil(ext.y() / options.spacing - 1e-9)));
+  const long nz = std::max(1L, long(std::ceil(ext.z() / options.spacing - 1e-9)));
+  const double hx = ext.x() / double(nx), hy = ext.y() / double(ny), hz = ext.z() / double(nz);
   const double cells = double(nx) * double(ny) * double(nz);
   require(cells < 2.5e8, "quadrature grid of " + std::to_string(nx) + " x " + std::to_string(ny) + " x " +
                              std::to_string(nz) + " cells is too large; increase --quad-spacing");
   const int s = options.cross_samples;
-  const double sub_area = (h / s) * (h / s);
-  const double cell_volume = h * h * h;
+  const double sub_area = (hy / s) * (hz / s);
+  const double cell_volume = hx * hy * hz;
 
   // One column of cells (fixed j, k) per task; each keeps its own output list.
   struct Cell { Eigen::Vector3d moment; double volume; };
@@ -81,8 +83,8 @@ inline Quadrature build_grid_quadrature(const geometry::Solid& solid, const Grid
     std::vector<std::pair<double, double>> inside;
     for (int a = 0; a < s; ++a)
       for (int b = 0; b < s; ++b) {
-        const double y = box.lo.y() + (double(j) + (a + 0.5) / s) * h;
-        const double z = box.lo.z() + (double(k) + (b + 0.5) / s) * h;
+        const double y = box.lo.y() + (double(j) + (a + 0.5) / s) * hy;
+        const double z = box.lo.z() + (double(k) + (b + 0.5) / s) * hz;
         solid.line_crossings(y, z, xs);
         inside.clear();
         for (size_t i = 0; i + 1 < xs.size(); i += 2) inside.emplace_back(xs[i], xs[i + 1]);
@@ -91,10 +93,10 @@ inline Quadrature build_grid_quadrature(const geometry::Solid& solid, const Grid
           detail::subtract_interval(inside, lo, hi);
         }
         for (auto [x0, x1] : inside) {
-          const long i0 = std::clamp(long(std::floor((x0 - box.lo.x()) / h)), 0L, nx - 1);
-          const long i1 = std::clamp(long(std::floor((x1 - box.lo.x()) / h)), 0L, nx - 1);
+          const long i0 = std::clamp(long(std::floor((x0 - box.lo.x()) / hx)), 0L, nx - 1);
+          const long i1 = std::clamp(long(std::floor((x1 - box.lo.x()) / hx)), 0L, nx - 1);
           for (long i = i0; i <= i1; ++i) {
-            const double c0 = box.lo.x() + double(i) * h, c1 = c0 + h;
+            const double c0 = box.lo.x() + double(i) * hx, c1 = c0 + hx;
             const double lo = std::max(x0, c0), hi = std::min(x1, c1);
             if (hi <= lo) continue;
             const double v = (hi - lo) * sub_area;
@@ -112,7 +114,7 @@ inline Quadrature build_grid_quadrature(const geometry::Solid& solid, const Grid
   size_t total = 0;
   for (const auto& c : columns) total += c.size();
   Quadrature q;
-  q.spacing = h;
+  q.spacing = std::max({hx, hy, hz});
   q.points.resize(long(total), 3);
   q.volumes.resize(long(total));
   long row = 0;

@@ -1,0 +1,96 @@
+// ffbuild as a user runs it: exit codes, messages, and no output file on any failure.
+#include "test_support.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <sys/wait.h>
+
+namespace {
+struct Run {
+  int code;
+  std::string output;
+};
+Run ffbuild(const std::string& args) {
+  const std::string cmd = std::string(FFBUILD_PATH) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (pipe && fgets(buf, sizeof buf, pipe)) out += buf;
+  const int status = pipe ? pclose(pipe) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+struct BadCase {
+  std::string name, args;
+  int code;
+  std::string message;
+};
+}  // namespace
+
+TEST(FfbuildCli, BuildsTheBeamAndReportsDefaults) {
+  fft::TempDir dir;
+  const auto r = ffbuild("box:5x1x1 -m 6 -o " + dir.file("beam.h5"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("beam.h5")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("beam.xdmf")));
+  EXPECT_NE(r.output.find("kernel spacing 0.25 m"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("quadrature spacing 0.0625 m"), std::string::npos) << r.output;
+}
+
+// the same object in millimetres gets the same relative settings and scaled eigenvalues
+TEST(FfbuildCli, DefaultsScaleWithTheObject) {
+  fft::TempDir dir;
+  ASSERT_EQ(ffbuild("box:5x1x1 -m 6 -o " + dir.file("m.h5")).code, 0);
+  ASSERT_EQ(ffbuild("box:5000x1000x1000 -m 6 -o " + dir.file("mm.h5")).code, 0);
+  const auto a = freeform::io::read_mode_file(dir.file("m.h5"));
+  const auto b = freeform::io::read_mode_file(dir.file("mm.h5"));
+  EXPECT_NEAR(b.settings.kernel_spacing, 1000 * a.settings.kernel_spacing, 1e-9);
+  EXPECT_EQ(a.quadrature.size(), b.quadrature.size());
+  for (int j = 1; j < 6; ++j) EXPECT_NEAR(b.eigen.eigenvalues(j) * 1e6, a.eigen.eigenvalues(j), 1e-8 * a.eigen.eigenvalues(j));
+}
+
+TEST(FfbuildCli, BadInputGetsOneClearErrorAndNoFile) {
+  fft::TempDir dir;
+  std::ofstream(dir.file("empty.obj")).close();
+  std::ofstream(dir.file("nan.obj")) << "v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
+  std::ofstream(dir.file("open.obj")) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  std::ofstream(dir.file("bad.json")) << R"({"modes": 6, "kernal": {"spacing": 0.2}})";
+  std::ofstream(dir.file("badtype.json")) << R"({"material": {"E": "stiff"}})";
+  std::ofstream(dir.file("notjson.json")) << "{modes: 6";
+  const std::string out = " -o " + dir.file("out.h5");
+  const std::vector<BadCase> cases = {
+      {"missing file", dir.file("nope.obj") + out, 1, "does not exist"},
+      {"empty file", dir.file("empty.obj") + out, 1, "empty"},
+      {"nan coordinate", dir.file("nan.obj") + out, 1, ""},
+      {"open mesh", dir.file("open.obj") + out, 1, "not closed"},
+      {"m < 1", "box:1x1x1 -m 0" + out, 2, "--modes"},
+      {"m > K", "box:1x1x1 -m 5000" + out, 1, "--modes"},
+      {"E <= 0", "box:1x1x1 -E -5" + out, 2, "Young"},
+      {"nu = 0.5", "box:1x1x1 --poisson 0.5" + out, 2, "Poisson"},
+      {"nu < -1", "box:1x1x1 --poisson -1.5" + out, 2, "Poisson"},
+      {"rho <= 0", "box:1x1x1 --density 0" + out, 2, "density"},
+      {"unknown config key", "box:1x1x1 --config " + dir.file("bad.json") + out, 2, "unknown field kernal"},
+      {"mistyped config value", "box:1x1x1 --config " + dir.file("badtype.json") + out, 2, "material.E must be a number"},
+      {"config not JSON", "box:1x1x1 --config " + dir.file("notjson.json") + out, 2, "not valid JSON"},
+      {"bad box", "box:1xax1" + out, 1, "not a number"},
+      {"bad region", "box:1x1x1 --held cube:1,2" + out, 2, "unknown region kind"},
+      {"unknown flag", "box:1x1x1 --frobnicate" + out, 2, ""},
+      {"no output", "box:1x1x1", 2, "output"},
+      {"output dir missing", "box:1x1x1 -o " + dir.file("no/dir/out.h5"), 2, "does not exist"},
+  };
+  for (const auto& c : cases) {
+    const auto r = ffbuild(c.args);
+    EXPECT_EQ(r.code, c.code) << c.name << ":\n" << r.output;
+    if (!c.message.empty()) EXPECT_NE(r.output.find(c.message), std::string::npos) << c.name << ":\n" << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out.h5"))) << c.name;
+    for (const auto& e : std::filesystem::directory_iterator(dir.path))
+      EXPECT_EQ(e.path().filename().string().find(".part-"), std::string::npos) << c.name;
+  }
+}
+
+TEST(FfbuildCli, HelpAndVersion) {
+  EXPECT_EQ(ffbuild("--help").code, 0);
+  const auto v = ffbuild("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.output.find(FREEFORM_VERSION), std::string::npos);
+}

@@ -1,0 +1,40 @@
+#pragma once
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <string>
+
+#include "freeform/freeform.hpp"
+#include "freeform/rkpm/rkpm_basis.hpp"
+
+namespace fft {
+
+inline freeform::Points random_points(long n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, unsigned seed = 7) {
+  std::mt19937 gen(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  freeform::Points p(n, 3);
+  for (long i = 0; i < n; ++i)
+    for (int d = 0; d < 3; ++d) p(i, d) = lo(d) + u(gen) * (hi(d) - lo(d));
+  return p;
+}
+
+inline std::string shared_data(const std::string& relative) { return std::string(FREEFORM_SHARED_DATA) + "/" + relative; }
+
+#define FF_REQUIRE_SHARED(path)                                                              \
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared test data not found: " << path
+
+/// A temporary directory removed at the end of the test.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    path = std::filesystem::temp_directory_path() /
+           ("freeform-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter()++));
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() { std::error_code ec; std::filesystem::remove_all(path, ec); }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+  static int& counter() { static int c = 0; return c; }
+};
+
+}  // namespace fft
