@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/timer.hpp"
 
 namespace freeform::eigen {
 
@@ -20,13 +21,34 @@ EigenResult solve_arpack_shift_invert(const SparseMatrix& Hw, const SparseMatrix
   require(nev >= 1 && nev < n, "requested " + std::to_string(nev) + " modes but the basis has only " +
                                    std::to_string(n) + " kernels (ARPACK needs fewer modes than kernels); lower --modes "
                                    "or decrease --kernel-spacing");
+  Stopwatch clock;
   const SparseMatrix shifted = (Hw - sigma * M).pruned();
+  // A basis of a few thousand kernels with supports of 2-3 spacings makes Hw - sigma M nearly
+  // dense after fill-in; there a dense Cholesky solves ~5x faster per ARPACK step than
+  // CHOLMOD's supernodal one (measured, docs/benchmarks.md). Larger problems use CHOLMOD.
+  const bool dense = n <= options.dense_factor_limit;
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky;
-  cholesky.compute(shifted);
-  require(cholesky.info() == Eigen::Success,
-          "CHOLMOD could not factor Hw - sigma M (not positive definite: an empty basis row or a kernel that "
-          "reaches no quadrature point?)");
+  Eigen::LLT<Eigen::MatrixXd> dense_cholesky;
+  const char* failure = "could not factor Hw - sigma M (not positive definite: an empty basis row or a kernel that "
+                        "reaches no quadrature point?)";
+  if (dense) {
+    dense_cholesky.compute(Eigen::MatrixXd(shifted));
+    require(dense_cholesky.info() == Eigen::Success, std::string("dense Cholesky ") + failure);
+  } else {
+    cholesky.compute(shifted);
+    require(cholesky.info() == Eigen::Success, std::string("CHOLMOD ") + failure);
+  }
+  auto solve = [&](const auto& rhs, auto&& out) {
+    if (dense) {
+      out = rhs;
+      dense_cholesky.solveInPlace(out);
+    } else {
+      out = cholesky.solve(rhs);
+    }
+  };
 
+  const double factor_seconds = clock.seconds();
+  clock.restart();
   a_int ncv = options.ncv > 0 ? options.ncv : std::max<a_int>(2 * nev + 1, nev + 20);
   ncv = std::min<a_int>(ncv, n);
   const a_int ldv = n, lworkl = ncv * (ncv + 8);
@@ -46,11 +68,11 @@ EigenResult solve_arpack_shift_invert(const SparseMatrix& Hw, const SparseMatrix
     Eigen::Map<Eigen::VectorXd> x(workd.data() + ipntr[0] - 1, n), y(workd.data() + ipntr[1] - 1, n);
     if (ido == -1) {
       tmp = M * x;
-      y = cholesky.solve(tmp);
+      solve(tmp, y);
       ++applications;
     } else if (ido == 1) {
       Eigen::Map<Eigen::VectorXd> Bx(workd.data() + ipntr[2] - 1, n);
-      y = cholesky.solve(Bx);
+      solve(Bx, y);
       ++applications;
     } else if (ido == 2) {
       y = M * x;
@@ -86,6 +108,8 @@ EigenResult solve_arpack_shift_invert(const SparseMatrix& Hw, const SparseMatrix
     r.vectors.col(j) = Z.col(order[size_t(j)]);
   }
   finish_eigen_result(Hw, M, r);
+  r.factor_seconds = factor_seconds;
+  r.iterate_seconds = clock.seconds();
   return r;
 }
 

@@ -7,6 +7,7 @@ struct ArpackOptions {
   double tolerance = 1e-12;  ///< ARPACK's relative Ritz-value tolerance
   int max_restarts = 1000;
   int ncv = 0;               ///< Lanczos basis size; 0 picks max(2 nev + 1, nev + 20), capped at K
+  long dense_factor_limit = 2500;  ///< factor densely (Eigen LLT) up to this many kernels, CHOLMOD above
 };
 
 /// The nev eigenpairs of Hw v = lambda M v closest to sigma (sigma < 0 below the spectrum of a

@@ -18,6 +18,8 @@ struct EigenResult {
   int operator_applications = 0;
   std::string solver;     ///< "arpack-shift-invert" or "dense"
   double sigma = 0;       ///< shift used
+  double factor_seconds = 0;   ///< wall time of the Cholesky factorisation (ARPACK path)
+  double iterate_seconds = 0;  ///< wall time of the iterations and Ritz vectors
 };
 
 /// Re-orthonormalises the columns of `C` in the M inner product (C <- C R^{-1}, C^T M C = R^T R),
