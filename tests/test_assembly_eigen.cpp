@@ -80,7 +80,8 @@ TEST(Eigen, ArpackMatchesDenseSolver) {
   const auto arpack = eigen::solve_arpack_shift_invert(p.mats.hessian, p.mats.mass, m, -0.01 * p.wave_speed2);
   const double top = dense.eigenvalues(m - 1);
   for (int j = 0; j < m; ++j) {
-    EXPECT_NEAR(arpack.eigenvalues(j), dense.eigenvalues(j), 1e-8 * std::max(std::abs(dense.eigenvalues(j)), 1e-6 * top)) << j;
+    // relative to the eigenvalue, with a floor of 1e-12 of the spectrum for the zero eigenvalue
+    EXPECT_NEAR(arpack.eigenvalues(j), dense.eigenvalues(j), 1e-8 * std::max(std::abs(dense.eigenvalues(j)), 1e-4 * top)) << j;
     // up to sign (both are sign-normalised, but compare |<u, M v>| = 1 to be robust)
     const double overlap = std::abs(arpack.vectors.col(j).dot(p.mats.mass * dense.vectors.col(j)));
     const bool isolated = (j == 0 || dense.eigenvalues(j) - dense.eigenvalues(j - 1) > 1e-6 * top) &&

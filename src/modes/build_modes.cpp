@@ -125,13 +125,19 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
   // 2. kernels: a grid over the body, keeping the nodes whose support reaches a quadrature point
   rkpm::KernelSet grid = rkpm::grid_kernels(box, s.kernel_spacing, s.kernel_radius, s.kernel_outer_layers);
   {
+    // nearest quadrature point of each node, from a k-d tree over the points
+    using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Points, 3, nanoflann::metric_L2_Simple>;
+    Tree tree(3, std::cref(out.quadrature.points), 16);
+    tree.index->buildIndex();
     std::vector<char> keep(static_cast<size_t>(grid.size()), 0);
-    std::vector<std::pair<Eigen::Index, double>> scratch;
-    std::vector<int> cover;
-    for (long q = 0; q < out.quadrature.size(); ++q) {
-      grid.covering(out.quadrature.points.row(q).data(), scratch, cover);
-      for (int k : cover) keep[size_t(k)] = 1;
-    }
+    tbb::parallel_for(0L, grid.size(), [&](long k) {
+      Eigen::Index nearest = 0;
+      double d2 = 0;
+      nanoflann::KNNResultSet<double, Eigen::Index> result(1);
+      result.init(&nearest, &d2);
+      tree.index->findNeighbors(result, grid.centres().row(k).data(), nanoflann::SearchParams());
+      keep[size_t(k)] = d2 < grid.radii()(k) * grid.radii()(k);
+    });
     out.basis.kernels = grid.subset(keep);
   }
   out.basis.basis_options.window.sigma = s.window_sigma;
@@ -200,7 +206,8 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
   const double density_scale = wm.sum() / out.quadrature.total_volume();
   const double lambda_scale = stiffness_scale / density_scale / (out.bounding_length * out.bounding_length);
   const double sigma = -1e-2 * lambda_scale;
-  const int extra = int(std::min<long>(4, Ka - 1 - s.modes));
+  // one eigenpair past m tells whether m cuts a cluster; more are needed only to extend m
+  const int extra = int(std::min<long>(s.complete_clusters ? 6 : 1, Ka - 1 - s.modes));
   const int nev = s.modes + std::max(0, extra);
   const bool dense = s.eigensolver == "dense" || (s.eigensolver == "auto" && Ka < 400);
   eigen::ArpackOptions aopt;

@@ -60,7 +60,8 @@ inline WeightSpaceMatrices assemble_weight_space(const rkpm::BasisAtPoints& basi
         const double wh = stiffness_weight(p), wm = mass_weight(p);
         const Eigen::Vector3d gi = wh * basis.gradient[size_t(ei)];
         const double vi = wm * basis.value[size_t(ei)];
-        for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e) {
+        // symmetric: only columns j >= i (rows are sorted, so from i's own entry on)
+        for (long e = ei; e < basis.row_start[size_t(p + 1)]; ++e) {
           const int j = basis.col[size_t(e)];
           if (!acc.touched_flag[size_t(j)]) { acc.touched_flag[size_t(j)] = 1; acc.touched.push_back(j); }
           acc.h[size_t(j)] += gi.dot(basis.gradient[size_t(e)]);
@@ -85,15 +86,21 @@ inline WeightSpaceMatrices assemble_weight_space(const rkpm::BasisAtPoints& basi
     }
   });
 
-  // rows of a symmetric matrix are its columns: fill compressed column storage directly
+  // mirror the upper triangle (row i, columns j >= i) into full compressed column storage
   auto build = [&](const std::vector<std::vector<double>>& values) {
-    SparseMatrix A(K, K);
-    std::vector<int> nnz(static_cast<size_t>(K));
-    for (long i = 0; i < K; ++i) nnz[size_t(i)] = int(row_cols[size_t(i)].size());
-    A.reserve(nnz);
+    std::vector<Eigen::Triplet<double>> t;
+    size_t count = 0;
+    for (const auto& r : row_cols) count += 2 * r.size();
+    t.reserve(count);
     for (long i = 0; i < K; ++i)
-      for (size_t c = 0; c < row_cols[size_t(i)].size(); ++c) A.insert(row_cols[size_t(i)][c], i) = values[size_t(i)][c];
-    A.makeCompressed();
+      for (size_t c = 0; c < row_cols[size_t(i)].size(); ++c) {
+        const int j = row_cols[size_t(i)][c];
+        const double v = values[size_t(i)][c];
+        t.emplace_back(int(i), j, v);
+        if (j != i) t.emplace_back(j, int(i), v);
+      }
+    SparseMatrix A(K, K);
+    A.setFromTriplets(t.begin(), t.end());
     return A;
   };
   WeightSpaceMatrices out;

@@ -91,6 +91,8 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
       phi.resize(n);
       dphi.resize(n);
       H.resize(n);
+      // dM/dx_c = sum_k dphi_k/dx_c H_k H_k^T + (e_{c+1} m^T + m e_{c+1}^T) / a, where
+      // m = sum_k phi_k H_k is M's first column (H_0 = 1): four outer products per kernel.
       Mat4 M = Mat4::Zero();
       std::array<Mat4, 3> dM{Mat4::Zero(), Mat4::Zero(), Mat4::Zero()};
       for (size_t e = 0; e < n; ++e) {
@@ -100,13 +102,17 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
         phi[e] = options.window.value(r / a);
         dphi[e] = r > 0 ? Eigen::Vector3d(options.window.derivative(r / a) / (a * r) * d) : Eigen::Vector3d::Zero();
         H[e] << 1.0, d * inv_a;
-        M.noalias() += phi[e] * H[e] * H[e].transpose();
+        const Mat4 HHt = H[e] * H[e].transpose();
+        M.noalias() += phi[e] * HHt;
         if (options.with_gradients)
-          for (int c = 0; c < 3; ++c) {
-            Vec4 dH = Vec4::Zero();
-            dH(c + 1) = inv_a;
-            dM[size_t(c)].noalias() += dphi[e](c) * H[e] * H[e].transpose() + phi[e] * (dH * H[e].transpose() + H[e] * dH.transpose());
-          }
+          for (int c = 0; c < 3; ++c) dM[size_t(c)].noalias() += dphi[e](c) * HHt;
+      }
+      if (options.with_gradients) {
+        const Vec4 first = M.col(0) * inv_a;
+        for (int c = 0; c < 3; ++c) {
+          dM[size_t(c)].row(c + 1) += first.transpose();
+          dM[size_t(c)].col(c + 1) += first;
+        }
       }
       Eigen::SelfAdjointEigenSolver<Mat4> eig(M, Eigen::EigenvaluesOnly);
       const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(3);
