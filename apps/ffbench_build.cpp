@@ -102,8 +102,17 @@ int main(int argc, char** argv) {
     }
   } else {
     s.modes = 32;
+    // refine the quadrature alone at the default kernels (h_k = 0.25 m, K = 1127)
+    for (double hq : {0.0625, 0.03125, 0.0208333, 0.015625}) {
+      s.kernel_spacing = 0.25;
+      s.quad_spacing = hq;
+      const double Q = (5.0 / hq) * std::pow(1.0 / hq, 2);
+      if (Q > max_points) break;
+      run("quad_hq_" + std::to_string(hq), s, std::max(1, Q > 2e5 ? 1 : repeat), out_dir, header);
+      header = false;
+    }
     // refine the quadrature (h_q = h_k / 4) with the kernels: Q grows 8x per halving of h_k
-    for (double hk : {0.5, 0.25, 0.177, 0.125, 0.0884, 0.0625}) {
+    for (double hk : {0.5, 0.25, 0.177, 0.125, 0.0884, 0.0684}) {
       s.kernel_spacing = hk;
       s.quad_spacing = hk / 4;
       const double Q = (5.0 / s.quad_spacing) * std::pow(1.0 / s.quad_spacing, 2);

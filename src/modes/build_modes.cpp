@@ -164,12 +164,14 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
       if (!inside) { active_of[size_t(k)] = int(kernel_of.size()); kernel_of.push_back(int(k)); }
     }
   }
-  rkpm::BasisAtPoints active = basis;
+  // compacted in place (w <= e): the basis is the largest thing a build holds
+  rkpm::BasisAtPoints& active = basis;
   {
     long w = 0;
     for (long p = 0; p < basis.rows; ++p) {
       const long start = w;
-      for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e) {
+      const long end = basis.row_start[size_t(p + 1)];
+      for (long e = basis.row_start[size_t(p)]; e < end; ++e) {
         const int a = active_of[size_t(basis.col[size_t(e)])];
         if (a < 0) continue;
         active.col[size_t(w)] = a;

@@ -70,9 +70,25 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
   const long P = points.rows();
   const double inv_a = 1.0 / kernels.basis_scale();
 
-  // first pass: each point's covering kernels, values and gradients, in per-point buffers
-  struct Row { std::vector<int> col; std::vector<double> val; std::vector<Eigen::Vector3d> grad; };
-  std::vector<Row> rows(static_cast<size_t>(P));
+  // pass 1: how many kernels cover each point, so pass 2 writes straight into the final
+  // arrays (no per-point buffers: at 1e6 points the basis alone is ~2 GB)
+  BasisAtPoints out;
+  out.rows = P;
+  out.cols = kernels.size();
+  out.row_start.assign(static_cast<size_t>(P + 1), 0);
+  tbb::parallel_for(tbb::blocked_range<long>(0, P, 512), [&](const tbb::blocked_range<long>& range) {
+    std::vector<std::pair<Eigen::Index, double>> scratch;
+    std::vector<int> cover;
+    for (long p = range.begin(); p != range.end(); ++p) {
+      kernels.covering(points.row(p).data(), scratch, cover);
+      out.row_start[size_t(p + 1)] = long(cover.size());
+    }
+  });
+  for (long p = 0; p < P; ++p) out.row_start[size_t(p + 1)] += out.row_start[size_t(p)];
+  const size_t nnz = size_t(out.row_start.back());
+  out.col.resize(nnz);
+  out.value.resize(nnz);
+  if (options.with_gradients) out.gradient.resize(nnz);
   std::vector<double> condition(static_cast<size_t>(P), 0.0);
   std::vector<int> covering_count(static_cast<size_t>(P), 0);
 
@@ -86,7 +102,9 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
       const Eigen::Vector3d x = points.row(p).transpose();
       kernels.covering(x.data(), scratch, cover);
       const size_t n = cover.size();
+      const size_t o = size_t(out.row_start[size_t(p)]);
       covering_count[size_t(p)] = int(n);
+      std::copy(cover.begin(), cover.end(), out.col.begin() + long(o));
       if (n < 4) { condition[size_t(p)] = std::numeric_limits<double>::infinity(); continue; }
       phi.resize(n);
       dphi.resize(n);
@@ -124,19 +142,13 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
       std::array<Vec4, 3> db;
       if (options.with_gradients)
         for (int c = 0; c < 3; ++c) db[size_t(c)] = -ldlt.solve(dM[size_t(c)] * b);
-      Row& row = rows[size_t(p)];
-      row.col.reserve(n);
-      row.val.reserve(n);
       for (size_t e = 0; e < n; ++e) {
         const double bh = b.dot(H[e]);
-        const double psi = bh * phi[e];
-        if (psi == 0.0 && dphi[e].isZero()) continue;
-        row.col.push_back(cover[e]);
-        row.val.push_back(psi);
+        out.value[o + e] = bh * phi[e];
         if (options.with_gradients) {
           Eigen::Vector3d g;
           for (int c = 0; c < 3; ++c) g(c) = db[size_t(c)].dot(H[e]) * phi[e] + b(c + 1) * inv_a * phi[e] + bh * dphi[e](c);
-          row.grad.push_back(g);
+          out.gradient[o + e] = g;
         }
       }
     }
@@ -164,23 +176,6 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
     throw Error(msg.str());
   }
 
-  BasisAtPoints out;
-  out.rows = P;
-  out.cols = kernels.size();
-  out.row_start.resize(size_t(P + 1));
-  out.row_start[0] = 0;
-  for (long p = 0; p < P; ++p) out.row_start[size_t(p + 1)] = out.row_start[size_t(p)] + long(rows[size_t(p)].col.size());
-  const size_t nnz = size_t(out.row_start.back());
-  out.col.resize(nnz);
-  out.value.resize(nnz);
-  if (options.with_gradients) out.gradient.resize(nnz);
-  tbb::parallel_for(0L, P, [&](long p) {
-    const Row& r = rows[size_t(p)];
-    const size_t o = size_t(out.row_start[size_t(p)]);
-    std::copy(r.col.begin(), r.col.end(), out.col.begin() + long(o));
-    std::copy(r.val.begin(), r.val.end(), out.value.begin() + long(o));
-    if (options.with_gradients) std::copy(r.grad.begin(), r.grad.end(), out.gradient.begin() + long(o));
-  });
   return out;
 }
 
