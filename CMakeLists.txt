@@ -27,6 +27,7 @@ find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+find_package(PNG REQUIRED)
 
 configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/freeform/version.hpp @ONLY)
 
@@ -42,6 +43,10 @@ add_library(freeform SHARED
   src/io/build_config.cpp
   src/io/hdf5_util.cpp
   src/io/mode_file.cpp
+  src/sim/simulator.cpp
+  src/scene/scene.cpp
+  src/io/trajectory_file.cpp
+  src/io/surface_output.cpp
 )
 add_library(FreeForm::freeform ALIAS freeform)
 set_target_properties(freeform PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0 OUTPUT_NAME freeform)
@@ -56,7 +61,7 @@ target_include_directories(freeform
 target_include_directories(freeform SYSTEM PUBLIC $<BUILD_INTERFACE:${NANOFLANN_INCLUDE_DIR}>)
 target_link_libraries(freeform
   PUBLIC Eigen3::Eigen TBB::tbb spdlog::spdlog
-  PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL assimp::assimp HDF5::HDF5 PkgConfig::ARPACK PkgConfig::XXHASH
+  PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL assimp::assimp HDF5::HDF5 PkgConfig::ARPACK PkgConfig::XXHASH PNG::PNG
           ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 target_compile_options(freeform PRIVATE -Wall -Wextra)
 # CGAL asks for -frounding-math for its exact predicates
@@ -66,9 +71,11 @@ if(FREEFORM_BUILD_APPS)
   find_package(CLI11 REQUIRED)
   add_executable(ffbuild apps/ffbuild.cpp)
   target_link_libraries(ffbuild PRIVATE FreeForm::freeform CLI11::CLI11)
+  add_executable(ffsim apps/ffsim.cpp)
+  target_link_libraries(ffsim PRIVATE FreeForm::freeform CLI11::CLI11)
   add_executable(ffbench_build apps/ffbench_build.cpp)
   target_link_libraries(ffbench_build PRIVATE FreeForm::freeform CLI11::CLI11)
-  install(TARGETS ffbuild RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS ffbuild ffsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 
 # Installable package: find_package(FreeForm) gives FreeForm::freeform.

@@ -1,0 +1,60 @@
+// ffsim: simulate a scene of objects from their mode files.
+// Exit codes: 0 success, 2 usage error (bad option, scene field), 1 failure (files, numerics,
+// a step that did not converge).
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+
+#include "freeform/core/error.hpp"
+#include "freeform/core/log.hpp"
+#include "freeform/core/timer.hpp"
+#include "freeform/scene/scene.hpp"
+#include "freeform/version.hpp"
+
+namespace ff = freeform;
+
+int main(int argc, char** argv) {
+  CLI::App app{"ffsim " FREEFORM_VERSION ": reduced-order simulation of a scene (docs/scene.md) from ffbuild's mode files"};
+  std::string scene_path, out_dir = "ffsim_out";
+  int threads = 0;
+  bool quiet = false;
+  app.add_option("scene", scene_path, "scene JSON file")->required();
+  app.add_option("-o,--output", out_dir, "output directory (trajectory, meshes, VTU/PVD, PNG previews)");
+  app.add_option("--threads", threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_flag("-q,--quiet", quiet, "only warnings and errors");
+  app.set_version_flag("--version", "ffsim " FREEFORM_VERSION);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  auto log = ff::logger();
+  if (quiet) log->set_level(spdlog::level::warn);
+  tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
+                                  threads > 0 ? size_t(threads) : size_t(tbb::info::default_concurrency()));
+  ff::scene::Scene scene;
+  try {
+    scene = ff::scene::read_scene(scene_path);
+  } catch (const ff::Error& e) {
+    log->error("{}", e.what());
+    return 2;
+  }
+  try {
+    ff::Stopwatch total;
+    const ff::scene::RunSummary s = ff::scene::run_scene(scene, out_dir);
+    log->info("done: {} frames, {} steps in {:.3f} s of solving ({:.1f} steps/s), {:.2f} Newton iterations per step, "
+              "{:.3f} s in all; outputs in {}",
+              s.frames, s.steps, s.seconds, s.seconds > 0 ? double(s.steps) / s.seconds : 0.0, s.newton_per_step,
+              total.seconds(), out_dir);
+    if (s.not_converged > 0) {
+      log->error("{} of {} steps did not converge (first: {})", s.not_converged, s.steps, s.failures.front());
+      return 1;
+    }
+  } catch (const ff::Error& e) {
+    log->error("{}", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    log->error("unexpected failure: {}", e.what());
+    return 1;
+  }
+  return 0;
+}

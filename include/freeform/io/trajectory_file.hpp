@@ -1,0 +1,45 @@
+#pragma once
+// The trajectory file (HDF5, docs/formats.md): written frame by frame in SWMR mode and flushed
+// after every frame, so a run killed at any moment leaves every finished frame readable
+// (open it with h5py.File(path, "r", swmr=True), or read_trajectory below).
+#include <memory>
+#include <string>
+
+#include "freeform/core/types.hpp"
+
+namespace freeform::io {
+
+struct FrameRecord {
+  double time = 0;
+  VectorX z;                 ///< 12 n'
+  double elastic_energy = 0, kinetic_energy = 0, total_energy = 0;
+  int newton_iterations = 0;
+  double gradient_norm = 0;
+  bool converged = true;
+  Points probes;             ///< P x 3 deformed probe positions (P may be 0)
+};
+
+class TrajectoryWriter {
+public:
+  /// Creates `path` (replacing it); `probe_rest` are the probes' rest positions (P x 3).
+  TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest, const std::string& scene_json);
+  ~TrajectoryWriter();
+  void append(const FrameRecord& frame);
+  long frames() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct Trajectory {
+  VectorX time;
+  RowMatrixX z;                     ///< frames x 12 n'
+  std::vector<RowMatrixX> probes;   ///< per frame, P x 3
+  VectorX newton_iterations;
+};
+
+/// Reads a trajectory, also one whose writer was killed (SWMR read).
+Trajectory read_trajectory(const std::string& path);
+
+}  // namespace freeform::io

@@ -1,0 +1,81 @@
+#pragma once
+// Scenes (docs/scene.md): a JSON file, read strictly, that says which mode files to simulate,
+// how (static or implicit Euler), with which boundary conditions, loads and outputs.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "freeform/geometry/region.hpp"
+#include "freeform/sim/simulator.hpp"
+
+namespace freeform::scene {
+
+struct BoundaryCondition {
+  enum class Kind { Held, Driven, Pull };
+  Kind kind = Kind::Held;
+  std::optional<geometry::Region> region;  ///< held, driven, pull on a region
+  Points points;                           ///< pull on listed rest points
+  std::optional<geometry::Region> farthest_from;  ///< pull on the point farthest from this region
+  sim::RigidMotion motion;                 ///< driven
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  ///< pull, total (N)
+};
+
+struct SceneObject {
+  std::string modes;            ///< mode file (resolved against the scene's folder)
+  long use_modes = -1;
+  long cubature_points = 0;
+  Eigen::Matrix3d rest_rotation = Eigen::Matrix3d::Identity();  ///< world = R x + t
+  Eigen::Vector3d rest_translation = Eigen::Vector3d::Zero();
+  Eigen::Vector3d initial_velocity = Eigen::Vector3d::Zero();  ///< world frame
+  std::vector<BoundaryCondition> boundary;
+  std::string probes;           ///< text file of rest points, one "x y z" per line
+  std::string surface;          ///< surface mesh to deform for output ("" = the mode file's input)
+};
+
+struct SceneOutput {
+  std::string trajectory = "trajectory.h5";
+  std::string mesh_format = "obj";  ///< obj, ply or none
+  bool vtu = true;
+  std::vector<long> png_frames;     ///< frames to preview (negative counts from the end)
+  long every = 1;                   ///< write geometry every this many frames
+};
+
+struct Scene {
+  std::vector<SceneObject> objects;
+  Eigen::Vector3d gravity = Eigen::Vector3d(0, -9.81, 0);
+  bool is_static = false;
+  double time_step = 1.0 / 60;
+  long frames = 60;
+  long load_steps = 10;
+  struct Ground {
+    Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
+    double offset = 0;
+    double stiffness = 0;
+  };
+  std::optional<Ground> ground;
+  sim::SolverSettings solver;
+  SceneOutput output;
+  std::string source;  ///< the JSON text
+  std::string folder;  ///< where relative paths start
+};
+
+/// Parses scene JSON; `folder` resolves relative paths. Errors name the field path.
+Scene parse_scene(const std::string& json_text, const std::string& folder, const std::string& source_name);
+Scene read_scene(const std::string& path);
+
+/// Reads a probe file (one "x y z" per line, '#' comments); errors name the line.
+Points read_probe_file(const std::string& path);
+
+struct RunSummary {
+  long frames = 0;
+  long steps = 0;
+  double seconds = 0;            ///< simulation wall time (solver only)
+  double newton_per_step = 0;
+  long not_converged = 0;
+  std::vector<std::string> failures;
+};
+
+/// Runs the scene and writes its outputs into `out_dir` (created if needed).
+RunSummary run_scene(const Scene& scene, const std::string& out_dir);
+
+}  // namespace freeform::scene

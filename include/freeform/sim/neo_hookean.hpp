@@ -1,0 +1,75 @@
+#pragma once
+// The stable Neo-Hookean density of METHOD.md section 5 (Smith et al. 2018 form):
+//   Psi(F) = 1/2 [ lambda_bar (J - gamma)^2 + mu_bar tr(F^T F) - E0 ],  J = det F,
+//   mu_bar = mu, lambda_bar = lambda + mu, gamma = 1 + mu_bar / lambda_bar, Psi(I) = 0,
+// stress-free at rest and equal to linear elasticity with (lambda, mu) to first order; a
+// polynomial in F, so finite for inverted F. Derivatives use vec(F) in column-major order,
+// index r + 3 s for F(r, s).
+#include <Eigen/Dense>
+
+namespace freeform::sim {
+
+using Mat3 = Eigen::Matrix3d;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+
+struct NeoHookean {
+  double lambda = 0, mu = 0;
+
+  double lambda_bar() const { return lambda + mu; }
+  double gamma() const { return 1.0 + mu / lambda_bar(); }
+
+  double energy(const Mat3& F) const {
+    const double lb = lambda_bar(), g = gamma();
+    const double e0 = lb * (1 - g) * (1 - g) + 3 * mu;
+    const double J = F.determinant();
+    return 0.5 * (lb * (J - g) * (J - g) + mu * F.squaredNorm() - e0);
+  }
+
+  /// dJ/dF = cofactor matrix (columns f1 x f2, f2 x f0, f0 x f1).
+  static Mat3 cofactor(const Mat3& F) {
+    Mat3 C;
+    C.col(0) = F.col(1).cross(F.col(2));
+    C.col(1) = F.col(2).cross(F.col(0));
+    C.col(2) = F.col(0).cross(F.col(1));
+    return C;
+  }
+
+  /// First Piola-Kirchhoff stress P = dPsi/dF.
+  Mat3 stress(const Mat3& F) const {
+    return mu * F + lambda_bar() * (F.determinant() - gamma()) * cofactor(F);
+  }
+
+  /// d^2 Psi / dvec(F)^2 (9 x 9), exact (not projected).
+  Mat9 hessian(const Mat3& F) const {
+    auto cross = [](const Eigen::Vector3d& a) {
+      Mat3 m;
+      m << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+      return m;
+    };
+    const Mat3 C = cofactor(F);
+    Eigen::Matrix<double, 9, 1> g;
+    for (int s = 0; s < 3; ++s) g.segment<3>(3 * s) = C.col(s);
+    // d^2 J / dF^2: block (s, t) is d(cof column s)/d(column t)
+    Mat9 HJ = Mat9::Zero();
+    const Eigen::Vector3d f0 = F.col(0), f1 = F.col(1), f2 = F.col(2);
+    HJ.block<3, 3>(0, 3) = -cross(f2);
+    HJ.block<3, 3>(0, 6) = cross(f1);
+    HJ.block<3, 3>(3, 0) = cross(f2);
+    HJ.block<3, 3>(3, 6) = -cross(f0);
+    HJ.block<3, 3>(6, 0) = -cross(f1);
+    HJ.block<3, 3>(6, 3) = cross(f0);
+    const double lb = lambda_bar();
+    return mu * Mat9::Identity() + lb * (g * g.transpose()) + lb * (F.determinant() - gamma()) * HJ;
+  }
+
+  /// The Hessian with negative eigenvalues clamped to zero (positive semi-definite).
+  Mat9 projected_hessian(const Mat3& F) const {
+    const Mat9 H = hessian(F);
+    Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
+    if (eig.eigenvalues().minCoeff() >= 0) return H;
+    const Eigen::Matrix<double, 9, 1> d = eig.eigenvalues().cwiseMax(0.0);
+    return eig.eigenvectors() * d.asDiagonal() * eig.eigenvectors().transpose();
+  }
+};
+
+}  // namespace freeform::sim

@@ -1,0 +1,116 @@
+#pragma once
+// Reduced-order simulation with the skinning modes of a mode file (METHOD.md section 5):
+// implicit Euler as incremental-potential minimisation, or static equilibrium with load
+// stepping, both by Newton with a backtracking line search on the total energy.
+//
+// Boundary conditions act on regions of material. When the mode file was built for a held or
+// driven region (boundary-aware modes), it is satisfied exactly through the basis: held
+// material has zero weights, and a driven region's handle is set to the prescribed affine map.
+// Otherwise the region's quadrature points are pulled to their targets by stiff penalties
+// (and the log says so).
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "freeform/geometry/region.hpp"
+#include "freeform/modes/build_modes.hpp"
+#include "freeform/sim/cubature.hpp"
+#include "freeform/sim/neo_hookean.hpp"
+#include "freeform/sim/reduced_model.hpp"
+
+namespace freeform::sim {
+
+/// A rigid motion of rest points, x = R (X - c) + c + t, as a function of time (dynamics) or
+/// of the load fraction in [0, 1] (static solves).
+struct RigidMotion {
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double angular_rate = 0;                             ///< rad/s (dynamics)
+  double angle = 0;                                    ///< rad at load fraction 1 (static)
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  ///< m/s (dynamics)
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();    ///< m at load fraction 1 (static)
+
+  /// (R, t) with x = R X + t at time `time` (dynamic) or load fraction `time` (static).
+  std::pair<Eigen::Matrix3d, Eigen::Vector3d> at(double time, bool is_static) const;
+};
+
+struct SolverSettings {
+  double tolerance = 1e-9;   ///< converged when the largest point move of a Newton step < tolerance * L
+  int max_iterations = 60;   ///< Newton iterations per time step or load step
+  bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
+  double penalty_factor = 1e3;  ///< penalty stiffness per point: factor * (lambda + 2 mu) V / h_q^2
+};
+
+struct SimulatorOptions {
+  long use_modes = -1;       ///< first m' eigenmodes of the file (-1: all)
+  long cubature_points = 0;  ///< elastic-energy cubature size (0: the grid coarsened 3x per axis, see cubature.hpp)
+  double time_step = 1.0 / 60;
+  bool is_static = false;
+  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  ///< m/s^2 in the object's rest frame
+  Eigen::Vector3d initial_velocity = Eigen::Vector3d::Zero();
+  SolverSettings solver;
+};
+
+/// What one time step or load step did.
+struct StepReport {
+  int iterations = 0;
+  int factorizations = 0;
+  bool converged = false;
+  double gradient_norm = 0, initial_gradient_norm = 0;
+  double energy = 0;          ///< total incremental potential at the end
+  double elastic_energy = 0;  ///< J
+  double kinetic_energy = 0;  ///< J
+  std::string message;        ///< why it did not converge, with a hint
+  std::vector<double> energy_history;  ///< total energy after each Newton iteration
+};
+
+class Simulator {
+public:
+  Simulator(const modes::ModeSet& modes, const SimulatorOptions& options);
+  ~Simulator();
+  Simulator(Simulator&&) noexcept;
+
+  /// Hold the material in `region` at rest. Returns true when the basis does it exactly.
+  bool add_held(const geometry::Region& region);
+  /// Move the material in `region` rigidly. Returns the id for set_driven_target and whether
+  /// the basis represents it exactly (a driven handle of the mode file).
+  std::pair<int, bool> add_driven(const geometry::Region& region, const RigidMotion& motion);
+  /// Replace a driven region's motion by an explicit target x = R X + t from now on (engines:
+  /// a robot gripper, set every frame).
+  void set_driven_target(int id, const Eigen::Matrix3d& R, const Eigen::Vector3d& t);
+  /// A total force (N) spread evenly over the given rest points.
+  void add_pull(const Points& points, const Eigen::Vector3d& force);
+  /// A total force (N) spread over the quadrature points in `region`.
+  void add_pull(const geometry::Region& region, const Eigen::Vector3d& force);
+  /// Ground plane {x : n.x >= offset} with a one-sided quadratic penalty on `samples` (rest points).
+  void set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness = 0);
+
+  /// One implicit Euler step of size options.time_step.
+  StepReport step();
+  /// Static equilibrium at load fraction `fraction` (gravity, pulls and driven motions scaled).
+  StepReport solve_static(double fraction);
+
+  double time() const;
+  long handles() const;       ///< n = m' + driven handles of the file
+  long modes_used() const;    ///< m'
+  const HandleMatrix& state() const;  ///< Z, 3 x 4n
+  void set_state(const HandleMatrix& Z, const HandleMatrix& velocity);
+  /// The linear maps of arbitrary rest points for this simulator's handles.
+  SkinnedPoints skin(const Points& rest, bool with_gradients = false) const;
+  const Cubature& cubature() const;
+  /// Energies of the current state (elastic at the cubature, kinetic with the reduced mass).
+  double elastic_energy() const;
+  double kinetic_energy() const;
+  /// The reduced mass matrix M_A (4n x 4n; M_z = I_3 (x) M_A).
+  const MatrixX& reduced_mass() const;
+  /// Total energy, gradient (3 x 4n) and optionally Hessian of the current objective at Z, for tests.
+  double objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project = false);
+  std::vector<std::string> notes() const;  ///< what fell back to penalties, and similar
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace freeform::sim

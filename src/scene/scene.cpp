@@ -1,0 +1,435 @@
+#include "freeform/scene/scene.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "freeform/core/error.hpp"
+#include "freeform/core/log.hpp"
+#include "freeform/core/timer.hpp"
+#include "freeform/geometry/triangle_mesh.hpp"
+#include "freeform/io/mode_file.hpp"
+#include "freeform/io/surface_output.hpp"
+#include "freeform/io/trajectory_file.hpp"
+#include "io/json_reader.hpp"
+
+namespace freeform::scene {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+constexpr double deg = M_PI / 180.0;
+
+Eigen::Matrix3d parse_rotation(io::JsonObject o) {
+  const Eigen::Vector3d axis = o.vec3("axis");
+  require(axis.norm() > 0, o.where("axis") + " must be nonzero");
+  const double angle = o.number("angle_deg", 0.0) * deg;
+  o.finish();
+  return Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+}
+
+std::string resolve(const std::string& folder, const std::string& path) {
+  if (path.empty() || fs::path(path).is_absolute()) return path;
+  return (fs::path(folder) / path).string();
+}
+
+BoundaryCondition parse_boundary(io::JsonObject o, bool is_static) {
+  BoundaryCondition bc;
+  const std::string type = o.string("type", "");
+  if (type == "held") {
+    bc.kind = BoundaryCondition::Kind::Held;
+    bc.region = io::parse_region(o.object("region"));
+  } else if (type == "driven") {
+    bc.kind = BoundaryCondition::Kind::Driven;
+    bc.region = io::parse_region(o.object("region"));
+    if (o.has("rotation")) {
+      io::JsonObject r = o.object("rotation");
+      bc.motion.axis = r.vec3("axis");
+      require(bc.motion.axis.norm() > 0, r.where("axis") + " must be nonzero");
+      bc.motion.center = r.vec3("center", Eigen::Vector3d::Zero());
+      bc.motion.angle = r.number("angle_deg", 0.0) * deg;
+      bc.motion.angular_rate = r.number("rate_deg_per_s", 0.0) * deg;
+      if (is_static) require(!r.has("rate_deg_per_s"), r.where("rate_deg_per_s") + " is for dynamic scenes; use angle_deg");
+      else require(!r.has("angle_deg"), r.where("angle_deg") + " is for static scenes; use rate_deg_per_s");
+      r.finish();
+    }
+    if (o.has("translation")) {
+      io::JsonObject t = o.object("translation");
+      bc.motion.offset = t.vec3("offset", Eigen::Vector3d::Zero());
+      bc.motion.velocity = t.vec3("velocity", Eigen::Vector3d::Zero());
+      t.finish();
+    }
+  } else if (type == "pull") {
+    bc.kind = BoundaryCondition::Kind::Pull;
+    bc.force = o.vec3("force");
+    int targets = 0;
+    if (o.has("region")) { bc.region = io::parse_region(o.object("region")); ++targets; }
+    if (o.has("farthest_from")) { bc.farthest_from = io::parse_region(o.object("farthest_from")); ++targets; }
+    if (o.has("points")) {
+      const auto& list = o.raw("points");
+      require(list.is_array() && !list.empty(), o.where("points") + " must be a non-empty array of [x, y, z]");
+      bc.points.resize(long(list.size()), 3);
+      for (size_t i = 0; i < list.size(); ++i) {
+        require(list[i].is_array() && list[i].size() == 3, o.where("points") + "[" + std::to_string(i) + "] must be [x, y, z]");
+        for (int d = 0; d < 3; ++d) {
+          require(list[i][size_t(d)].is_number(), o.where("points") + "[" + std::to_string(i) + "] must hold numbers");
+          bc.points(long(i), d) = list[i][size_t(d)].get<double>();
+        }
+      }
+      ++targets;
+    }
+    require(targets == 1, o.where() + ": a pull needs exactly one of region, points, farthest_from");
+  } else {
+    throw Error(o.where("type") + " must be \"held\", \"driven\" or \"pull\" (got \"" + type + "\")");
+  }
+  o.finish();
+  return bc;
+}
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& folder, const std::string& source_name) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw Error("scene '" + source_name + "' is not valid JSON: " + e.what());
+  }
+  Scene s;
+  s.source = text;
+  s.folder = folder;
+  try {
+    io::JsonObject root(doc, "");
+    const std::string integrator = root.string("integrator", "implicit_euler");
+    require(integrator == "implicit_euler" || integrator == "static",
+            "integrator must be \"implicit_euler\" or \"static\" (got \"" + integrator + "\")");
+    s.is_static = integrator == "static";
+    s.gravity = root.vec3("gravity", s.gravity);
+    s.time_step = root.number("time_step", s.time_step);
+    require(std::isfinite(s.time_step) && s.time_step > 0, "time_step must be positive");
+    require(!(root.has("frames") && root.has("duration")), "give frames or duration, not both");
+    if (root.has("duration")) {
+      const double d = root.number("duration");
+      require(std::isfinite(d) && d > 0, "duration must be positive");
+      s.frames = long(std::ceil(d / s.time_step - 1e-9));
+    }
+    s.frames = root.integer("frames", int(s.frames));
+    require(s.frames >= 1 && s.frames <= 10000000, "frames must be between 1 and 1e7");
+    s.load_steps = root.integer("load_steps", int(s.load_steps));
+    require(s.load_steps >= 1, "load_steps must be at least 1");
+    if (root.has("ground")) {
+      io::JsonObject g = root.object("ground");
+      Scene::Ground ground;
+      ground.normal = g.vec3("normal", ground.normal);
+      require(ground.normal.norm() > 0, g.where("normal") + " must be nonzero");
+      ground.offset = g.number("offset", 0.0);
+      ground.stiffness = g.number("stiffness", 0.0);
+      require(ground.stiffness >= 0, g.where("stiffness") + " must be >= 0 (0: automatic)");
+      g.finish();
+      s.ground = ground;
+    }
+    if (root.has("solver")) {
+      io::JsonObject o = root.object("solver");
+      s.solver.tolerance = o.number("tolerance", s.solver.tolerance);
+      s.solver.max_iterations = o.integer("max_iterations", s.solver.max_iterations);
+      s.solver.reuse_hessian = o.boolean("reuse_hessian", s.solver.reuse_hessian);
+      s.solver.penalty_factor = o.number("penalty_factor", s.solver.penalty_factor);
+      require(s.solver.tolerance > 0 && s.solver.max_iterations >= 1 && s.solver.penalty_factor > 0,
+              "solver.tolerance, solver.max_iterations and solver.penalty_factor must be positive");
+      o.finish();
+    }
+    if (root.has("output")) {
+      io::JsonObject o = root.object("output");
+      s.output.trajectory = o.string("trajectory", s.output.trajectory);
+      s.output.mesh_format = o.string("mesh_format", s.output.mesh_format);
+      require(s.output.mesh_format == "obj" || s.output.mesh_format == "ply" || s.output.mesh_format == "none",
+              o.where("mesh_format") + " must be \"obj\", \"ply\" or \"none\"");
+      s.output.vtu = o.boolean("vtu", s.output.vtu);
+      s.output.every = o.integer("every", int(s.output.every));
+      require(s.output.every >= 1, o.where("every") + " must be at least 1");
+      if (o.has("png_frames")) {
+        const auto& list = o.raw("png_frames");
+        require(list.is_array(), o.where("png_frames") + " must be an array of frame numbers");
+        for (size_t i = 0; i < list.size(); ++i) {
+          require(list[i].is_number_integer(), o.where("png_frames") + "[" + std::to_string(i) + "] must be an integer");
+          s.output.png_frames.push_back(list[i].get<long>());
+        }
+      }
+      o.finish();
+    }
+    require(root.has("objects"), "objects is required (an array of objects to simulate)");
+    const auto& objects = root.raw("objects");
+    require(objects.is_array() && !objects.empty(), "objects must be a non-empty array");
+    for (size_t i = 0; i < objects.size(); ++i) {
+      io::JsonObject o(objects[i], "objects[" + std::to_string(i) + "]");
+      SceneObject obj;
+      obj.modes = resolve(folder, o.string("modes", ""));
+      require(!obj.modes.empty(), o.where("modes") + " is required (the mode file built by ffbuild)");
+      obj.use_modes = o.integer("use_modes", -1);
+      require(obj.use_modes == -1 || obj.use_modes >= 1, o.where("use_modes") + " must be at least 1");
+      obj.cubature_points = o.integer("cubature_points", 0);
+      require(obj.cubature_points >= 0, o.where("cubature_points") + " must be >= 0 (0: default)");
+      if (o.has("rest_transform")) {
+        io::JsonObject t = o.object("rest_transform");
+        obj.rest_translation = t.vec3("translation", Eigen::Vector3d::Zero());
+        if (t.has("rotation")) obj.rest_rotation = parse_rotation(t.object("rotation"));
+        t.finish();
+      }
+      obj.initial_velocity = o.vec3("initial_velocity", Eigen::Vector3d::Zero());
+      if (o.has("boundary")) {
+        const auto& list = o.raw("boundary");
+        require(list.is_array(), o.where("boundary") + " must be an array");
+        for (size_t b = 0; b < list.size(); ++b)
+          obj.boundary.push_back(parse_boundary(io::JsonObject(list[b], o.where("boundary") + "[" + std::to_string(b) + "]"), s.is_static));
+      }
+      obj.probes = resolve(folder, o.string("probes", ""));
+      obj.surface = resolve(folder, o.string("surface", ""));
+      o.finish();
+      s.objects.push_back(obj);
+    }
+    root.finish();
+  } catch (const Error& e) {
+    throw Error("scene '" + source_name + "': " + e.what());
+  } catch (const json::exception& e) {
+    throw Error("scene '" + source_name + "': " + e.what());
+  }
+  return s;
+}
+
+Scene read_scene(const std::string& path) {
+  std::ifstream in(path);
+  require(fs::exists(path), "scene file '" + path + "' does not exist");
+  require(in.good(), "cannot open scene file '" + path + "'");
+  std::stringstream text;
+  text << in.rdbuf();
+  const fs::path p(path);
+  return parse_scene(text.str(), p.has_parent_path() ? p.parent_path().string() : ".", path);
+}
+
+Points read_probe_file(const std::string& path) {
+  std::ifstream in(path);
+  require(in.good(), "cannot open probe file '" + path + "'");
+  std::vector<Eigen::Vector3d> pts;
+  std::string line;
+  long number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream ls(line);
+    Eigen::Vector3d p;
+    if (!(ls >> std::ws) || ls.eof()) continue;
+    require(bool(ls >> p.x() >> p.y() >> p.z()) && p.allFinite(),
+            "probe file '" + path + "' line " + std::to_string(number) + ": expected three finite numbers x y z");
+    std::string extra;
+    require(!(ls >> extra), "probe file '" + path + "' line " + std::to_string(number) + ": more than three numbers");
+    pts.push_back(p);
+  }
+  Points out(long(pts.size()), 3);
+  for (size_t i = 0; i < pts.size(); ++i) out.row(long(i)) = pts[i].transpose();
+  return out;
+}
+
+namespace {
+struct ObjectRun {
+  std::unique_ptr<sim::Simulator> sim;
+  const SceneObject* spec = nullptr;
+  sim::SkinnedPoints probes, surface;
+  geometry::TriangleMesh rest_surface;
+  bool has_surface = false;
+  std::unique_ptr<io::TrajectoryWriter> writer;
+  std::vector<std::pair<double, std::string>> pvd;
+  std::vector<std::pair<long, geometry::TriangleMesh>> previews;
+  std::string name;
+};
+
+Points to_world(const SceneObject& o, const Points& x) {
+  Points w = x * o.rest_rotation.transpose();
+  w.rowwise() += o.rest_translation.transpose();
+  return w;
+}
+
+std::string with_index(const std::string& file, size_t i, size_t count) {
+  if (count == 1) return file;
+  const fs::path p(file);
+  return (p.parent_path() / (p.stem().string() + "_" + std::to_string(i) + p.extension().string())).string();
+}
+}  // namespace
+
+RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
+  auto log = logger();
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  require(fs::is_directory(out_dir), "cannot create output directory '" + out_dir + "'; check -o");
+  std::vector<ObjectRun> runs(scene.objects.size());
+  const long geometry_frames = scene.is_static ? scene.load_steps + 1 : scene.frames + 1;
+  for (size_t i = 0; i < scene.objects.size(); ++i) {
+    const SceneObject& o = scene.objects[i];
+    ObjectRun& run = runs[i];
+    run.spec = &o;
+    run.name = scene.objects.size() == 1 ? "object" : "object_" + std::to_string(i);
+    const modes::ModeSet ms = io::read_mode_file(o.modes);
+    sim::SimulatorOptions opt;
+    opt.use_modes = o.use_modes;
+    opt.cubature_points = o.cubature_points;
+    opt.time_step = scene.time_step;
+    opt.is_static = scene.is_static;
+    opt.gravity = o.rest_rotation.transpose() * scene.gravity;
+    opt.initial_velocity = o.rest_rotation.transpose() * o.initial_velocity;
+    opt.solver = scene.solver;
+    run.sim = std::make_unique<sim::Simulator>(ms, opt);
+    for (size_t b = 0; b < o.boundary.size(); ++b) {
+      const BoundaryCondition& bc = o.boundary[b];
+      const std::string where = "objects[" + std::to_string(i) + "].boundary[" + std::to_string(b) + "]";
+      if (bc.kind == BoundaryCondition::Kind::Held) {
+        const bool exact = run.sim->add_held(*bc.region);
+        log->info("{}: held {} ({})", where, bc.region->describe(), exact ? "exact, built into the modes" : "penalty");
+      } else if (bc.kind == BoundaryCondition::Kind::Driven) {
+        const auto [id, exact] = run.sim->add_driven(*bc.region, bc.motion);
+        log->info("{}: driven {} ({})", where, bc.region->describe(), exact ? "exact, its own handle" : "penalty");
+      } else if (bc.region) {
+        run.sim->add_pull(*bc.region, bc.force);
+      } else if (bc.points.rows() > 0) {
+        run.sim->add_pull(bc.points, bc.force);
+      } else {
+        // the quadrature point farthest from the region
+        long best = 0;
+        double best_d = -1;
+        for (long q = 0; q < ms.quadrature.size(); ++q) {
+          const double d = bc.farthest_from->distance(ms.quadrature.points.row(q).transpose());
+          if (d > best_d) { best_d = d; best = q; }
+        }
+        Points p = ms.quadrature.points.row(best);
+        run.sim->add_pull(p, bc.force);
+        log->info("{}: pull at ({:.4g}, {:.4g}, {:.4g}), the point farthest from {}", where, p(0, 0), p(0, 1), p(0, 2),
+                  bc.farthest_from->describe());
+      }
+    }
+    // geometry to deform, only what the outputs need
+    const bool wants_surface = scene.output.mesh_format != "none" || scene.output.vtu || !scene.output.png_frames.empty() ||
+                               scene.ground.has_value();
+    if (wants_surface) {
+      if (!o.surface.empty()) {
+        run.rest_surface = geometry::read_triangle_mesh(o.surface);
+        run.has_surface = true;
+      } else if (ms.settings.input.rfind("box:", 0) == 0) {
+        const auto box = modes::make_solid(ms.settings.input)->bounds();
+        run.rest_surface = io::box_surface(box.lo, box.hi, 40);
+        run.has_surface = true;
+      } else if (fs::exists(ms.settings.input)) {
+        run.rest_surface = geometry::read_triangle_mesh(ms.settings.input);
+        run.has_surface = true;
+      } else {
+        log->warn("objects[{}]: the mode file's input '{}' is not found and no surface is given: no mesh output", i,
+                  ms.settings.input);
+      }
+      if (run.has_surface) run.surface = run.sim->skin(run.rest_surface.V);
+    }
+    if (scene.ground) {
+      // contact samples: the surface vertices (at most ~4000 of them)
+      Points samples = run.has_surface ? Points(run.rest_surface.V) : ms.quadrature.points;
+      const long stride = std::max<long>(1, samples.rows() / 4000);
+      Points picked(samples.rows() / stride, 3);
+      for (long k = 0; k < picked.rows(); ++k) picked.row(k) = samples.row(k * stride);
+      const Eigen::Vector3d n = o.rest_rotation.transpose() * scene.ground->normal.normalized();
+      const double d = scene.ground->offset / scene.ground->normal.norm() - scene.ground->normal.normalized().dot(o.rest_translation);
+      run.sim->set_ground(n, d, picked, scene.ground->stiffness);
+    }
+    Points probe_rest(0, 3);
+    if (!o.probes.empty()) probe_rest = read_probe_file(o.probes);
+    run.probes = run.sim->skin(probe_rest);
+    const std::string traj = (fs::path(out_dir) / with_index(scene.output.trajectory, i, scene.objects.size())).string();
+    run.writer = std::make_unique<io::TrajectoryWriter>(traj, 12 * run.sim->handles(), to_world(o, probe_rest), scene.source);
+    log->info("objects[{}]: {} ({} modes used + {} driven handles, {} cubature points), trajectory {}", i, o.modes,
+              run.sim->modes_used(), run.sim->handles() - run.sim->modes_used(), run.sim->cubature().size(), traj);
+  }
+
+  auto emit = [&](ObjectRun& run, long frame, double time, const sim::StepReport* report) {
+    io::FrameRecord fr;
+    fr.time = time;
+    fr.z = sim::flatten_handles(run.sim->state());
+    fr.elastic_energy = run.sim->elastic_energy();
+    fr.kinetic_energy = run.sim->kinetic_energy();
+    fr.total_energy = report ? report->energy : 0.0;
+    fr.newton_iterations = report ? report->iterations : 0;
+    fr.gradient_norm = report ? report->gradient_norm : 0.0;
+    fr.converged = report ? report->converged : true;
+    fr.probes = to_world(*run.spec, run.probes.positions(run.sim->state()));
+    run.writer->append(fr);
+    if (!run.has_surface) return;
+    const bool last = frame == geometry_frames - 1;
+    geometry::TriangleMesh m;
+    auto deformed = [&]() -> const geometry::TriangleMesh& {
+      if (m.V.rows() == 0) {
+        m.F = run.rest_surface.F;
+        m.V = to_world(*run.spec, run.surface.positions(run.sim->state()));
+      }
+      return m;
+    };
+    char stem[64];
+    std::snprintf(stem, sizeof stem, "%s_%05ld", run.name.c_str(), frame);
+    if (frame % scene.output.every == 0 || last) {
+      if (scene.output.mesh_format != "none") {
+        fs::create_directories(fs::path(out_dir) / "meshes");
+        const std::string file = (fs::path(out_dir) / "meshes" / (std::string(stem) + "." + scene.output.mesh_format)).string();
+        if (scene.output.mesh_format == "obj") io::write_obj(file, deformed());
+        else io::write_ply(file, deformed());
+      }
+      if (scene.output.vtu) {
+        fs::create_directories(fs::path(out_dir) / "vtu");
+        geometry::TriangleMesh rest_world = run.rest_surface;
+        rest_world.V = to_world(*run.spec, run.rest_surface.V);
+        io::write_vtu((fs::path(out_dir) / "vtu" / (std::string(stem) + ".vtu")).string(), deformed(), rest_world);
+        run.pvd.emplace_back(time, "vtu/" + std::string(stem) + ".vtu");
+        io::write_pvd((fs::path(out_dir) / (run.name + ".pvd")).string(), run.pvd);
+      }
+    }
+    for (long want : scene.output.png_frames)
+      if (want == frame || (want < 0 && want + geometry_frames == frame)) run.previews.emplace_back(frame, deformed());
+  };
+
+  RunSummary summary;
+  for (auto& run : runs) emit(run, 0, 0.0, nullptr);
+  long iterations = 0;
+  Stopwatch clock;
+  double solve_seconds = 0;
+  const long steps = geometry_frames - 1;
+  for (long f = 1; f <= steps; ++f) {
+    for (size_t i = 0; i < runs.size(); ++i) {
+      Stopwatch step_clock;
+      const sim::StepReport r = scene.is_static ? runs[i].sim->solve_static(double(f) / double(steps)) : runs[i].sim->step();
+      solve_seconds += step_clock.seconds();
+      iterations += r.iterations;
+      ++summary.steps;
+      if (!r.converged) {
+        ++summary.not_converged;
+        const std::string msg = "objects[" + std::to_string(i) + "] " + (scene.is_static ? "load step " : "step ") +
+                                std::to_string(f) + ": " + r.message;
+        summary.failures.push_back(msg);
+        log->error("{}", msg);
+      }
+      emit(runs[i], f, scene.is_static ? double(f) / double(steps) : runs[i].sim->time(), &r);
+      if (f == steps || f % std::max<long>(1, steps / 10) == 0)
+        log->info("frame {}/{}: {} Newton iterations, {} factorisations, |g| {:.3e}, elastic energy {:.6g} J{}", f, steps,
+                  r.iterations, r.factorizations, r.gradient_norm, r.elastic_energy, r.converged ? "" : " NOT CONVERGED");
+    }
+  }
+  summary.frames = geometry_frames;
+  summary.seconds = solve_seconds;
+  summary.newton_per_step = summary.steps ? double(iterations) / double(summary.steps) : 0.0;
+  for (auto& run : runs)
+    for (const auto& [frame, mesh] : run.previews) {
+      geometry::TriangleMesh rest_world = run.rest_surface;
+      rest_world.V = to_world(*run.spec, run.rest_surface.V);
+      const std::string file = (fs::path(out_dir) / (run.name + "_preview_" + std::to_string(frame) + ".png")).string();
+      io::write_png_preview(file, {rest_world, mesh}, {{{200, 200, 200}}, {{70, 130, 220}}}, Eigen::Vector3d(0.35, 0.3, 1.0));
+      log->info("preview {}", file);
+    }
+  (void)clock;
+  return summary;
+}
+
+}  // namespace freeform::scene

@@ -1,0 +1,532 @@
+#include "freeform/sim/simulator.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <sstream>
+
+#include "freeform/core/error.hpp"
+#include "freeform/core/log.hpp"
+
+namespace freeform::sim {
+
+std::pair<Eigen::Matrix3d, Eigen::Vector3d> RigidMotion::at(double time, bool is_static) const {
+  const double angle_now = is_static ? angle * time : angular_rate * time;
+  const Eigen::Vector3d shift = is_static ? Eigen::Vector3d(offset * time) : Eigen::Vector3d(velocity * time);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle_now, axis.normalized()).toRotationMatrix();
+  return {R, center - R * center + shift};
+}
+
+namespace {
+bool same_region(const geometry::Region& a, const geometry::Region& b, double tol) {
+  return a.kind == b.kind && (a.a - b.a).norm() <= tol && (a.b - b.b).norm() <= tol && std::abs(a.scalar - b.scalar) <= tol;
+}
+
+/// Points of the quadrature inside `region`, as (indices).
+std::vector<long> points_in(const Points& X, const geometry::Region& region) {
+  std::vector<long> out;
+  for (long q = 0; q < X.rows(); ++q)
+    if (region.contains(X.row(q).transpose())) out.push_back(q);
+  return out;
+}
+
+struct Penalty {
+  SkinnedPoints points;  // a only
+  VectorX stiffness;     // per point (N/m)
+  MatrixX S;             // sum k a a^T (4n x 4n)
+  RigidMotion motion;
+  bool explicit_target = false;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
+struct Driven {
+  long handle = 0;  // column block 4 * handle of Z
+  RigidMotion motion;
+  bool explicit_target = false;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
+struct Ground {
+  bool active = false;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
+  double offset = 0;
+  SkinnedPoints samples;
+  double stiffness = 0;
+};
+}  // namespace
+
+struct Simulator::Impl {
+  modes::SkinningBasis basis;
+  Points quad_points;
+  VectorX quad_volumes, quad_density;
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> quad_lame;
+  double length = 1, quad_spacing = 1;
+  long m = 0, n = 0, N4 = 0;
+  SimulatorOptions options;
+
+  Cubature cubature;
+  SkinnedPoints cub;  // with B
+  std::vector<NeoHookean> material;
+  MatrixX mass;       // M_A
+  VectorX gravity_moment;  // sum rho V a_q
+  HandleMatrix pull_term;  // sum f_i a_i^T (3 x 4n), at load fraction 1
+  std::vector<Penalty> penalties;
+  std::vector<Driven> driven;
+  std::vector<char> driven_handle_claimed;
+  Ground ground;
+  std::vector<std::string> notes;
+
+  HandleMatrix Z, V, Z_tilde;
+  double time = 0;
+  double load = 1;       // current load fraction (static) or 1
+  bool inertia = true;
+
+  Eigen::LLT<MatrixX> factor;
+  bool have_factor = false;
+
+  // ----- objective -----
+  double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr) const {
+    const long P = cub.size();
+    const Eigen::MatrixXd ZB = Zc * cub.B;  // 3 x 3P
+    double elastic = 0;
+    Eigen::MatrixXd stress(3, 3 * P);
+    std::vector<Mat9> hessians;
+    if (hess) hessians.resize(size_t(P));
+    for (long p = 0; p < P; ++p) {
+      const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+      const double w = cubature.weights(p);
+      elastic += w * material[size_t(p)].energy(F);
+      if (grad) stress.middleCols<3>(3 * p) = w * material[size_t(p)].stress(F);
+      if (hess) hessians[size_t(p)] = w * (project ? material[size_t(p)].projected_hessian(F) : material[size_t(p)].hessian(F));
+    }
+    if (elastic_out) *elastic_out = elastic;
+    double E = elastic;
+    if (grad) grad->noalias() = stress * cub.B.transpose();
+    if (hess) {
+      // block (r, r') = sum_p B_p Hs_p B_p^T with Hs_p(s, s') = H_p(r + 3s, r' + 3s'): one
+      // large product per block, [B_p Hs_p]_p times [B_p]_p^T, instead of P small ones
+      hess->setZero(3 * N4, 3 * N4);
+      MatrixX T(N4, 3 * P);
+      for (int r = 0; r < 3; ++r)
+        for (int rr = r; rr < 3; ++rr) {
+          for (long p = 0; p < P; ++p) {
+            const Mat9& H = hessians[size_t(p)];
+            Mat3 Hs;
+            for (int a = 0; a < 3; ++a)
+              for (int b = 0; b < 3; ++b) Hs(a, b) = H(r + 3 * a, rr + 3 * b);
+            T.middleCols<3>(3 * p).noalias() = cub.B.middleCols<3>(3 * p) * Hs;
+          }
+          hess->block(r * N4, rr * N4, N4, N4).noalias() = T * cub.B.transpose();
+        }
+      for (int r = 0; r < 3; ++r)
+        for (int rr = r + 1; rr < 3; ++rr) hess->block(rr * N4, r * N4, N4, N4) = hess->block(r * N4, rr * N4, N4, N4).transpose();
+    }
+    // inertia: 1/(2h^2) sum_r (Z - Zt)_r M (Z - Zt)_r^T
+    if (inertia) {
+      const double ih2 = 1.0 / (options.time_step * options.time_step);
+      const HandleMatrix D = Zc - Z_tilde;
+      const HandleMatrix DM = D * mass;
+      E += 0.5 * ih2 * (DM.cwiseProduct(D)).sum();
+      if (grad) *grad += ih2 * DM;
+      if (hess)
+        for (int r = 0; r < 3; ++r) hess->block(r * N4, r * N4, N4, N4) += ih2 * mass;
+    }
+    // gravity and pulls: linear
+    HandleMatrix L = load * (options.gravity * gravity_moment.transpose() + pull_term);
+    E -= L.cwiseProduct(Zc).sum();
+    if (grad) *grad -= L;
+    // penalties
+    for (const Penalty& pen : penalties) {
+      const auto [R, t] = pen.explicit_target ? std::pair{pen.R, pen.t} : pen.motion.at(inertia ? time : load, !inertia);
+      for (long i = 0; i < pen.points.size(); ++i) {
+        const Eigen::Vector3d X = pen.points.rest.row(i).transpose();
+        const Eigen::Vector3d d = X + Zc * pen.points.a.col(i) - (R * X + t);
+        E += 0.5 * pen.stiffness(i) * d.squaredNorm();
+        if (grad) *grad += pen.stiffness(i) * d * pen.points.a.col(i).transpose();
+      }
+      if (hess)
+        for (int r = 0; r < 3; ++r) hess->block(r * N4, r * N4, N4, N4) += pen.S;
+    }
+    // ground: one-sided quadratic penalty on the gap
+    if (ground.active) {
+      for (long i = 0; i < ground.samples.size(); ++i) {
+        const Eigen::Vector3d x = ground.samples.position(Zc, i);
+        const double gap = ground.normal.dot(x) - ground.offset;
+        if (gap >= 0) continue;
+        E += 0.5 * ground.stiffness * gap * gap;
+        const auto a = ground.samples.a.col(i);
+        if (grad) *grad += ground.stiffness * gap * ground.normal * a.transpose();
+        if (hess)
+          for (int r = 0; r < 3; ++r)
+            for (int rr = 0; rr < 3; ++rr)
+              hess->block(r * N4, rr * N4, N4, N4).noalias() += ground.stiffness * ground.normal(r) * ground.normal(rr) * a * a.transpose();
+      }
+    }
+    return E;
+  }
+
+  std::vector<char> fixed_mask() const {
+    std::vector<char> fixed(size_t(3 * N4), 0);
+    for (const Driven& d : driven)
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) fixed[size_t(r * N4 + 4 * d.handle + c)] = 1;
+    // handles of file-driven regions the scene did not drive stay at rest
+    for (long h = m; h < n; ++h)
+      if (!driven_handle_claimed[size_t(h - m)])
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 4; ++c) fixed[size_t(r * N4 + 4 * h + c)] = 1;
+    return fixed;
+  }
+
+  void apply_driven(HandleMatrix& Zc) const {
+    for (const Driven& d : driven) {
+      const auto [R, t] = d.explicit_target ? std::pair{d.R, d.t} : d.motion.at(inertia ? time : load, !inertia);
+      Zc.block<3, 3>(0, 4 * d.handle) = R - Eigen::Matrix3d::Identity();
+      Zc.block<3, 1>(0, 4 * d.handle + 3) = t;
+    }
+    for (long h = m; h < n; ++h)
+      if (!driven_handle_claimed[size_t(h - m)]) Zc.middleCols<4>(4 * h).setZero();
+  }
+
+  static VectorX as_vector(const HandleMatrix& G) {
+    // y[r * N4 + c] = G(r, c)
+    VectorX y(G.size());
+    for (long r = 0; r < 3; ++r) y.segment(r * G.cols(), G.cols()) = G.row(r).transpose();
+    return y;
+  }
+  static HandleMatrix as_matrix(const VectorX& y, long N4) {
+    HandleMatrix G(3, N4);
+    for (long r = 0; r < 3; ++r) G.row(r) = y.segment(r * N4, N4).transpose();
+    return G;
+  }
+
+  bool refactor(const std::vector<char>& fixed, StepReport& report) {
+    MatrixX H;
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      evaluate(Z, nullptr, &H, attempt >= 1);
+      for (size_t i = 0; i < fixed.size(); ++i)
+        if (fixed[i]) {
+          H.row(long(i)).setZero();
+          H.col(long(i)).setZero();
+          H(long(i), long(i)) = 1.0;
+        }
+      if (attempt == 2) H.diagonal().array() += 1e-8 * H.diagonal().cwiseAbs().maxCoeff();
+      factor.compute(H);
+      ++report.factorizations;
+      if (factor.info() == Eigen::Success) { have_factor = true; return true; }
+    }
+    have_factor = false;
+    return false;
+  }
+
+  StepReport newton() {
+    StepReport report;
+    const std::vector<char> fixed = fixed_mask();
+    apply_driven(Z);
+    const bool reuse = inertia && options.solver.reuse_hessian;
+    if (!reuse) have_factor = false;
+    HandleMatrix G(3, N4);
+    double E = evaluate(Z, &G, nullptr, false);
+    auto clear_fixed = [&](HandleMatrix& M) {
+      for (size_t i = 0; i < fixed.size(); ++i)
+        if (fixed[i]) M(long(i) / N4, long(i) % N4) = 0;
+    };
+    clear_fixed(G);
+    report.initial_gradient_norm = G.norm();
+    double previous_gnorm = report.initial_gradient_norm;
+    const double tol = options.solver.tolerance * length;
+    for (int it = 0; it < options.solver.max_iterations; ++it) {
+      if (!have_factor && !refactor(fixed, report)) {
+        report.message = "the Hessian could not be factored (not positive definite even after projection)";
+        break;
+      }
+      VectorX dy = -factor.solve(as_vector(G));
+      HandleMatrix D = as_matrix(dy, N4);
+      clear_fixed(D);
+      double slope = G.cwiseProduct(D).sum();
+      if (slope >= 0 && have_factor && reuse) {  // a stale Hessian gave no descent direction
+        if (!refactor(fixed, report)) break;
+        D = as_matrix(-factor.solve(as_vector(G)), N4);
+        clear_fixed(D);
+        slope = G.cwiseProduct(D).sum();
+      }
+      const double move = (D * cub.a).colwise().norm().maxCoeff();
+      if (move <= tol) {
+        report.converged = true;
+        report.iterations = it;
+        break;
+      }
+      double alpha = 1.0, E_new = E;
+      HandleMatrix Z_new;
+      bool accepted = false;
+      for (int ls = 0; ls < 40; ++ls) {
+        Z_new = Z + alpha * D;
+        E_new = evaluate(Z_new, nullptr, nullptr, false);
+        if (std::isfinite(E_new) && E_new <= E + 1e-4 * alpha * slope) { accepted = true; break; }
+        alpha *= 0.5;
+      }
+      if (!accepted) {
+        if (reuse && report.factorizations == 0) { have_factor = false; continue; }
+        // rounding floor: the step no longer changes the energy measurably
+        if (std::abs(E_new - E) <= 1e-13 * std::max(1.0, std::abs(E)) && alpha * move <= 1e3 * tol) {
+          report.converged = true;
+          report.iterations = it + 1;
+          break;
+        }
+        std::ostringstream msg;
+        msg << "line search found no decrease at iteration " << it << " (gradient norm " << G.norm()
+            << "); try a smaller time step or more load steps";
+        report.message = msg.str();
+        report.iterations = it + 1;
+        break;
+      }
+      Z = Z_new;
+      E = E_new;
+      report.energy_history.push_back(E);
+      evaluate(Z, &G, nullptr, false);
+      clear_fixed(G);
+      const double gnorm = G.norm();
+      // keep a reused factorisation only while Newton contracts fast
+      if (!reuse || alpha < 1.0 || gnorm > 0.5 * previous_gnorm) have_factor = false;
+      previous_gnorm = gnorm;
+      report.iterations = it + 1;
+      if (alpha * move <= tol) { report.converged = true; break; }
+    }
+    if (!report.converged && report.message.empty()) {
+      std::ostringstream msg;
+      msg << "Newton did not converge in " << options.solver.max_iterations << " iterations (gradient norm "
+          << G.norm() << " from " << report.initial_gradient_norm << "); raise solver.max_iterations, use more load steps "
+          << "or a smaller time step";
+      report.message = msg.str();
+    }
+    report.gradient_norm = G.norm();
+    double elastic = 0;
+    report.energy = evaluate(Z, nullptr, nullptr, false, &elastic);
+    report.elastic_energy = elastic;
+    return report;
+  }
+
+  double kinetic() const { return 0.5 * ((V * mass).cwiseProduct(V)).sum(); }
+};
+
+Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.options = options;
+  s.basis = ms.basis;
+  s.quad_points = ms.quadrature.points;
+  s.quad_volumes = ms.quadrature.volumes;
+  s.quad_density = ms.materials.density;
+  s.quad_lame = ms.materials.lame;
+  s.length = ms.bounding_length > 0 ? ms.bounding_length : 1.0;
+  s.quad_spacing = ms.settings.quad_spacing > 0 ? ms.settings.quad_spacing : s.length / 80;
+  const long file_modes = ms.basis.modes();
+  require(options.use_modes == -1 || (options.use_modes >= 1 && options.use_modes <= file_modes),
+          "use_modes must be between 1 and the " + std::to_string(file_modes) + " modes of the mode file");
+  require(options.time_step > 0 && std::isfinite(options.time_step), "time_step must be positive");
+  require(options.gravity.allFinite() && options.initial_velocity.allFinite(), "gravity and initial velocity must be finite");
+  s.m = options.use_modes < 0 ? file_modes : options.use_modes;
+  s.n = s.m + ms.basis.driven_handles();
+  s.N4 = 4 * s.n;
+  s.driven_handle_claimed.assign(size_t(ms.basis.driven_handles()), 0);
+  s.inertia = !options.is_static;
+
+  // cubature for the elastic energy
+  const long count = options.cubature_points;
+  s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, count);
+  for (long q : s.cubature.source) s.material.push_back({s.quad_lame(q, 0), s.quad_lame(q, 1)});
+  s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);
+
+  // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
+  s.mass.setZero(s.N4, s.N4);
+  s.gravity_moment.setZero(s.N4);
+  const long chunk = 4096;
+  for (long start = 0; start < s.quad_points.rows(); start += chunk) {
+    const long len = std::min(chunk, s.quad_points.rows() - start);
+    const Points X = s.quad_points.middleRows(start, len);
+    const SkinnedPoints sp = skin_points(X, s.basis.evaluate(X, s.m, false), false);
+    const VectorX rv = s.quad_density.segment(start, len).cwiseProduct(s.quad_volumes.segment(start, len));
+    s.mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
+    s.gravity_moment.noalias() += sp.a * rv;
+  }
+  s.pull_term.setZero(3, s.N4);
+  s.Z.setZero(3, s.N4);
+  s.V.setZero(3, s.N4);
+  s.Z_tilde = s.Z;
+  if (!options.initial_velocity.isZero()) {
+    // the handle velocity whose skinned velocity field best matches v0 (mass-weighted)
+    const Eigen::LDLT<MatrixX> ldlt(s.mass);
+    const VectorX c = ldlt.solve(s.gravity_moment);
+    s.V = options.initial_velocity * c.transpose();
+  }
+}
+
+Simulator::~Simulator() = default;
+Simulator::Simulator(Simulator&&) noexcept = default;
+
+bool Simulator::add_held(const geometry::Region& region) {
+  Impl& s = *impl_;
+  const double tol = 1e-9 * s.length;
+  for (const auto& h : s.basis.regions.held)
+    if (same_region(h, region, tol)) return true;
+  const auto ids = points_in(s.quad_points, region);
+  require(!ids.empty(), "held region " + region.describe() + " contains no material of the mode file");
+  Penalty pen;
+  Points X(long(ids.size()), 3);
+  pen.stiffness.resize(long(ids.size()));
+  for (size_t i = 0; i < ids.size(); ++i) {
+    X.row(long(i)) = s.quad_points.row(ids[i]);
+    const double lame = s.quad_lame(ids[i], 0) + 2 * s.quad_lame(ids[i], 1);
+    pen.stiffness(long(i)) = s.options.solver.penalty_factor * lame * s.quad_volumes(ids[i]) / (s.quad_spacing * s.quad_spacing);
+  }
+  pen.points = skin_points(X, s.basis.evaluate(X, s.m, false), false);
+  pen.S = pen.points.a * pen.stiffness.asDiagonal() * pen.points.a.transpose();
+  s.penalties.push_back(std::move(pen));
+  const std::string note = "held region " + region.describe() + " is not built into the mode file: held by penalties on " +
+                           std::to_string(ids.size()) + " points (factor " + std::to_string(s.options.solver.penalty_factor) + ")";
+  s.notes.push_back(note);
+  logger()->warn("{}", note);
+  s.have_factor = false;
+  return false;
+}
+
+std::pair<int, bool> Simulator::add_driven(const geometry::Region& region, const RigidMotion& motion) {
+  Impl& s = *impl_;
+  const double tol = 1e-9 * s.length;
+  for (size_t r = 0; r < s.basis.regions.driven.size(); ++r)
+    if (same_region(s.basis.regions.driven[r], region, tol)) {
+      require(!s.driven_handle_claimed[r], "driven region " + region.describe() + " is driven twice");
+      s.driven_handle_claimed[r] = 1;
+      Driven d;
+      d.handle = s.m + long(r);
+      d.motion = motion;
+      s.driven.push_back(d);
+      return {int(s.driven.size()) - 1, true};
+    }
+  // penalty fallback: an id past the exact ones
+  const size_t before = s.penalties.size();
+  const auto ids = points_in(s.quad_points, region);
+  require(!ids.empty(), "driven region " + region.describe() + " contains no material of the mode file");
+  Penalty pen;
+  Points X(long(ids.size()), 3);
+  pen.stiffness.resize(long(ids.size()));
+  for (size_t i = 0; i < ids.size(); ++i) {
+    X.row(long(i)) = s.quad_points.row(ids[i]);
+    const double lame = s.quad_lame(ids[i], 0) + 2 * s.quad_lame(ids[i], 1);
+    pen.stiffness(long(i)) = s.options.solver.penalty_factor * lame * s.quad_volumes(ids[i]) / (s.quad_spacing * s.quad_spacing);
+  }
+  pen.points = skin_points(X, s.basis.evaluate(X, s.m, false), false);
+  pen.S = pen.points.a * pen.stiffness.asDiagonal() * pen.points.a.transpose();
+  pen.motion = motion;
+  s.penalties.push_back(std::move(pen));
+  const std::string note = "driven region " + region.describe() + " is not built into the mode file: driven by penalties on " +
+                           std::to_string(ids.size()) + " points";
+  s.notes.push_back(note);
+  logger()->warn("{}", note);
+  s.have_factor = false;
+  return {int(1000 + before), false};
+}
+
+void Simulator::set_driven_target(int id, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  Impl& s = *impl_;
+  if (id >= 1000) {
+    require(size_t(id - 1000) < s.penalties.size(), "unknown driven id " + std::to_string(id));
+    auto& p = s.penalties[size_t(id - 1000)];
+    p.explicit_target = true;
+    p.R = R;
+    p.t = t;
+    return;
+  }
+  require(id >= 0 && size_t(id) < s.driven.size(), "unknown driven id " + std::to_string(id));
+  s.driven[size_t(id)].explicit_target = true;
+  s.driven[size_t(id)].R = R;
+  s.driven[size_t(id)].t = t;
+}
+
+void Simulator::add_pull(const Points& points, const Eigen::Vector3d& force) {
+  Impl& s = *impl_;
+  require(points.rows() > 0, "a pull needs at least one point");
+  const SkinnedPoints sp = skin_points(points, s.basis.evaluate(points, s.m, false), false);
+  s.pull_term += (force / double(points.rows())) * sp.a.rowwise().sum().transpose();
+}
+
+void Simulator::add_pull(const geometry::Region& region, const Eigen::Vector3d& force) {
+  Impl& s = *impl_;
+  const auto ids = points_in(s.quad_points, region);
+  require(!ids.empty(), "pull region " + region.describe() + " contains no material of the mode file");
+  Points X(long(ids.size()), 3);
+  for (size_t i = 0; i < ids.size(); ++i) X.row(long(i)) = s.quad_points.row(ids[i]);
+  add_pull(X, force);
+}
+
+void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness) {
+  Impl& s = *impl_;
+  require(normal.norm() > 0, "the ground normal must be nonzero");
+  s.ground.active = true;
+  s.ground.normal = normal.normalized();
+  s.ground.offset = offset / normal.norm();
+  s.ground.samples = skin_points(samples, s.basis.evaluate(samples, s.m, false), false);
+  if (stiffness <= 0) {
+    // a stiff spring per sample: (lambda + 2 mu) times the object's size, shared among the samples
+    const double lame = (s.quad_lame.col(0) + 2 * s.quad_lame.col(1)).mean();
+    stiffness = 1e2 * lame * s.length / std::max<double>(1.0, std::sqrt(double(samples.rows())));
+  }
+  s.ground.stiffness = stiffness;
+  s.have_factor = false;
+}
+
+StepReport Simulator::step() {
+  Impl& s = *impl_;
+  require(s.inertia, "step() is for dynamic simulators; use solve_static()");
+  const HandleMatrix Z0 = s.Z;
+  s.Z_tilde = s.Z + s.options.time_step * s.V;
+  s.time += s.options.time_step;
+  s.Z = s.Z_tilde;  // warm start
+  StepReport r = s.newton();
+  s.V = (s.Z - Z0) / s.options.time_step;
+  r.kinetic_energy = s.kinetic();
+  return r;
+}
+
+StepReport Simulator::solve_static(double fraction) {
+  Impl& s = *impl_;
+  require(!s.inertia, "solve_static() is for static simulators (SimulatorOptions::is_static)");
+  s.load = fraction;
+  s.time = fraction;
+  s.have_factor = false;
+  return s.newton();
+}
+
+double Simulator::time() const { return impl_->time; }
+long Simulator::handles() const { return impl_->n; }
+long Simulator::modes_used() const { return impl_->m; }
+const HandleMatrix& Simulator::state() const { return impl_->Z; }
+void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
+  require(Z.cols() == impl_->N4 && velocity.cols() == impl_->N4, "state has the wrong number of handles");
+  impl_->Z = Z;
+  impl_->V = velocity;
+  impl_->have_factor = false;
+}
+SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
+  return skin_points(rest, impl_->basis.evaluate(rest, impl_->m, with_gradients), with_gradients);
+}
+const Cubature& Simulator::cubature() const { return impl_->cubature; }
+double Simulator::elastic_energy() const {
+  const Impl& s = *impl_;
+  const Eigen::MatrixXd ZB = s.Z * s.cub.B;
+  double e = 0;
+  for (long p = 0; p < s.cub.size(); ++p)
+    e += s.cubature.weights(p) * s.material[size_t(p)].energy(Mat3::Identity() + ZB.middleCols<3>(3 * p));
+  return e;
+}
+double Simulator::kinetic_energy() const { return impl_->kinetic(); }
+const MatrixX& Simulator::reduced_mass() const { return impl_->mass; }
+double Simulator::objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) {
+  if (gradient) gradient->resize(3, impl_->N4);
+  return impl_->evaluate(Z, gradient, hessian, project);
+}
+std::vector<std::string> Simulator::notes() const { return impl_->notes; }
+
+}  // namespace freeform::sim
