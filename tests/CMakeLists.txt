@@ -10,6 +10,7 @@ add_executable(freeform_tests
   test_boundary_modes.cpp
   test_mode_file.cpp
   test_ffbuild_cli.cpp
+  test_simulation.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -17,7 +18,7 @@ target_compile_definitions(freeform_tests PRIVATE
   FREEFORM_SHARED_DATA="${FREEFORM_SHARED_DATA}"
   FREEFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FFBUILD_PATH="$<TARGET_FILE:ffbuild>")
-add_dependencies(freeform_tests ffbuild)
+add_dependencies(freeform_tests ffbuild ffsim)
 gtest_discover_tests(freeform_tests DISCOVERY_TIMEOUT 60)
 
 # The installed package: install into a scratch prefix, then build and run a consumer against it.

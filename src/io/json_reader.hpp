@@ -22,7 +22,11 @@ public:
     return path_.empty() ? key : path_ + "." + key;
   }
   bool has(const std::string& key) const { return j_.contains(key); }
-  const nlohmann::json& raw(const std::string& key) { seen_.insert(key); return j_.at(key); }
+  const nlohmann::json& raw(const std::string& key) {
+    require(has(key), where(key) + " is required");
+    seen_.insert(key);
+    return j_.at(key);
+  }
 
   double number(const std::string& key, double fallback) {
     if (!has(key)) return fallback;

@@ -21,11 +21,11 @@ struct Region {
   double scalar = 0;                            ///< Sphere: radius. HalfSpace: offset d (region is n.X <= d).
 
   static Region box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) { return {Kind::Box, lo, hi, 0}; }
-  static Region sphere(const Eigen::Vector3d& c, double r) { return {Kind::Sphere, c, {}, r}; }
+  static Region sphere(const Eigen::Vector3d& c, double r) { return {Kind::Sphere, c, Eigen::Vector3d::Zero(), r}; }
   /// The half-space {X : n.X <= d}; n is normalised here.
   static Region half_space(const Eigen::Vector3d& n, double d) {
     const double len = n.norm();
-    return {Kind::HalfSpace, n / len, {}, d / len};
+    return {Kind::HalfSpace, n / len, Eigen::Vector3d::Zero(), d / len};
   }
 
   bool contains(const Eigen::Vector3d& x) const { return signed_distance(x) <= 0.0; }

@@ -1,0 +1,269 @@
+#include "test_support.hpp"
+
+#include <csignal>
+#include <fstream>
+#include <sys/wait.h>
+#include <thread>
+
+#include "freeform/io/trajectory_file.hpp"
+#include "freeform/scene/scene.hpp"
+#include "freeform/sim/simulator.hpp"
+
+using namespace freeform;
+
+namespace {
+modes::ModeSet small_beam(bool held, int m = 8) {
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = m;
+  s.kernel_spacing = 0.125;
+  s.material = {1e5, 0.3, 1000};
+  if (held) s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  return modes::build_modes(s);
+}
+
+const modes::ModeSet& free_modes() { static const auto m = small_beam(false); return m; }
+const modes::ModeSet& held_modes() { static const auto m = small_beam(true); return m; }
+}  // namespace
+
+TEST(NeoHookean, RestIsStressFreeAndDerivativesMatchFiniteDifferences) {
+  sim::NeoHookean nh{2e5, 5e4};
+  EXPECT_NEAR(nh.energy(sim::Mat3::Identity()), 0.0, 1e-9);
+  EXPECT_LT(nh.stress(sim::Mat3::Identity()).norm(), 1e-9);
+  std::mt19937 gen(3);
+  std::normal_distribution<double> n(0, 0.3);
+  for (int trial = 0; trial < 5; ++trial) {
+    sim::Mat3 F;
+    for (int i = 0; i < 9; ++i) F.data()[i] = (i % 4 == 0 ? 1.0 : 0.0) + n(gen);
+    if (trial == 4) F.col(0) *= -1;  // inverted
+    const sim::Mat3 P = nh.stress(F);
+    const sim::Mat9 H = nh.hessian(F);
+    ASSERT_TRUE(std::isfinite(nh.energy(F)));
+    const double eps = 1e-6;
+    double worst_p = 0, worst_h = 0;
+    for (int i = 0; i < 9; ++i) {
+      sim::Mat3 Fp = F, Fm = F;
+      Fp.data()[i] += eps;  // column-major: index r + 3 s
+      Fm.data()[i] -= eps;
+      worst_p = std::max(worst_p, std::abs((nh.energy(Fp) - nh.energy(Fm)) / (2 * eps) - P.data()[i]));
+      const sim::Mat3 dP = (nh.stress(Fp) - nh.stress(Fm)) / (2 * eps);
+      for (int j = 0; j < 9; ++j) worst_h = std::max(worst_h, std::abs(dP.data()[j] - H(j, i)));
+    }
+    ASSERT_GT(P.norm(), 1e3);
+    EXPECT_LT(worst_p, 1e-6 * P.norm()) << trial;
+    EXPECT_LT(worst_h, 1e-6 * H.norm()) << trial;
+    Eigen::SelfAdjointEigenSolver<sim::Mat9> eig(nh.projected_hessian(F));
+    EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-8 * H.norm());
+    // rotation invariance
+    const sim::Mat3 R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    EXPECT_NEAR(nh.energy(R * F), nh.energy(F), 1e-9 * std::max(1.0, std::abs(nh.energy(F))));
+  }
+}
+
+// the reduced objective's gradient and Hessian against central differences
+TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  o.use_modes = 6;
+  sim::Simulator S(free_modes(), o);
+  S.add_held(geometry::Region::half_space({1, 0, 0}, 0.1));  // penalty (free-boundary modes)
+  Points ground_samples = fft::random_points(50, {0, 0, 0}, {2, 0.5, 0.5});
+  S.set_ground({0, 1, 0}, 0.05, ground_samples);
+  std::mt19937 gen(5);
+  std::normal_distribution<double> n(0, 0.02);
+  sim::HandleMatrix Z(3, 4 * S.handles());
+  for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
+  sim::HandleMatrix G;
+  MatrixX H;
+  S.objective(Z, &G, &H);
+  const double eps = 1e-6;
+  double worst_g = 0, worst_h = 0;
+  const long N4 = Z.cols();
+  for (int r = 0; r < 3; ++r)
+    for (long c = 0; c < N4; c += 5) {
+      sim::HandleMatrix Zp = Z, Zm = Z, Gp, Gm;
+      Zp(r, c) += eps;
+      Zm(r, c) -= eps;
+      const double fd = (S.objective(Zp, &Gp, nullptr) - S.objective(Zm, &Gm, nullptr)) / (2 * eps);
+      worst_g = std::max(worst_g, std::abs(fd - G(r, c)));
+      const sim::HandleMatrix dG = (Gp - Gm) / (2 * eps);
+      for (int rr = 0; rr < 3; ++rr)
+        for (long cc = 0; cc < N4; ++cc) worst_h = std::max(worst_h, std::abs(dG(rr, cc) - H(r * N4 + c, rr * N4 + cc)));
+    }
+  ASSERT_GT(G.cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_LT(worst_g, 1e-5 * G.cwiseAbs().maxCoeff());
+  EXPECT_LT(worst_h, 1e-5 * H.cwiseAbs().maxCoeff());
+}
+
+// any rigid motion of a free-boundary body costs no elastic energy and no elastic force
+TEST(Simulator, RigidMotionHasZeroElasticEnergyAndForce) {
+  sim::SimulatorOptions o;
+  o.is_static = true;  // no inertia, no gravity: the objective is the elastic energy
+  sim::Simulator S(free_modes(), o);
+  const double c = free_modes().weights(0, 0);  // the constant mode's value
+  const sim::Mat3 R = Eigen::AngleAxisd(1.3, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(0.4, -2, 7);
+  sim::HandleMatrix Z = sim::HandleMatrix::Zero(3, 4 * S.handles());
+  Z.block<3, 3>(0, 0) = (R - sim::Mat3::Identity()) / c;
+  Z.col(3) = t / c;
+  sim::HandleMatrix G;
+  const double E = S.objective(Z, &G, nullptr);
+  // scale: the energy and force of a 1% stretch
+  sim::HandleMatrix Zs = sim::HandleMatrix::Zero(3, 4 * S.handles());
+  Zs(0, 0) = 0.01 / c;
+  sim::HandleMatrix Gs;
+  const double Es = S.objective(Zs, &Gs, nullptr);
+  ASSERT_GT(Es, 0);
+  EXPECT_LT(std::abs(E), 1e-9 * Es);
+  EXPECT_LT(G.norm(), 1e-8 * Gs.norm());
+  // and the skinned positions are the rigid motion
+  const Points X = fft::random_points(20, {0, 0, 0}, {2, 0.5, 0.5});
+  const Points x = S.skin(X).positions(Z);
+  for (long i = 0; i < X.rows(); ++i) EXPECT_LT((x.row(i).transpose() - (R * X.row(i).transpose() + t)).norm(), 1e-10);
+}
+
+TEST(Simulator, ReducedMassIsSymmetricPositiveDefinite) {
+  sim::Simulator S(free_modes(), {});
+  const MatrixX& M = S.reduced_mass();
+  EXPECT_LT((M - M.transpose()).cwiseAbs().maxCoeff(), 1e-12 * M.cwiseAbs().maxCoeff());
+  Eigen::SelfAdjointEigenSolver<MatrixX> eig(M);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+}
+
+// free fall: implicit Euler's own discrete solution x_n = x0 + n h v0 + h^2 g n(n+1)/2, to rounding,
+// which differs from x0 + v0 t + g t^2 / 2 by g h t / 2 (first order in h)
+TEST(Simulator, FreeFallMatchesImplicitEulerExactly) {
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  o.initial_velocity = {1.5, 2.0, -0.5};
+  o.time_step = 0.01;
+  sim::Simulator S(free_modes(), o);
+  const Points X = fft::random_points(10, {0, 0, 0}, {2, 0.5, 0.5});
+  const auto sk = S.skin(X);
+  const int n = 50;
+  for (int i = 0; i < n; ++i) ASSERT_TRUE(S.step().converged);
+  const double h = o.time_step, t = n * h;
+  const Eigen::Vector3d discrete = n * h * o.initial_velocity + h * h * o.gravity * n * (n + 1) / 2.0;
+  const Points x = sk.positions(S.state());
+  for (long i = 0; i < X.rows(); ++i)
+    EXPECT_LT((x.row(i) - X.row(i) - discrete.transpose()).norm(), 1e-9 * discrete.norm());
+  const Eigen::Vector3d exact = t * o.initial_velocity + 0.5 * t * t * o.gravity;
+  EXPECT_NEAR((discrete - exact).norm(), 0.5 * 9.81 * h * t, 1e-12);
+}
+
+// static bend: converges in few Newton iterations per load step, energy decreasing monotonically
+TEST(Simulator, StaticBendConvergesWithMonotoneEnergy) {
+  sim::SimulatorOptions o;
+  o.is_static = true;
+  o.gravity = {0, -9.81, 0};
+  sim::Simulator S(held_modes(), o);
+  EXPECT_TRUE(S.add_held(geometry::Region::half_space({1, 0, 0}, 0.05)));  // exact: built into the modes
+  for (int k = 1; k <= 4; ++k) {
+    const auto r = S.solve_static(k / 4.0);
+    ASSERT_TRUE(r.converged) << r.message;
+    EXPECT_LE(r.iterations, 15);
+    for (size_t i = 1; i < r.energy_history.size(); ++i) EXPECT_LE(r.energy_history[i], r.energy_history[i - 1]);
+  }
+  // held material stays exactly at rest; the tip went down
+  const Points held = fft::random_points(30, {0, 0, 0}, {0.05, 0.5, 0.5});
+  const auto sh = S.skin(held);
+  EXPECT_EQ((sh.positions(S.state()) - held).cwiseAbs().maxCoeff(), 0.0);
+  Points tip(1, 3);
+  tip << 2, 0.25, 0.25;
+  EXPECT_LT(S.skin(tip).positions(S.state())(0, 1), 0.2);
+}
+
+// a driven region built into the modes follows its rigid motion exactly
+TEST(Simulator, DrivenRegionFollowsPrescribedRotationExactly) {
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = 8;
+  s.kernel_spacing = 0.125;
+  s.material = {1e5, 0.3, 1000};
+  const auto driven_region = geometry::Region::half_space({-1, 0, 0}, -1.95);
+  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  s.driven_regions = {driven_region};
+  const auto ms = modes::build_modes(s);
+  sim::SimulatorOptions o;
+  o.is_static = true;
+  sim::Simulator S(ms, o);
+  sim::RigidMotion twist;
+  twist.axis = {1, 0, 0};
+  twist.center = {0, 0.25, 0.25};
+  twist.angle = M_PI / 4;
+  const auto [id, exact] = S.add_driven(driven_region, twist);
+  ASSERT_TRUE(exact);
+  for (int k = 1; k <= 3; ++k) ASSERT_TRUE(S.solve_static(k / 3.0).converged);
+  const Points X = fft::random_points(30, {1.95, 0, 0}, {2, 0.5, 0.5});
+  const auto [R, t] = twist.at(1.0, true);
+  const Points x = S.skin(X).positions(S.state());
+  for (long i = 0; i < X.rows(); ++i) EXPECT_LT((x.row(i).transpose() - (R * X.row(i).transpose() + t)).norm(), 1e-12);
+  (void)id;
+}
+
+TEST(Simulator, PenaltyFallbackIsReported) {
+  sim::SimulatorOptions o;
+  o.is_static = true;
+  sim::Simulator S(free_modes(), o);
+  EXPECT_FALSE(S.add_held(geometry::Region::half_space({1, 0, 0}, 0.1)));
+  ASSERT_EQ(S.notes().size(), 1u);
+  EXPECT_NE(S.notes()[0].find("penalties"), std::string::npos);
+}
+
+TEST(Scene, ErrorsNameTheField) {
+  auto message = [](const std::string& text) {
+    try {
+      scene::parse_scene(text, ".", "test.json");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(R"({"objects": [{"modes": "m.h5", "boundary": [{"type": "held", "regon": {}}]}]})")
+                .find("objects[0].boundary[0]"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"objects": [{"modes": "m.h5", "boundary": [{"type": "held", "region": {"type": "box", "min": [0,0,0], "max": [1,1,1]}, "colour": 1}]}]})")
+                .find("unknown field objects[0].boundary[0].colour"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"time_step": "fast", "objects": [{"modes": "m.h5"}]})").find("time_step must be a number"), std::string::npos);
+  EXPECT_NE(message(R"({"objects": [{"modes": "m.h5", "initial_velocity": [1, 2]}]})").find("objects[0].initial_velocity"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"objects": []})").find("objects must be a non-empty array"), std::string::npos);
+  EXPECT_NE(message(R"({"integrator": "rk4", "objects": [{"modes": "m.h5"}]})").find("integrator"), std::string::npos);
+  EXPECT_NE(message(R"({"objects": [{"modes": "m.h5"}], "gravty": [0, 0, 0]})").find("unknown field gravty"), std::string::npos);
+  EXPECT_NE(message("{oops").find("not valid JSON"), std::string::npos);
+}
+
+// a run killed mid-way leaves a trajectory whose finished frames read back
+TEST(Scene, TrajectoryIsReadableAfterKill) {
+  fft::TempDir dir;
+  io::write_mode_file(held_modes(), dir.file("m.h5"));
+  std::ofstream(dir.file("scene.json")) << R"({
+    "integrator": "implicit_euler", "time_step": 0.01, "frames": 1000000,
+    "objects": [{"modes": "m.h5", "boundary": [{"type": "held", "region": {"type": "half_space", "normal": [1, 0, 0], "offset": 0.05}}]}],
+    "output": {"trajectory": "t.h5", "mesh_format": "none", "vtu": false}})";
+  const std::string ffsim = std::string(FFBUILD_PATH).substr(0, std::string(FFBUILD_PATH).rfind('/')) + "/ffsim";
+  const pid_t child = fork();
+  if (child == 0) {
+    execl(ffsim.c_str(), ffsim.c_str(), dir.file("scene.json").c_str(), "-o", dir.file("out").c_str(), "-q", nullptr);
+    _exit(127);
+  }
+  // wait until some frames are on disk, then kill without warning
+  long frames = 0;
+  for (int i = 0; i < 200 && frames < 20; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    try {
+      frames = io::read_trajectory(dir.file("out/t.h5")).time.size();
+    } catch (const Error&) {
+    }
+  }
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const auto t = io::read_trajectory(dir.file("out/t.h5"));
+  ASSERT_GE(t.time.size(), 20);
+  EXPECT_EQ(t.z.rows(), t.time.size());
+  for (long i = 1; i < t.time.size(); ++i) EXPECT_NEAR(t.time(i) - t.time(i - 1), 0.01, 1e-12);
+  EXPECT_TRUE(t.z.allFinite());
+}
