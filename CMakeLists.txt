@@ -7,7 +7,11 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 option(FREEFORM_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(FREEFORM_BUILD_APPS "Build ffbuild and the benchmarks" ON)
+option(FREEFORM_BUILD_APPS "Build ffbuild, ffsim and the benchmarks" ON)
+# Eigen's small dense kernels (the reduced Hessian, 4x4 moment matrices) run 2-3x faster with
+# the host's vector units. The flag is PUBLIC so that code linking FreeForm is compiled the same
+# way (Eigen's fixed-size types must agree on alignment across the library boundary).
+option(FREEFORM_NATIVE "Optimise for this machine's CPU (-march=native); turn off for portable binaries" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -64,6 +68,9 @@ target_link_libraries(freeform
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL assimp::assimp HDF5::HDF5 PkgConfig::ARPACK PkgConfig::XXHASH PNG::PNG
           ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 target_compile_options(freeform PRIVATE -Wall -Wextra)
+if(FREEFORM_NATIVE)
+  target_compile_options(freeform PUBLIC -march=native)
+endif()
 # CGAL asks for -frounding-math for its exact predicates
 set_source_files_properties(src/geometry/mesh_solid.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 
@@ -75,6 +82,8 @@ if(FREEFORM_BUILD_APPS)
   target_link_libraries(ffsim PRIVATE FreeForm::freeform CLI11::CLI11)
   add_executable(ffbench_build apps/ffbench_build.cpp)
   target_link_libraries(ffbench_build PRIVATE FreeForm::freeform CLI11::CLI11)
+  add_executable(ffbench_sim apps/ffbench_sim.cpp)
+  target_link_libraries(ffbench_sim PRIVATE FreeForm::freeform CLI11::CLI11)
   install(TARGETS ffbuild ffsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 

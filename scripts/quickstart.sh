@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# The README's main job: set up, build, and build skinning modes of the bundled beam.
+# The README's main job: set up, build, build the bundled beam's modes, and simulate it
+# (a static bend under gravity, then two seconds of dynamics), with outputs in out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
 mkdir -p out
 ./build/ffbuild --config data/beam/beam_bend_modes.json -o out/beam_bend_modes.h5
+./build/ffsim data/beam/beam_bend_static.json -o out/bend_static
+./build/ffsim data/beam/beam_bend_dynamic.json -o out/bend_dynamic

@@ -1,0 +1,61 @@
+// An engine's use of FreeForm through the installed package only (find_package(FreeForm)):
+// load a mode file (or build one), drive one end like a robot gripper by setting its target
+// every frame, step, and read deformed positions of arbitrary points.
+//   engine_example [modes.h5]
+#include <freeform/freeform.hpp>
+#include <freeform/sim/simulator.hpp>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+
+int main(int argc, char** argv) {
+  namespace ff = freeform;
+  const auto gripper = ff::geometry::Region::half_space({-1, 0, 0}, -1.9);  // x >= 1.9
+  const auto clamp = ff::geometry::Region::half_space({1, 0, 0}, 0.1);      // x <= 0.1
+  ff::modes::ModeSet modes;
+  if (argc > 1) {
+    modes = ff::io::read_mode_file(argv[1]);
+  } else {
+    ff::modes::BuildSettings s;
+    s.input = "box:2x0.4x0.4";
+    s.modes = 12;
+    s.material = {2e5, 0.4, 1000};
+    s.held_regions = {clamp};
+    s.driven_regions = {gripper};
+    modes = ff::modes::build_modes(s);
+  }
+  ff::sim::SimulatorOptions options;
+  options.time_step = 1.0 / 60;
+  options.gravity = {0, -9.81, 0};
+  ff::sim::Simulator sim(modes, options);
+  sim.add_held(clamp);
+  const auto [gripper_id, exact] = sim.add_driven(gripper, {});
+  std::printf("gripper is %s\n", exact ? "exact (its own handle)" : "held by penalties");
+
+  ff::Points probe(2, 3);
+  probe << 1.0, 0.2, 0.2,   // middle of the bar
+      2.0, 0.2, 0.2;        // inside the gripper
+  const auto probes = sim.skin(probe);
+  for (int frame = 1; frame <= 60; ++frame) {
+    // the gripper lifts and turns about the bar's axis
+    const double t = frame * options.time_step;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.8 * t, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Vector3d centre(2.0, 0.2, 0.2);
+    const Eigen::Vector3d t_world = centre - R * centre + Eigen::Vector3d(0, 0.3 * t, 0);
+    sim.set_driven_target(gripper_id, R, t_world);
+    const auto report = sim.step();
+    if (!report.converged) {
+      std::fprintf(stderr, "frame %d: %s\n", frame, report.message.c_str());
+      return 1;
+    }
+    if (frame % 20 == 0) {
+      const ff::Points x = probes.positions(sim.state());
+      const Eigen::Vector3d expected = R * probe.row(1).transpose() + t_world;
+      std::printf("frame %d: middle (%.4f, %.4f, %.4f), gripper point off its target by %.2e m, %d Newton iterations\n",
+                  frame, x(0, 0), x(0, 1), x(0, 2), (x.row(1).transpose() - expected).norm(), report.iterations);
+      if ((x.row(1).transpose() - expected).norm() > 1e-9) return 1;
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,79 @@
+// ffbench_sim: steps per second of the reduced simulator on the beam of EVALUATION.md
+// (implicit Euler, h = 1/60 s, gravity, one end held by boundary-aware modes), for several m
+// and cubature sizes, with the error the cubature costs: the tip position after 60 steps
+// against the same run with the full quadrature. Medians over --repeat runs, one thread.
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "freeform/freeform.hpp"
+#include "freeform/sim/simulator.hpp"
+
+namespace ff = freeform;
+
+int main(int argc, char** argv) {
+  CLI::App app{"ffbench_sim: reduced simulation speed and cubature error on the beam, as CSV"};
+  int repeat = 3, steps = 60;
+  std::vector<int> ms = {6, 16, 32};
+  std::vector<long> cubatures = {0, 4000, 20000000};
+  app.add_option("--repeat", repeat, "runs per configuration (median reported)");
+  app.add_option("--steps", steps, "time steps per run");
+  app.add_option("--modes", ms, "values of m");
+  app.add_option("--cubature", cubatures, "cubature sizes (0: default, huge: full quadrature)");
+  CLI11_PARSE(app, argc, argv);
+  ff::logger()->set_level(spdlog::level::warn);
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  ff::modes::BuildSettings s;
+  s.input = "box:5x1x1";
+  s.material = {5e6, 0.45, 1000};
+  const auto held = ff::geometry::Region::half_space({1, 0, 0}, 0.1);
+  s.held_regions = {held};
+  std::printf("m,cubature_points,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m\n");
+  for (int m : ms) {
+    s.modes = m;
+    s.complete_clusters = false;
+    const ff::modes::ModeSet modes = ff::modes::build_modes(s);
+    ff::Points tip(1, 3);
+    tip << 5, 0.5, 0.5;
+    std::vector<std::pair<long, std::vector<double>>> rows;
+    Eigen::Vector3d full_tip = Eigen::Vector3d::Zero();
+    std::vector<std::tuple<long, double, double, double, Eigen::Vector3d>> results;
+    for (long c : cubatures) {
+      std::vector<double> rates;
+      double newton = 0, facs = 0;
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+      long used = 0;
+      for (int r = 0; r < repeat; ++r) {
+        ff::sim::SimulatorOptions o;
+        o.time_step = 1.0 / 60;
+        o.gravity = {0, -9.81, 0};
+        o.cubature_points = c;
+        ff::sim::Simulator sim(modes, o);
+        sim.add_held(held);
+        const auto sk = sim.skin(tip);
+        long it = 0, fa = 0;
+        ff::Stopwatch clock;
+        for (int k = 0; k < steps; ++k) {
+          const auto rep = sim.step();
+          it += rep.iterations;
+          fa += rep.factorizations;
+        }
+        rates.push_back(steps / clock.seconds());
+        newton = double(it) / steps;
+        facs = double(fa) / steps;
+        x = sk.positions(sim.state()).row(0).transpose();
+        used = sim.cubature().size();
+      }
+      std::sort(rates.begin(), rates.end());
+      results.emplace_back(used, rates[rates.size() / 2], newton, facs, x);
+      if (used == modes.quadrature.size()) full_tip = x;
+    }
+    for (const auto& [used, rate, newton, facs, x] : results)
+      std::printf("%d,%ld,%.1f,%.2f,%.2f,%.5f,%.3e\n", m, used, rate, newton, facs, x.y(),
+                  full_tip.isZero() ? 0.0 : (x - full_tip).norm());
+    std::fflush(stdout);
+  }
+  return 0;
+}
