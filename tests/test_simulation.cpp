@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <thread>
 
+#include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
 #include "freeform/scene/scene.hpp"
 #include "freeform/sim/simulator.hpp"
@@ -266,4 +267,60 @@ TEST(Scene, TrajectoryIsReadableAfterKill) {
   EXPECT_EQ(t.z.rows(), t.time.size());
   for (long i = 1; i < t.time.size(); ++i) EXPECT_NEAR(t.time(i) - t.time(i - 1), 0.01, 1e-12);
   EXPECT_TRUE(t.z.allFinite());
+}
+
+// a box dropped on the ground comes to rest on it: penetration bounded, motion damped
+TEST(Simulator, GroundContactStopsAFallingBox) {
+  modes::BuildSettings s;
+  s.input = "box:0.5x0.5x0.5";
+  s.modes = 6;
+  s.kernel_spacing = 0.1;
+  s.material = {1e5, 0.3, 500};
+  const auto ms = modes::build_modes(s);
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  o.time_step = 0.01;
+  sim::Simulator S(ms, o);
+  const Points samples = io::box_surface({0, 0, 0}, {0.5, 0.5, 0.5}, 6).V;
+  S.set_ground({0, 1, 0}, -0.2, samples);  // the floor 0.2 m below the box
+  const auto sk = S.skin(samples);
+  double lowest = 1e9;
+  for (int i = 0; i < 150; ++i) {
+    const auto r = S.step();
+    ASSERT_TRUE(r.converged) << i << ": " << r.message;
+    lowest = std::min(lowest, sk.positions(S.state()).col(1).minCoeff());
+  }
+  EXPECT_LT(lowest, -0.15);   // it did fall to the floor
+  EXPECT_GT(lowest, -0.25);   // and did not pass through it (penetration < 5 cm)
+  EXPECT_LT(S.kinetic_energy(), 0.05 * 500 * 0.125 * 9.81 * 0.2);  // implicit Euler damps the bounce
+}
+
+// two objects in one scene, each with its own trajectory; probes land in /probes/positions
+TEST(Scene, TwoObjectsRunAndWriteTheirTrajectories) {
+  fft::TempDir dir;
+  io::write_mode_file(held_modes(), dir.file("m.h5"));
+  std::ofstream(dir.file("probes.txt")) << "# tip and middle\n2 0.25 0.25\n1 0.25 0.25\n";
+  std::ofstream(dir.file("scene.json")) << R"({
+    "integrator": "static", "load_steps": 3, "gravity": [0, -9.81, 0],
+    "objects": [
+      {"modes": "m.h5", "probes": "probes.txt",
+       "boundary": [{"type": "held", "region": {"type": "half_space", "normal": [1, 0, 0], "offset": 0.05}}]},
+      {"modes": "m.h5", "probes": "probes.txt", "rest_transform": {"translation": [0, 0, 2]},
+       "boundary": [{"type": "held", "region": {"type": "half_space", "normal": [1, 0, 0], "offset": 0.05}},
+                    {"type": "pull", "farthest_from": {"type": "half_space", "normal": [1, 0, 0], "offset": 0.05},
+                     "force": [0, 2000, 0]}]}],
+    "output": {"trajectory": "t.h5", "mesh_format": "obj", "vtu": true, "png_frames": [-1]}})";
+  const auto summary = scene::run_scene(scene::read_scene(dir.file("scene.json")), dir.file("out"));
+  EXPECT_EQ(summary.not_converged, 0);
+  const auto a = io::read_trajectory(dir.file("out/t_0.h5"));
+  const auto b = io::read_trajectory(dir.file("out/t_1.h5"));
+  ASSERT_EQ(a.time.size(), 4);
+  ASSERT_EQ(b.time.size(), 4);
+  ASSERT_EQ(a.probes.back().rows(), 2);
+  EXPECT_LT(a.probes.back()(0, 1), 0.25);                     // gravity bends the first down
+  EXPECT_GT(b.probes.back()(0, 1), a.probes.back()(0, 1));    // the pull lifts the second
+  EXPECT_NEAR(b.probes.front()(0, 2), 2.25, 1e-12);           // rest transform applied
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/object_0.pvd")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/meshes/object_1_00003.obj")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/object_1_preview_3.png")));
 }
