@@ -1,7 +1,6 @@
 // ffbuild: geometry -> RKPM skinning eigenmodes in an HDF5 mode file.
 // Exit codes: 0 success, 2 usage error (bad option or value), 1 failure (input or numerics).
-#include <CLI/CLI.hpp>
-#include <tbb/global_control.h>
+#include "cli_common.hpp"
 
 #include <filesystem>
 #include <iostream>
@@ -18,8 +17,7 @@ int main(int argc, char** argv) {
   ff::modes::BuildSettings cli;
   std::string input, output, config, xdmf;
   std::vector<std::string> held, driven;
-  bool no_xdmf = false, quiet = false;
-  int threads = 0;
+  bool no_xdmf = false;
   double youngs = 0, poisson = -2, density = 0;
   int modes = 0;
   app.add_option("input", input, "mesh file or box:LXxLYxLZ (may also come from the config's \"input\")");
@@ -37,20 +35,13 @@ int main(int argc, char** argv) {
   app.add_option("--blend-width", cli.blend_width, "width of the blend to held/driven regions in m (0: h_k)");
   app.add_option("--eigensolver", cli.eigensolver, "auto, arpack or dense")->check(CLI::IsMember({"auto", "arpack", "dense"}));
   app.add_flag("--complete-clusters", cli.complete_clusters, "extend m to the end of a cluster of equal eigenvalues");
-  app.add_option("--threads", threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   app.add_option("--xdmf", xdmf, "XDMF sidecar path (default: the output with .xdmf)");
   app.add_flag("--no-xdmf", no_xdmf, "do not write the XDMF sidecar");
-  app.add_flag("-q,--quiet", quiet, "only warnings and errors");
-  app.set_version_flag("--version", "ffbuild " FREEFORM_VERSION);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  ff::cli::CommonFlags common;
+  ff::cli::add_common_flags(app, common, "ffbuild " FREEFORM_VERSION);
+  if (const auto code = ff::cli::parse(app, argc, argv)) return *code;
+  const auto parallelism = ff::cli::apply(common);
   auto log = ff::logger();
-  if (quiet) log->set_level(spdlog::level::warn);
-  tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
-                                  threads > 0 ? size_t(threads) : size_t(tbb::info::default_concurrency()));
 
   ff::modes::BuildSettings settings;
   try {

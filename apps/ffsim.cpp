@@ -1,8 +1,7 @@
 // ffsim: simulate a scene of objects from their mode files.
 // Exit codes: 0 success, 2 usage error (bad option, scene field), 1 failure (files, numerics,
 // a step that did not converge).
-#include <CLI/CLI.hpp>
-#include <tbb/global_control.h>
+#include "cli_common.hpp"
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
@@ -15,22 +14,13 @@ namespace ff = freeform;
 int main(int argc, char** argv) {
   CLI::App app{"ffsim " FREEFORM_VERSION ": reduced-order simulation of a scene (docs/scene.md) from ffbuild's mode files"};
   std::string scene_path, out_dir = "ffsim_out";
-  int threads = 0;
-  bool quiet = false;
   app.add_option("scene", scene_path, "scene JSON file")->required();
   app.add_option("-o,--output", out_dir, "output directory (trajectory, meshes, VTU/PVD, PNG previews)");
-  app.add_option("--threads", threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
-  app.add_flag("-q,--quiet", quiet, "only warnings and errors");
-  app.set_version_flag("--version", "ffsim " FREEFORM_VERSION);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  ff::cli::CommonFlags common;
+  ff::cli::add_common_flags(app, common, "ffsim " FREEFORM_VERSION);
+  if (const auto code = ff::cli::parse(app, argc, argv)) return *code;
+  const auto parallelism = ff::cli::apply(common);
   auto log = ff::logger();
-  if (quiet) log->set_level(spdlog::level::warn);
-  tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
-                                  threads > 0 ? size_t(threads) : size_t(tbb::info::default_concurrency()));
   ff::scene::Scene scene;
   try {
     scene = ff::scene::read_scene(scene_path);

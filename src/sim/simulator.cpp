@@ -310,6 +310,23 @@ struct Simulator::Impl {
   }
 
   double kinetic() const { return 0.5 * ((V * mass).cwiseProduct(V)).sum(); }
+
+  /// Penalty springs on the quadrature points in `region`, stiffness factor (lambda + 2 mu) V / h_q^2 each.
+  Penalty make_penalty(const geometry::Region& region, const std::string& what) const {
+    const auto ids = points_in(quad_points, region);
+    require(!ids.empty(), what + " region " + region.describe() + " contains no material of the mode file");
+    Penalty pen;
+    Points X(long(ids.size()), 3);
+    pen.stiffness.resize(long(ids.size()));
+    for (size_t i = 0; i < ids.size(); ++i) {
+      X.row(long(i)) = quad_points.row(ids[i]);
+      const double lame = quad_lame(ids[i], 0) + 2 * quad_lame(ids[i], 1);
+      pen.stiffness(long(i)) = options.solver.penalty_factor * lame * quad_volumes(ids[i]) / (quad_spacing * quad_spacing);
+    }
+    pen.points = skin_points(X, basis.evaluate(X, m, false), false);
+    pen.S = pen.points.a * pen.stiffness.asDiagonal() * pen.points.a.transpose();
+    return pen;
+  }
 };
 
 Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -371,21 +388,10 @@ bool Simulator::add_held(const geometry::Region& region) {
   const double tol = 1e-9 * s.length;
   for (const auto& h : s.basis.regions.held)
     if (same_region(h, region, tol)) return true;
-  const auto ids = points_in(s.quad_points, region);
-  require(!ids.empty(), "held region " + region.describe() + " contains no material of the mode file");
-  Penalty pen;
-  Points X(long(ids.size()), 3);
-  pen.stiffness.resize(long(ids.size()));
-  for (size_t i = 0; i < ids.size(); ++i) {
-    X.row(long(i)) = s.quad_points.row(ids[i]);
-    const double lame = s.quad_lame(ids[i], 0) + 2 * s.quad_lame(ids[i], 1);
-    pen.stiffness(long(i)) = s.options.solver.penalty_factor * lame * s.quad_volumes(ids[i]) / (s.quad_spacing * s.quad_spacing);
-  }
-  pen.points = skin_points(X, s.basis.evaluate(X, s.m, false), false);
-  pen.S = pen.points.a * pen.stiffness.asDiagonal() * pen.points.a.transpose();
+  Penalty pen = s.make_penalty(region, "held");
   s.penalties.push_back(std::move(pen));
   const std::string note = "held region " + region.describe() + " is not built into the mode file: held by penalties on " +
-                           std::to_string(ids.size()) + " points (factor " + std::to_string(s.options.solver.penalty_factor) + ")";
+                           std::to_string(s.penalties.back().points.size()) + " points (factor " + std::to_string(s.options.solver.penalty_factor) + ")";
   s.notes.push_back(note);
   logger()->warn("{}", note);
   s.have_factor = false;
@@ -407,22 +413,11 @@ std::pair<int, bool> Simulator::add_driven(const geometry::Region& region, const
     }
   // penalty fallback: an id past the exact ones
   const size_t before = s.penalties.size();
-  const auto ids = points_in(s.quad_points, region);
-  require(!ids.empty(), "driven region " + region.describe() + " contains no material of the mode file");
-  Penalty pen;
-  Points X(long(ids.size()), 3);
-  pen.stiffness.resize(long(ids.size()));
-  for (size_t i = 0; i < ids.size(); ++i) {
-    X.row(long(i)) = s.quad_points.row(ids[i]);
-    const double lame = s.quad_lame(ids[i], 0) + 2 * s.quad_lame(ids[i], 1);
-    pen.stiffness(long(i)) = s.options.solver.penalty_factor * lame * s.quad_volumes(ids[i]) / (s.quad_spacing * s.quad_spacing);
-  }
-  pen.points = skin_points(X, s.basis.evaluate(X, s.m, false), false);
-  pen.S = pen.points.a * pen.stiffness.asDiagonal() * pen.points.a.transpose();
+  Penalty pen = s.make_penalty(region, "driven");
   pen.motion = motion;
   s.penalties.push_back(std::move(pen));
   const std::string note = "driven region " + region.describe() + " is not built into the mode file: driven by penalties on " +
-                           std::to_string(ids.size()) + " points";
+                           std::to_string(s.penalties.back().points.size()) + " points";
   s.notes.push_back(note);
   logger()->warn("{}", note);
   s.have_factor = false;

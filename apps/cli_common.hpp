@@ -1,0 +1,44 @@
+#pragma once
+// What ffbuild and ffsim share: the common flags, parsing with exit code 2 on usage errors,
+// and the thread limit.
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <memory>
+#include <optional>
+
+#include "freeform/core/log.hpp"
+
+namespace freeform::cli {
+
+struct CommonFlags {
+  int threads = 0;
+  bool quiet = false;
+};
+
+inline void add_common_flags(CLI::App& app, CommonFlags& flags, const std::string& version) {
+  app.add_option("--threads", flags.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  app.add_flag("-q,--quiet", flags.quiet, "only warnings and errors");
+  app.set_version_flag("--version", version);
+}
+
+/// Parses argv; returns the exit code to leave with (0 for --help/--version, 2 for usage
+/// errors) or nothing to go on.
+inline std::optional<int> parse(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  return std::nullopt;
+}
+
+/// Applies --quiet and --threads; keep the returned object alive for the run.
+inline std::unique_ptr<tbb::global_control> apply(const CommonFlags& flags) {
+  if (flags.quiet) logger()->set_level(spdlog::level::warn);
+  const size_t n = flags.threads > 0 ? size_t(flags.threads) : size_t(tbb::info::default_concurrency());
+  return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, n);
+}
+
+}  // namespace freeform::cli
