@@ -324,3 +324,28 @@ TEST(Scene, TwoObjectsRunAndWriteTheirTrajectories) {
   EXPECT_TRUE(std::filesystem::exists(dir.file("out/meshes/object_1_00003.obj")));
   EXPECT_TRUE(std::filesystem::exists(dir.file("out/object_1_preview_3.png")));
 }
+
+TEST(FfsimCli, ExitCodesAndMessages) {
+  fft::TempDir dir;
+  const std::string ffsim = std::string(FFBUILD_PATH).substr(0, std::string(FFBUILD_PATH).rfind('/')) + "/ffsim";
+  auto run = [&](const std::string& args) {
+    const std::string cmd = ffsim + " " + args + " > " + dir.file("log.txt") + " 2>&1";
+    const int status = std::system(cmd.c_str());
+    std::ifstream in(dir.file("log.txt"));
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return std::pair{WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+  };
+  std::ofstream(dir.file("typo.json")) << R"({"objects": [{"modes": "m.h5"}], "time_stepp": 0.01})";
+  std::ofstream(dir.file("missing.json")) << R"({"objects": [{"modes": "nowhere.h5"}]})";
+  auto [c1, t1] = run(dir.file("typo.json"));
+  EXPECT_EQ(c1, 2);
+  EXPECT_NE(t1.find("unknown field time_stepp"), std::string::npos) << t1;
+  auto [c2, t2] = run(dir.file("missing.json"));
+  EXPECT_EQ(c2, 1);
+  EXPECT_NE(t2.find("nowhere.h5"), std::string::npos) << t2;
+  auto [c3, t3] = run(dir.file("absent.json"));
+  EXPECT_EQ(c3, 2);
+  EXPECT_NE(t3.find("does not exist"), std::string::npos) << t3;
+  EXPECT_EQ(run("--version").first, 0);
+  EXPECT_EQ(run("").first, 2);
+}
