@@ -238,33 +238,39 @@ struct Simulator::Impl {
     report.initial_gradient_norm = G.norm();
     double previous_gnorm = report.initial_gradient_norm;
     const double tol = options.solver.tolerance * length;
+    bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
     for (int it = 0; it < options.solver.max_iterations; ++it) {
       if (!have_factor && !refactor(fixed, report)) {
         report.message = "the Hessian could not be factored (not positive definite even after projection)";
         break;
       }
-      VectorX dy = -factor.solve(as_vector(G));
-      HandleMatrix D = as_matrix(dy, N4);
-      clear_fixed(D);
-      double slope = G.cwiseProduct(D).sum();
-      if (slope >= 0 && have_factor && reuse) {  // a stale Hessian gave no descent direction
-        if (!refactor(fixed, report)) break;
-        D = as_matrix(-factor.solve(as_vector(G)), N4);
-        clear_fixed(D);
-        slope = G.cwiseProduct(D).sum();
-      }
-      const double move = (D * cub.a).colwise().norm().maxCoeff();
-      if (move <= tol) {
+      auto direction = [&] {
+        HandleMatrix d = as_matrix(-factor.solve(as_vector(G)), N4);
+        clear_fixed(d);
+        return d;
+      };
+      HandleMatrix D = direction();
+      double move = (D * cub.a).colwise().norm().maxCoeff();
+      if (move <= tol) {  // converged, whatever the age of the factorisation
         report.converged = true;
         report.iterations = it;
         break;
       }
+      double slope = G.cwiseProduct(D).sum();
+      if (stale || (slope >= 0 && reuse)) {  // slow or no descent with a kept Hessian: refactor
+        if (!refactor(fixed, report)) break;
+        D = direction();
+        move = (D * cub.a).colwise().norm().maxCoeff();
+        slope = G.cwiseProduct(D).sum();
+        stale = false;
+      }
       double alpha = 1.0, E_new = E;
-      HandleMatrix Z_new;
+      HandleMatrix Z_new, G_new(3, N4);
       bool accepted = false;
       for (int ls = 0; ls < 40; ++ls) {
         Z_new = Z + alpha * D;
-        E_new = evaluate(Z_new, nullptr, nullptr, false);
+        // the full step is accepted almost always: get its gradient in the same pass
+        E_new = evaluate(Z_new, ls == 0 ? &G_new : nullptr, nullptr, false);
         if (std::isfinite(E_new) && E_new <= E + 1e-4 * alpha * slope) { accepted = true; break; }
         alpha *= 0.5;
       }
@@ -283,14 +289,17 @@ struct Simulator::Impl {
         report.iterations = it + 1;
         break;
       }
+      const bool have_gradient = alpha == 1.0;
       Z = Z_new;
       E = E_new;
       report.energy_history.push_back(E);
-      evaluate(Z, &G, nullptr, false);
+      if (have_gradient) G = G_new;
+      else evaluate(Z, &G, nullptr, false);
       clear_fixed(G);
       const double gnorm = G.norm();
       // keep a reused factorisation only while Newton contracts fast
-      if (!reuse || alpha < 1.0 || gnorm > 0.5 * previous_gnorm) have_factor = false;
+      if (!reuse) have_factor = false;
+      else if (alpha < 1.0 || gnorm > 0.5 * previous_gnorm) stale = true;
       previous_gnorm = gnorm;
       report.iterations = it + 1;
       if (alpha * move <= tol) { report.converged = true; break; }
