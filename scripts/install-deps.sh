@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Installs FreeForm's build and test dependencies from Debian's packages (needs root or sudo).
+# OpenBLAS is the BLAS behind CHOLMOD and ARPACK (the reference BLAS is 2-3x slower there).
 # Idempotent: packages already present are left alone, and apt-get runs only when one is missing.
 set -euo pipefail
 packages=(
@@ -7,6 +8,7 @@ packages=(
   libeigen3-dev libsuitesparse-dev libarpack2-dev libhdf5-dev libcgal-dev libassimp-dev
   libtbb-dev libspdlog-dev nlohmann-json3-dev libcli11-dev libnanoflann-dev libxxhash-dev
   libpng-dev libgtest-dev python3
+  libopenblas0-pthread
 )
 missing=()
 for p in "${packages[@]}"; do
