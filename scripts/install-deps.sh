@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs FreeForm's build and test dependencies from Debian's packages (needs root or sudo).
-# OpenBLAS is the BLAS behind CHOLMOD and ARPACK (the reference BLAS is 2-3x slower there).
+# OpenBLAS is the BLAS behind CHOLMOD and ARPACK (the reference BLAS made the beam's factorisation 2x slower).
 # Idempotent: packages already present are left alone, and apt-get runs only when one is missing.
 set -euo pipefail
 packages=(
