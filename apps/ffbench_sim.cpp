@@ -37,7 +37,6 @@ int main(int argc, char** argv) {
     const ff::modes::ModeSet modes = ff::modes::build_modes(s);
     ff::Points tip(1, 3);
     tip << 5, 0.5, 0.5;
-    std::vector<std::pair<long, std::vector<double>>> rows;
     Eigen::Vector3d full_tip = Eigen::Vector3d::Zero();
     std::vector<std::tuple<long, double, double, double, Eigen::Vector3d>> results;
     for (long c : cubatures) {

@@ -394,7 +394,6 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   RunSummary summary;
   for (auto& run : runs) emit(run, 0, 0.0, nullptr);
   long iterations = 0;
-  Stopwatch clock;
   double solve_seconds = 0;
   const long steps = geometry_frames - 1;
   for (long f = 1; f <= steps; ++f) {
@@ -428,7 +427,6 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       io::write_png_preview(file, {rest_world, mesh}, {{{200, 200, 200}}, {{70, 130, 220}}}, Eigen::Vector3d(0.35, 0.3, 1.0));
       log->info("preview {}", file);
     }
-  (void)clock;
   return summary;
 }
 

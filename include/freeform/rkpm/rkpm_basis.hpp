@@ -12,7 +12,6 @@
 
 #include <array>
 #include <limits>
-#include <mutex>
 #include <sstream>
 #include <vector>
 
