@@ -11,8 +11,9 @@ add_executable(freeform_tests
   test_mode_file.cpp
   test_ffbuild_cli.cpp
   test_simulation.cpp
+  test_mesh_formats.cpp
 )
-target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5)
+target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(freeform_tests PRIVATE
   FREEFORM_SHARED_DATA="${FREEFORM_SHARED_DATA}"
