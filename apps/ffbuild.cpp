@@ -47,11 +47,10 @@ int main(int argc, char** argv) {
   try {
     if (!config.empty()) settings = ff::io::read_build_config(config, settings);
     if (!input.empty()) settings.input = input;
-    if (modes != 0) settings.modes = modes;
+    if (app.count("--modes")) settings.modes = modes;
     if (app.count("--youngs")) settings.material.youngs = youngs;
     if (app.count("--poisson")) settings.material.poisson = poisson;
     if (app.count("--density")) settings.material.density = density;
-    if (app.count("--modes") && modes == 0) settings.modes = 0;
     if (app.count("--kernel-spacing")) settings.kernel_spacing = cli.kernel_spacing;
     if (app.count("--kernel-radius")) settings.kernel_radius = cli.kernel_radius;
     if (app.count("--quad-spacing")) settings.quad_spacing = cli.quad_spacing;

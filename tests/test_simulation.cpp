@@ -13,13 +13,14 @@
 using namespace freeform;
 
 namespace {
-modes::ModeSet small_beam(bool held, int m = 8) {
+modes::ModeSet small_beam(bool held, int m = 8, std::vector<geometry::Region> driven = {}) {
   modes::BuildSettings s;
   s.input = "box:2x0.5x0.5";
   s.modes = m;
   s.kernel_spacing = 0.125;
   s.material = {1e5, 0.3, 1000};
   if (held) s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  s.driven_regions = std::move(driven);
   return modes::build_modes(s);
 }
 
@@ -176,15 +177,8 @@ TEST(Simulator, StaticBendConvergesWithMonotoneEnergy) {
 
 // a driven region built into the modes follows its rigid motion exactly
 TEST(Simulator, DrivenRegionFollowsPrescribedRotationExactly) {
-  modes::BuildSettings s;
-  s.input = "box:2x0.5x0.5";
-  s.modes = 8;
-  s.kernel_spacing = 0.125;
-  s.material = {1e5, 0.3, 1000};
   const auto driven_region = geometry::Region::half_space({-1, 0, 0}, -1.95);
-  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
-  s.driven_regions = {driven_region};
-  const auto ms = modes::build_modes(s);
+  const auto ms = small_beam(true, 8, {driven_region});
   sim::SimulatorOptions o;
   o.is_static = true;
   sim::Simulator S(ms, o);

@@ -351,7 +351,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     io::FrameRecord fr;
     fr.time = time;
     fr.z = sim::flatten_handles(run.sim->state());
-    fr.elastic_energy = run.sim->elastic_energy();
+    fr.elastic_energy = report ? report->elastic_energy : run.sim->elastic_energy();
     fr.kinetic_energy = run.sim->kinetic_energy();
     fr.total_energy = report ? report->energy : 0.0;
     fr.newton_iterations = report ? report->iterations : 0;

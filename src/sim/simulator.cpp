@@ -312,13 +312,20 @@ struct Simulator::Impl {
       report.message = msg.str();
     }
     report.gradient_norm = G.norm();
-    double elastic = 0;
-    report.energy = evaluate(Z, nullptr, nullptr, false, &elastic);
-    report.elastic_energy = elastic;
+    report.energy = E;  // the objective at the final Z, kept up to date by the line search
+    report.elastic_energy = elastic_only(Z);
     return report;
   }
 
   double kinetic() const { return 0.5 * ((V * mass).cwiseProduct(V)).sum(); }
+
+  double elastic_only(const HandleMatrix& Zc) const {
+    const Eigen::MatrixXd ZB = Zc * cub.B;
+    double e = 0;
+    for (long p = 0; p < cub.size(); ++p)
+      e += cubature.weights(p) * material[size_t(p)].energy(Mat3::Identity() + ZB.middleCols<3>(3 * p));
+    return e;
+  }
 
   /// Penalty springs on the quadrature points in `region`, stiffness factor (lambda + 2 mu) V / h_q^2 each.
   Penalty make_penalty(const geometry::Region& region, const std::string& what) const {
@@ -517,14 +524,7 @@ SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
   return skin_points(rest, impl_->basis.evaluate(rest, impl_->m, with_gradients), with_gradients);
 }
 const Cubature& Simulator::cubature() const { return impl_->cubature; }
-double Simulator::elastic_energy() const {
-  const Impl& s = *impl_;
-  const Eigen::MatrixXd ZB = s.Z * s.cub.B;
-  double e = 0;
-  for (long p = 0; p < s.cub.size(); ++p)
-    e += s.cubature.weights(p) * s.material[size_t(p)].energy(Mat3::Identity() + ZB.middleCols<3>(3 * p));
-  return e;
-}
+double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z); }
 double Simulator::kinetic_energy() const { return impl_->kinetic(); }
 const MatrixX& Simulator::reduced_mass() const { return impl_->mass; }
 double Simulator::objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) {
