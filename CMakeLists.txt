@@ -51,6 +51,10 @@ add_library(freeform SHARED
   src/scene/scene.cpp
   src/io/trajectory_file.cpp
   src/io/surface_output.cpp
+  src/fem/tet_mesh.cpp
+  src/fem/mesh_generation.cpp
+  src/fem/fem_solver.cpp
+  src/fem/fem_scene.cpp
 )
 add_library(FreeForm::freeform ALIAS freeform)
 set_target_properties(freeform PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0 OUTPUT_NAME freeform)
@@ -72,7 +76,7 @@ if(FREEFORM_NATIVE)
   target_compile_options(freeform PUBLIC -march=native)
 endif()
 # CGAL asks for -frounding-math for its exact predicates
-set_source_files_properties(src/geometry/mesh_solid.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
+set_source_files_properties(src/geometry/mesh_solid.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 
 if(FREEFORM_BUILD_APPS)
   find_package(CLI11 REQUIRED)
@@ -80,11 +84,15 @@ if(FREEFORM_BUILD_APPS)
   target_link_libraries(ffbuild PRIVATE FreeForm::freeform CLI11::CLI11)
   add_executable(ffsim apps/ffsim.cpp)
   target_link_libraries(ffsim PRIVATE FreeForm::freeform CLI11::CLI11)
+  add_executable(ffref apps/ffref.cpp)
+  target_link_libraries(ffref PRIVATE FreeForm::freeform CLI11::CLI11)
+  add_executable(ffcompare apps/ffcompare.cpp)
+  target_link_libraries(ffcompare PRIVATE FreeForm::freeform CLI11::CLI11 nlohmann_json::nlohmann_json)
   add_executable(ffbench_build apps/ffbench_build.cpp)
   target_link_libraries(ffbench_build PRIVATE FreeForm::freeform CLI11::CLI11)
   add_executable(ffbench_sim apps/ffbench_sim.cpp)
   target_link_libraries(ffbench_sim PRIVATE FreeForm::freeform CLI11::CLI11)
-  install(TARGETS ffbuild ffsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS ffbuild ffsim ffref ffcompare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 
 # Installable package: find_package(FreeForm) gives FreeForm::freeform.

@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 
+#include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
 
 namespace freeform::cli {
@@ -15,11 +16,13 @@ namespace freeform::cli {
 struct CommonFlags {
   int threads = 0;
   bool quiet = false;
+  bool verbose = false;
 };
 
 inline void add_common_flags(CLI::App& app, CommonFlags& flags, const std::string& version) {
   app.add_option("--threads", flags.threads, "worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   app.add_flag("-q,--quiet", flags.quiet, "only warnings and errors");
+  app.add_flag("-v,--verbose", flags.verbose, "also debug messages (each Newton iteration)");
   app.set_version_flag("--version", version);
 }
 
@@ -37,8 +40,30 @@ inline std::optional<int> parse(CLI::App& app, int argc, char** argv) {
 /// Applies --quiet and --threads; keep the returned object alive for the run.
 inline std::unique_ptr<tbb::global_control> apply(const CommonFlags& flags) {
   if (flags.quiet) logger()->set_level(spdlog::level::warn);
+  if (flags.verbose) logger()->set_level(spdlog::level::debug);
   const size_t n = flags.threads > 0 ? size_t(flags.threads) : size_t(tbb::info::default_concurrency());
   return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, n);
+}
+
+/// --modes FILE / --use-modes M: run a single-object scene with another mode file or fewer
+/// modes (sweeps over builds without a scene per build).
+struct SceneOverrides {
+  std::string modes;
+  long use_modes = 0;
+};
+
+inline void add_scene_overrides(CLI::App& app, SceneOverrides& o) {
+  app.add_option("--modes", o.modes, "use this mode file for the scene's object (single-object scenes)")->check(CLI::ExistingFile);
+  app.add_option("--use-modes", o.use_modes, "use the first M modes of the mode file")->check(CLI::PositiveNumber);
+}
+
+/// Applies the overrides; throws freeform::Error for a multi-object scene.
+template <typename SceneT>
+void apply(const SceneOverrides& o, SceneT& scene) {
+  if (o.modes.empty() && o.use_modes == 0) return;
+  if (scene.objects.size() != 1) throw Error("--modes and --use-modes work with single-object scenes");
+  if (!o.modes.empty()) scene.objects[0].modes = o.modes;
+  if (o.use_modes > 0) scene.objects[0].use_modes = o.use_modes;
 }
 
 }  // namespace freeform::cli

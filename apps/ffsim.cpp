@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   std::string scene_path, out_dir = "ffsim_out";
   app.add_option("scene", scene_path, "scene JSON file")->required();
   app.add_option("-o,--output", out_dir, "output directory (trajectory, meshes, VTU/PVD, PNG previews)");
+  ff::cli::SceneOverrides overrides;
+  ff::cli::add_scene_overrides(app, overrides);
   ff::cli::CommonFlags common;
   ff::cli::add_common_flags(app, common, "ffsim " FREEFORM_VERSION);
   if (const auto code = ff::cli::parse(app, argc, argv)) return *code;
@@ -24,6 +26,7 @@ int main(int argc, char** argv) {
   ff::scene::Scene scene;
   try {
     scene = ff::scene::read_scene(scene_path);
+    ff::cli::apply(overrides, scene);
   } catch (const ff::Error& e) {
     log->error("{}", e.what());
     return 2;

@@ -38,7 +38,7 @@ struct TrajectoryWriter::Impl {
 };
 
 TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest,
-                                   const std::string& scene_json)
+                                   const std::string& scene_json, const std::string& method)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.path = path;
@@ -54,7 +54,9 @@ TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, con
     h5::Handle meta = h5::create_group(f, "meta");
     h5::write_attribute(meta.get(), "format_version", 1L);
     h5::write_attribute(meta.get(), "scene", scene_json);
-    h5::write_attribute(meta.get(), "z_layout", std::string("z[12 j + 4 r + c] = Z_j(r, c), x = X + sum_j W_j Z_j [X; 1]"));
+    h5::write_attribute(meta.get(), "method", method);
+    h5::write_attribute(meta.get(), "z_layout", state_size > 0 ? std::string("z[12 j + 4 r + c] = Z_j(r, c), x = X + sum_j W_j Z_j [X; 1]")
+                                                               : std::string("none (full-order run: no reduced state)"));
   }
   h5::Handle frames = h5::create_group(f, "frames");
   h5::Handle probes = h5::create_group(f, "probes");
@@ -81,7 +83,12 @@ void TrajectoryWriter::append(const FrameRecord& fr) {
   const hsize_t row = s.frames;
   const hsize_t one[1] = {s.state}, three[1] = {3}, p3[2] = {s.P, 3};
   append_rows(s.time.get(), row, 1, nullptr, &fr.time, H5T_NATIVE_DOUBLE);
-  append_rows(s.z.get(), row, 2, one, fr.z.data(), H5T_NATIVE_DOUBLE);
+  if (s.state > 0) {
+    append_rows(s.z.get(), row, 2, one, fr.z.data(), H5T_NATIVE_DOUBLE);
+  } else {
+    const hsize_t dims[2] = {row + 1, 0};
+    require(H5Dset_extent(s.z.get(), dims) >= 0, "cannot extend /frames/z");
+  }
   const double e[3] = {fr.elastic_energy, fr.kinetic_energy, fr.total_energy};
   append_rows(s.energy.get(), row, 2, three, e, H5T_NATIVE_DOUBLE);
   const int it = fr.newton_iterations, conv = fr.converged ? 1 : 0;

@@ -245,6 +245,7 @@ struct ObjectRun {
   std::vector<std::pair<long, geometry::TriangleMesh>> previews;
   std::string name;
 };
+}  // namespace
 
 Points to_world(const SceneObject& o, const Points& x) {
   Points w = x * o.rest_rotation.transpose();
@@ -252,12 +253,24 @@ Points to_world(const SceneObject& o, const Points& x) {
   return w;
 }
 
-std::string with_index(const std::string& file, size_t i, size_t count) {
+std::string object_file_name(const std::string& file, size_t i, size_t count) {
   if (count == 1) return file;
   const fs::path p(file);
   return (p.parent_path() / (p.stem().string() + "_" + std::to_string(i) + p.extension().string())).string();
 }
-}  // namespace
+
+Points farthest_point(const modes::ModeSet& modes, const geometry::Region& region) {
+  long best = 0;
+  double best_d = -1;
+  for (long q = 0; q < modes.quadrature.size(); ++q) {
+    const double d = region.distance(modes.quadrature.points.row(q).transpose());
+    if (d > best_d) {  // ties keep the lowest index, so every solver picks the same point
+      best_d = d;
+      best = q;
+    }
+  }
+  return modes.quadrature.points.row(best);
+}
 
 RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   auto log = logger();
@@ -295,14 +308,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       } else if (bc.points.rows() > 0) {
         run.sim->add_pull(bc.points, bc.force);
       } else {
-        // the quadrature point farthest from the region
-        long best = 0;
-        double best_d = -1;
-        for (long q = 0; q < ms.quadrature.size(); ++q) {
-          const double d = bc.farthest_from->distance(ms.quadrature.points.row(q).transpose());
-          if (d > best_d) { best_d = d; best = q; }
-        }
-        Points p = ms.quadrature.points.row(best);
+        const Points p = farthest_point(ms, *bc.farthest_from);
         run.sim->add_pull(p, bc.force);
         log->info("{}: pull at ({:.4g}, {:.4g}, {:.4g}), the point farthest from {}", where, p(0, 0), p(0, 1), p(0, 2),
                   bc.farthest_from->describe());
@@ -341,7 +347,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     Points probe_rest(0, 3);
     if (!o.probes.empty()) probe_rest = read_probe_file(o.probes);
     run.probes = run.sim->skin(probe_rest);
-    const std::string traj = (fs::path(out_dir) / with_index(scene.output.trajectory, i, scene.objects.size())).string();
+    const std::string traj = (fs::path(out_dir) / object_file_name(scene.output.trajectory, i, scene.objects.size())).string();
     run.writer = std::make_unique<io::TrajectoryWriter>(traj, 12 * run.sim->handles(), to_world(o, probe_rest), scene.source);
     log->info("objects[{}]: {} ({} modes used + {} driven handles, {} cubature points), trajectory {}", i, o.modes,
               run.sim->modes_used(), run.sim->handles() - run.sim->modes_used(), run.sim->cubature().size(), traj);

@@ -11,13 +11,6 @@
 
 namespace freeform::sim {
 
-std::pair<Eigen::Matrix3d, Eigen::Vector3d> RigidMotion::at(double time, bool is_static) const {
-  const double angle_now = is_static ? angle * time : angular_rate * time;
-  const Eigen::Vector3d shift = is_static ? Eigen::Vector3d(offset * time) : Eigen::Vector3d(velocity * time);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle_now, axis.normalized()).toRotationMatrix();
-  return {R, center - R * center + shift};
-}
-
 namespace {
 bool same_region(const geometry::Region& a, const geometry::Region& b, double tol) {
   return a.kind == b.kind && (a.a - b.a).norm() <= tol && (a.b - b.b).norm() <= tol && std::abs(a.scalar - b.scalar) <= tol;
@@ -467,9 +460,16 @@ void Simulator::add_pull(const geometry::Region& region, const Eigen::Vector3d& 
   Impl& s = *impl_;
   const auto ids = points_in(s.quad_points, region);
   require(!ids.empty(), "pull region " + region.describe() + " contains no material of the mode file");
+  // a body force over the region's material, in proportion to volume (as the FEM reference does)
   Points X(long(ids.size()), 3);
-  for (size_t i = 0; i < ids.size(); ++i) X.row(long(i)) = s.quad_points.row(ids[i]);
-  add_pull(X, force);
+  VectorX share(long(ids.size()));
+  for (size_t i = 0; i < ids.size(); ++i) {
+    X.row(long(i)) = s.quad_points.row(ids[i]);
+    share(long(i)) = s.quad_volumes(ids[i]);
+  }
+  share /= share.sum();
+  const SkinnedPoints sp = skin_points(X, s.basis.evaluate(X, s.m, false), false);
+  s.pull_term += force * (sp.a * share).transpose();
 }
 
 void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness) {

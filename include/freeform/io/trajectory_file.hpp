@@ -22,7 +22,9 @@ struct FrameRecord {
 class TrajectoryWriter {
 public:
   /// Creates `path` (replacing it); `probe_rest` are the probes' rest positions (P x 3).
-  TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest, const std::string& scene_json);
+  /// `method` ("reduced" or "fem") lands in /meta/method; a full-order run has state_size 0.
+  TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest, const std::string& scene_json,
+                   const std::string& method = "reduced");
   ~TrajectoryWriter();
   void append(const FrameRecord& frame);
   long frames() const;

@@ -75,6 +75,14 @@ struct RunSummary {
   std::vector<std::string> failures;
 };
 
+/// Rest points to the world frame of the object (x -> R x + t).
+Points to_world(const SceneObject& object, const Points& rest);
+/// The output file of object i of `count` ("traj.h5" -> "traj_1.h5" when there are several).
+std::string object_file_name(const std::string& file, size_t i, size_t count);
+/// The point a "farthest_from" pull acts on: the mode file's quadrature point farthest from
+/// `region` (the same point for the reduced and the FEM runs of a scene).
+Points farthest_point(const modes::ModeSet& modes, const geometry::Region& region);
+
 /// Runs the scene and writes its outputs into `out_dir` (created if needed).
 RunSummary run_scene(const Scene& scene, const std::string& out_dir);
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "freeform/geometry/region.hpp"
+#include "freeform/geometry/rigid_motion.hpp"
 #include "freeform/modes/build_modes.hpp"
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"
@@ -21,19 +22,7 @@
 
 namespace freeform::sim {
 
-/// A rigid motion of rest points, x = R (X - c) + c + t, as a function of time (dynamics) or
-/// of the load fraction in [0, 1] (static solves).
-struct RigidMotion {
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  double angular_rate = 0;                             ///< rad/s (dynamics)
-  double angle = 0;                                    ///< rad at load fraction 1 (static)
-  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  ///< m/s (dynamics)
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();    ///< m at load fraction 1 (static)
-
-  /// (R, t) with x = R X + t at time `time` (dynamic) or load fraction `time` (static).
-  std::pair<Eigen::Matrix3d, Eigen::Vector3d> at(double time, bool is_static) const;
-};
+using geometry::RigidMotion;
 
 struct SolverSettings {
   double tolerance = 1e-9;   ///< converged when the largest point move of a Newton step < tolerance * L

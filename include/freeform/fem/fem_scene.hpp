@@ -1,0 +1,37 @@
+#pragma once
+// Runs a scene file with the full-order FEM reference instead of the reduced model (ffref,
+// ffcompare): the same objects (geometry and material from each object's mode file), the same
+// regions, loads, load steps or time steps, and the same probe output, so any scene can be run
+// both ways and compared point by point.
+#include <string>
+
+#include "freeform/fem/tet_mesh.hpp"
+#include "freeform/modes/build_modes.hpp"
+#include "freeform/scene/scene.hpp"
+
+namespace freeform::fem {
+
+struct FemSceneSettings {
+  double element_size = 0;    ///< edge length of the linear tets before elevation (m); 0: shortest side / 6
+  double tolerance = 1e-10;   ///< Newton: largest node move < tolerance * L
+};
+
+/// The element size used for a mode file's object: `requested`, or the shortest side / 6.
+double resolve_element_size(const modes::ModeSet& modes, double requested);
+
+/// The tetrahedral mesh of a mode file's object: a structured box mesh with node planes on the
+/// axis-aligned faces of the scene's held and driven regions, or CGAL's mesh of a closed input.
+TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& object, double element_size);
+
+struct FemRunSummary {
+  scene::RunSummary run;
+  long nodes = 0, elements = 0, free_dofs = 0;
+  double mesh_seconds = 0;
+  double element_size = 0;
+};
+
+/// Runs `scene` with FEM and writes one trajectory per object into `out_dir` (same names as
+/// the reduced run's, /meta/method = "fem", no reduced state).
+FemRunSummary run_scene_fem(const scene::Scene& scene, const std::string& out_dir, const FemSceneSettings& settings);
+
+}  // namespace freeform::fem
