@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
                   "the reduced and FEM trajectories have different frame counts (" + std::to_string(a.probes.size()) + " vs " +
                       std::to_string(b.probes.size()) + "); is --reference from this scene?");
       const ff::modes::ModeSet ms = ff::io::read_mode_file(scene.objects[i].modes);
+      const long used = scene.objects[i].use_modes > 0 ? std::min<long>(scene.objects[i].use_modes, ms.weights.cols()) : ms.weights.cols();
       const ff::scene::ErrorMetrics last = ff::scene::compare_positions(a.probes.back(), b.probes.back(), ms.bounding_length);
       double worst_max = 0;
       for (size_t f = 0; f < a.probes.size(); ++f)
@@ -78,9 +79,9 @@ int main(int argc, char** argv) {
       for (const auto& stage : ms.timings) build_seconds += stage.second;
       std::printf("object %zu (%s, m = %ld): normalized MSE %.3e, normalized max %.3e at the last frame (N = %ld, L = %.4g m); "
                   "worst normalized max over frames %.3e\n",
-                  i, ms.settings.input.c_str(), long(ms.weights.cols()), last.normalized_mse, last.normalized_max, last.points,
+                  i, ms.settings.input.c_str(), used, last.normalized_mse, last.normalized_max, last.points,
                   last.length, worst_max);
-      out.push_back({{"object", i}, {"input", ms.settings.input}, {"modes", ms.weights.cols()},
+      out.push_back({{"object", i}, {"input", ms.settings.input}, {"modes", used},
                      {"normalized_mse", last.normalized_mse}, {"normalized_max", last.normalized_max},
                      {"worst_normalized_max", worst_max}, {"points", last.points}, {"length", last.length},
                      {"build_seconds", build_seconds}});

@@ -591,4 +591,18 @@ double FemSolver::volume() const { return impl_->elem_volume.sum(); }
 double FemSolver::time() const { return impl_->time; }
 double FemSolver::elastic_energy() const { return impl_->elastic(impl_->x); }
 
+double FemSolver::objective(const Points& X, Points* gradient) {
+  Impl& s = *impl_;
+  require(X.rows() == s.nodes, "objective: wrong number of node positions");
+  if (!s.pattern_ready) s.build_pattern();
+  if (!s.opt.is_static && s.x_tilde.rows() != s.nodes) s.x_tilde = s.x + s.opt.time_step * s.v;
+  if (gradient) {
+    const VectorX g = s.assemble(X, false, false);
+    *gradient = Points::Zero(s.nodes, 3);
+    for (long a = 0; a < s.nodes; ++a)
+      if (s.free_index[size_t(a)] >= 0) gradient->row(a) = g.segment<3>(3 * s.free_index[size_t(a)]).transpose();
+  }
+  return s.total(X);
+}
+
 }  // namespace freeform::fem

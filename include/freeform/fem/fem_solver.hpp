@@ -66,6 +66,10 @@ public:
   double time() const;
   double elastic_energy() const;
 
+  /// Total energy of the current load (static) or step (dynamic) at node positions X, and its
+  /// gradient on the free nodes (N x 3, zero rows for held and driven nodes), for tests.
+  double objective(const Points& X, Points* gradient);
+
 private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -3,9 +3,11 @@
 // modes cannot vanish on a held region when pinned by penalties without losing most of their
 // freedom, so the basis itself is built to vanish there:
 //  - every eigenmode weight is s(X) * sum_k Psi_k(X) C_kj, with the blend
-//      s(X) = min(1, d(X) / delta),  d = distance to the union of held and driven regions,
-//    which is exactly 0 on those regions and has a nonzero slope at their boundary (a blend
-//    with zero slope forces zero strain at a clamp and is stiffer, METHOD.md section 7);
+//      s(X) = 1 - (1 - t)^2, t = min(1, d(X) / delta), d = distance to the union of held and driven regions,
+//    which is exactly 0 on those regions, has a nonzero slope at their boundary (a blend
+//    with zero slope forces zero strain at a clamp and is stiffer, METHOD.md section 7) and is C1
+//    at d = delta: the kinked min(1, d/delta) put a slope jump into every mode at d = delta,
+//    which the smooth true field does not have (beam bend at nu = 0, m = 16: 1.5e-4 -> 6e-7);
 //  - a driven region r gets a handle whose weight is exactly 1 on r and 0 on the held and
 //    other driven regions: b_r(X) = d_o / (d_o + d_r) (d_o: distance to the others) plus the
 //    blended RKPM correction that makes the weight discrete-harmonic (least Dirichlet energy
@@ -36,8 +38,9 @@ struct BoundaryRegions {
     Eigen::Vector3d g;
     const double d = geometry::distance_to_union(all(), x, &g);
     if (d >= blend_width) { gradient->setZero(); return 1.0; }
-    *gradient = g / blend_width;
-    return d / blend_width;
+    const double t = d / blend_width;
+    *gradient = (2.0 * (1.0 - t) / blend_width) * g;
+    return 1.0 - (1.0 - t) * (1.0 - t);
   }
 
   /// b_r(X) for driven region r, and its gradient.
