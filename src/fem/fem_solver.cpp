@@ -294,6 +294,7 @@ struct FemSolver::Impl {
 
   bool factorize() {
     if (!analyzed) {
+      chol.cholmod().print = 0;  // an indefinite Hessian is expected (and handled) far from equilibrium
       chol.analyzePattern(K);
       analyzed = true;
     }

@@ -137,6 +137,12 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       s.solver.max_iterations = o.integer("max_iterations", s.solver.max_iterations);
       s.solver.reuse_hessian = o.boolean("reuse_hessian", s.solver.reuse_hessian);
       s.solver.penalty_factor = o.number("penalty_factor", s.solver.penalty_factor);
+      s.solver.volumetric = o.string("volumetric", s.solver.volumetric);
+      require(s.solver.volumetric == "auto" || s.solver.volumetric == "projected" || s.solver.volumetric == "pointwise",
+              o.where("volumetric") + " must be \"auto\", \"projected\" or \"pointwise\"");
+      s.solver.pressure_degree = int(o.integer("pressure_degree", s.solver.pressure_degree));
+      require(s.solver.pressure_degree >= -1 && s.solver.pressure_degree <= 6,
+              o.where("pressure_degree") + " must be in 0..6, or -1 for the default that grows with m");
       require(s.solver.tolerance > 0 && s.solver.max_iterations >= 1 && s.solver.penalty_factor > 0,
               "solver.tolerance, solver.max_iterations and solver.penalty_factor must be positive");
       o.finish();

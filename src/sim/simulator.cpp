@@ -8,6 +8,7 @@
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
+#include "freeform/modes/pressure_space.hpp"
 
 namespace freeform::sim {
 
@@ -63,6 +64,15 @@ struct Simulator::Impl {
   Cubature cubature;
   SkinnedPoints cub;  // with B
   std::vector<NeoHookean> material;
+  // locking-free volumetric term (pressure_space.hpp), active when `pressure` is not empty:
+  // Psi = Psi_dev(F) + 1/2 lambda (Pi J - 1)^2, Psi_dev the same law with lambda = 0
+  modes::PressureSpace pressure;
+  std::vector<NeoHookean> deviatoric;
+  MatrixX phi;         // P x K, the pressure functions at the cubature points
+  MatrixX GinvPhiT;    // K x P, G^-1 Phi^T with G = Phi^T W Phi (W: cubature weights)
+  MatrixX A_vol;       // K x K, Phi^T diag(w lambda) Phi
+  VectorX cub_lambda;  // P
+  Eigen::LDLT<MatrixX> G_ldlt;
   MatrixX mass;       // M_A
   VectorX gravity_moment;  // sum rho V a_q
   HandleMatrix pull_term;  // sum f_i a_i^T (3 x 4n), at load fraction 1
@@ -88,12 +98,55 @@ struct Simulator::Impl {
     Eigen::MatrixXd stress(3, 3 * P);
     std::vector<Mat9> hessians;
     if (hess) hessians.resize(size_t(P));
-    for (long p = 0; p < P; ++p) {
-      const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
-      const double w = cubature.weights(p);
-      elastic += w * material[size_t(p)].energy(F);
-      if (grad) stress.middleCols<3>(3 * p) = w * material[size_t(p)].stress(F);
-      if (hess) hessians[size_t(p)] = w * (project ? material[size_t(p)].projected_hessian(F) : material[size_t(p)].hessian(F));
+    const bool mixed = !pressure.empty();
+    MatrixX Ytilde;  // K x 3 N4: G^-1 Y of the mixed volumetric term
+    if (!mixed) {
+      for (long p = 0; p < P; ++p) {
+        const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+        const double w = cubature.weights(p);
+        elastic += w * material[size_t(p)].energy(F);
+        if (grad) stress.middleCols<3>(3 * p) = w * material[size_t(p)].stress(F);
+        if (hess) hessians[size_t(p)] = w * (project ? material[size_t(p)].projected_hessian(F) : material[size_t(p)].hessian(F));
+      }
+    } else {
+      // deviatoric part pointwise; 1/2 lambda (pi - 1)^2 with pi = Phi G^-1 Phi^T W J, whose
+      // derivative in J_q is w_q * ptil_q, ptil = Phi G^-1 Phi^T r, r = w lambda (pi - 1)
+      VectorX J(P);
+      std::vector<Mat3> cof(static_cast<size_t>(P));
+      for (long p = 0; p < P; ++p) {
+        const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+        J(p) = F.determinant();
+        cof[size_t(p)] = NeoHookean::cofactor(F);
+        elastic += cubature.weights(p) * deviatoric[size_t(p)].energy(F);
+      }
+      const VectorX pi = phi * (GinvPhiT * cubature.weights.cwiseProduct(J));
+      const VectorX r = cubature.weights.cwiseProduct(cub_lambda).cwiseProduct((pi.array() - 1.0).matrix());
+      elastic += 0.5 * r.dot(pi - VectorX::Ones(P));
+      const VectorX ptil = phi * (GinvPhiT * r);
+      for (long p = 0; p < P; ++p) {
+        if (!grad && !hess) break;
+        const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+        const double w = cubature.weights(p);
+        if (grad) stress.middleCols<3>(3 * p) = w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cof[size_t(p)]);
+        if (hess) {
+          const Mat9 H = deviatoric[size_t(p)].hessian(F) + ptil(p) * NeoHookean::determinant_hessian(F);
+          if (!project) hessians[size_t(p)] = w * H;
+          else {
+            const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
+            hessians[size_t(p)] = w * (eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose());
+          }
+        }
+      }
+      if (hess) {
+        // Gauss-Newton-exact low-rank part: (G^-1 Y)^T A (G^-1 Y), Y_k = sum_q phi_qk w_q dJ_q/dz
+        const long K = pressure.size();
+        MatrixX Y = MatrixX::Zero(K, 3 * N4);
+        for (long p = 0; p < P; ++p) {
+          const MatrixX Gq = (cubature.weights(p) * cof[size_t(p)]) * cub.B.middleCols<3>(3 * p).transpose();  // 3 x N4
+          for (int rr = 0; rr < 3; ++rr) Y.middleCols(rr * N4, N4).noalias() += phi.row(p).transpose() * Gq.row(rr);
+        }
+        Ytilde = G_ldlt.solve(Y);
+      }
     }
     if (elastic_out) *elastic_out = elastic;
     double E = elastic;
@@ -116,6 +169,7 @@ struct Simulator::Impl {
         }
       for (int r = 0; r < 3; ++r)
         for (int rr = r + 1; rr < 3; ++rr) hess->block(rr * N4, r * N4, N4, N4) = hess->block(r * N4, rr * N4, N4, N4).transpose();
+      if (mixed) hess->noalias() += Ytilde.transpose() * (A_vol * Ytilde);
     }
     // inertia: 1/(2h^2) sum_r (Z - Zt)_r M (Z - Zt)_r^T
     if (inertia) {
@@ -313,11 +367,46 @@ struct Simulator::Impl {
   double kinetic() const { return 0.5 * ((V * mass).cwiseProduct(V)).sum(); }
 
   double elastic_only(const HandleMatrix& Zc) const {
-    const Eigen::MatrixXd ZB = Zc * cub.B;
     double e = 0;
-    for (long p = 0; p < cub.size(); ++p)
-      e += cubature.weights(p) * material[size_t(p)].energy(Mat3::Identity() + ZB.middleCols<3>(3 * p));
+    evaluate(Zc, nullptr, nullptr, false, &e);
     return e;
+  }
+
+  /// The locking-free volumetric term (pressure_space.hpp) when the options ask for it and
+  /// the material has a volumetric part.
+  void setup_volumetric(const modes::ModeSet& ms) {
+    const std::string& mode = options.solver.volumetric;
+    require(mode == "auto" || mode == "projected" || mode == "pointwise",
+            "volumetric must be auto, projected or pointwise (got '" + mode + "')");
+    if (mode == "pointwise") return;
+    // "auto" projects with the full quadrature only: a coarsened cubature already under-integrates
+    // the energy, and with the projection on top the beam came out too soft at m >= 32
+    // (docs/locking.md has the measurements)
+    if (mode == "auto" && cubature.coarsening > 1) return;
+    double lambda_max = 0;
+    for (const NeoHookean& nh : material) lambda_max = std::max(lambda_max, nh.lambda);
+    if (lambda_max <= 0) return;  // nu = 0: nothing to project, results identical to pointwise
+    (void)ms;
+    const int degree = options.solver.pressure_degree >= 0
+                           ? options.solver.pressure_degree
+                           : std::max(1, int(std::floor(std::log(double(m)) / std::log(4.0) + 1e-9)));
+    pressure = modes::automatic_pressure_space(quad_points, quad_volumes, degree);
+    phi = pressure.evaluate(cubature.positions);
+    const MatrixX G = phi.transpose() * cubature.weights.asDiagonal() * phi;
+    G_ldlt.compute(G);
+    const VectorX d = G_ldlt.vectorD();
+    require(G_ldlt.info() == Eigen::Success && d.minCoeff() > 1e-12 * d.maxCoeff(),
+            "the pressure space (" + std::to_string(pressure.size()) + " functions) is not resolved by the " +
+                std::to_string(cubature.size()) + " cubature points; use more cubature points, a lower pressure degree or "
+                "volumetric = pointwise");
+    GinvPhiT = G_ldlt.solve(phi.transpose());
+    cub_lambda.resize(cubature.size());
+    deviatoric.clear();
+    for (long p = 0; p < cubature.size(); ++p) {
+      cub_lambda(p) = material[size_t(p)].lambda;
+      deviatoric.push_back({0.0, material[size_t(p)].mu});
+    }
+    A_vol = phi.transpose() * cubature.weights.cwiseProduct(cub_lambda).asDiagonal() * phi;
   }
 
   /// Penalty springs on the quadrature points in `region`, stiffness factor (lambda + 2 mu) V / h_q^2 each.
@@ -361,9 +450,12 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
 
   // cubature for the elastic energy
   const long count = options.cubature_points;
-  s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, count);
+  // static solves are accuracy runs, not frame-rate bound: the full quadrature by default
+  const long wanted = count == 0 && options.is_static ? s.quad_points.rows() : count;
+  s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
   for (long q : s.cubature.source) s.material.push_back({s.quad_lame(q, 0), s.quad_lame(q, 1)});
   s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);
+  s.setup_volumetric(ms);
 
   // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
   s.mass.setZero(s.N4, s.N4);

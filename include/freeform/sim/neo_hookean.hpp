@@ -39,17 +39,13 @@ struct NeoHookean {
     return mu * F + lambda_bar() * (F.determinant() - gamma()) * cofactor(F);
   }
 
-  /// d^2 Psi / dvec(F)^2 (9 x 9), exact (not projected).
-  Mat9 hessian(const Mat3& F) const {
+  /// d^2 J / dvec(F)^2: block (s, t) is d(cofactor column s)/d(column t).
+  static Mat9 determinant_hessian(const Mat3& F) {
     auto cross = [](const Eigen::Vector3d& a) {
       Mat3 m;
       m << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
       return m;
     };
-    const Mat3 C = cofactor(F);
-    Eigen::Matrix<double, 9, 1> g;
-    for (int s = 0; s < 3; ++s) g.segment<3>(3 * s) = C.col(s);
-    // d^2 J / dF^2: block (s, t) is d(cof column s)/d(column t)
     Mat9 HJ = Mat9::Zero();
     const Eigen::Vector3d f0 = F.col(0), f1 = F.col(1), f2 = F.col(2);
     HJ.block<3, 3>(0, 3) = -cross(f2);
@@ -58,8 +54,16 @@ struct NeoHookean {
     HJ.block<3, 3>(3, 6) = -cross(f0);
     HJ.block<3, 3>(6, 0) = -cross(f1);
     HJ.block<3, 3>(6, 3) = cross(f0);
+    return HJ;
+  }
+
+  /// d^2 Psi / dvec(F)^2 (9 x 9), exact (not projected).
+  Mat9 hessian(const Mat3& F) const {
+    const Mat3 C = cofactor(F);
+    Eigen::Matrix<double, 9, 1> g;
+    for (int s = 0; s < 3; ++s) g.segment<3>(3 * s) = C.col(s);
     const double lb = lambda_bar();
-    return mu * Mat9::Identity() + lb * (g * g.transpose()) + lb * (F.determinant() - gamma()) * HJ;
+    return mu * Mat9::Identity() + lb * (g * g.transpose()) + lb * (F.determinant() - gamma()) * determinant_hessian(F);
   }
 
   /// The Hessian with negative eigenvalues clamped to zero (positive semi-definite).

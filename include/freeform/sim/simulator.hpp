@@ -28,12 +28,21 @@ struct SolverSettings {
   double tolerance = 1e-9;   ///< converged when the largest point move of a Newton step < tolerance * L
   int max_iterations = 60;   ///< Newton iterations per time step or load step
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
+  /// Volumetric (lambda) term: "projected" onto the pressure space (locking-free, docs/locking.md),
+  /// "pointwise" (the plain law at each cubature point), or "auto" (projected when lambda > 0 and
+  /// the cubature is the full quadrature, as in static solves by default).
+  std::string volumetric = "auto";
+  /// Degree of the pressure space (modes/pressure_space.hpp); -1: floor(log4 m), at least 1 --
+  /// the space grows with the modes, as a mixed method's pressure must with its displacements
+  /// (too small: too soft at large m; too large: locked again; docs/locking.md).
+  int pressure_degree = -1;
   double penalty_factor = 1e3;  ///< penalty stiffness per point: factor * (lambda + 2 mu) V / h_q^2
 };
 
 struct SimulatorOptions {
   long use_modes = -1;       ///< first m' eigenmodes of the file (-1: all)
-  long cubature_points = 0;  ///< elastic-energy cubature size (0: the grid coarsened 3x per axis, see cubature.hpp)
+  long cubature_points = 0;  ///< elastic-energy cubature size (0: dynamics the grid coarsened 3x per axis, see
+                             ///< cubature.hpp; static solves the full quadrature)
   double time_step = 1.0 / 60;
   bool is_static = false;
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  ///< m/s^2 in the object's rest frame

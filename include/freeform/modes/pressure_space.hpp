@@ -1,0 +1,85 @@
+#pragma once
+// The pressure space of the locking-free volumetric energy (docs/locking.md). Nearly
+// incompressible material locks a reduced LBS model: asking det F = 1 at every cubature point
+// is far more constraints than the few handles can meet without also resisting bending. The
+// lambda part of the energy, 1/2 lambda (J - 1)^2, is therefore evaluated with J replaced by
+// its mass-weighted L2 projection onto a small smooth space (a mixed / B-bar-like treatment,
+// e.g. Hughes 1980 and the inf-sup argument of Brezzi & Fortin): tensor-product Legendre
+// polynomials in the object's principal frame, with more degrees along longer axes. The space
+// contains the constants, so a rigid motion (J = 1) still costs nothing.
+#include <Eigen/Dense>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "freeform/core/types.hpp"
+
+namespace freeform::modes {
+
+struct PressureSpace {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  ///< columns: principal directions, longest first
+  Eigen::Vector3d half_extent = Eigen::Vector3d::Ones();
+  std::vector<std::array<int, 3>> exponents;           ///< Legendre degree per axis, one entry per function
+
+  long size() const { return long(exponents.size()); }
+  bool empty() const { return exponents.empty(); }
+
+  static double legendre(int n, double t) {
+    double p0 = 1, p1 = t;
+    if (n == 0) return p0;
+    for (int k = 1; k < n; ++k) {
+      const double p2 = ((2 * k + 1) * t * p1 - k * p0) / (k + 1);
+      p0 = p1;
+      p1 = p2;
+    }
+    return p1;
+  }
+
+  /// Values of the functions at the points (P x K).
+  MatrixX evaluate(const Points& X) const {
+    MatrixX phi(X.rows(), size());
+    for (long p = 0; p < X.rows(); ++p) {
+      const Eigen::Vector3d xi = (axes.transpose() * (X.row(p).transpose() - center)).cwiseQuotient(half_extent);
+      for (long k = 0; k < size(); ++k) {
+        double v = 1;
+        for (int a = 0; a < 3; ++a) v *= legendre(exponents[size_t(k)][size_t(a)], xi(a));
+        phi(p, k) = v;
+      }
+    }
+    return phi;
+  }
+};
+
+/// The default space for an object with material at X (volumes w): degree up to `max_degree`
+/// along the longest principal axis, and along a shorter axis the degree its length affords
+/// relative to the longest (round(max_degree * extent / longest extent), at least 1); products
+/// limited to total degree `max_degree`.
+inline PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int max_degree) {
+  PressureSpace s;
+  const double W = w.sum();
+  s.center = (X.transpose() * w) / W;
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (long p = 0; p < X.rows(); ++p) {
+    const Eigen::Vector3d d = X.row(p).transpose() - s.center;
+    C += w(p) * d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
+  for (int a = 0; a < 3; ++a) s.axes.col(a) = eig.eigenvectors().col(2 - a);  // descending variance
+  for (int a = 0; a < 3; ++a) {
+    double h = 0;
+    for (long p = 0; p < X.rows(); ++p) h = std::max(h, std::abs((X.row(p).transpose() - s.center).dot(s.axes.col(a))));
+    s.half_extent(a) = h > 0 ? h : 1.0;
+  }
+  std::array<int, 3> degree{};
+  for (int a = 0; a < 3; ++a)
+    degree[size_t(a)] = std::max(1, int(std::lround(max_degree * s.half_extent(a) / s.half_extent(0))));
+  degree[0] = max_degree;
+  for (int i = 0; i <= degree[0]; ++i)
+    for (int j = 0; j <= degree[1]; ++j)
+      for (int k = 0; k <= degree[2]; ++k)
+        if (i + j + k <= max_degree) s.exponents.push_back({i, j, k});
+  return s;
+}
+
+}  // namespace freeform::modes

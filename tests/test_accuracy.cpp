@@ -1,0 +1,94 @@
+// Accuracy regression on the paper's beam (EVALUATION.md): boundary-aware modes at the default
+// build and simulation settings against the FEM reference, bend and twist at m = 16 and 32.
+// CI settings are coarser than the benchmark's (FEM at 1/4 m instead of 1/10 m, 4 load steps
+// instead of 8); the stored figures are what these settings measured when the test was
+// written, with a 30% margin, so a change that costs accuracy fails. docs/accuracy.md has the
+// full-setting table (scripts/beam_table.py).
+#include <gtest/gtest.h>
+
+#include "freeform/fem/fem_solver.hpp"
+#include "freeform/fem/tet_mesh.hpp"
+#include "freeform/modes/build_modes.hpp"
+#include "freeform/scene/error_metrics.hpp"
+#include "freeform/scene/scene.hpp"
+#include "freeform/sim/simulator.hpp"
+
+namespace ff = freeform;
+
+namespace {
+const ff::geometry::Region kHeld = ff::geometry::Region::half_space(Eigen::Vector3d(1, 0, 0), 0.1);
+const ff::geometry::Region kDriven = ff::geometry::Region::half_space(Eigen::Vector3d(-1, 0, 0), -4.9);
+constexpr int kLoadSteps = 4;
+
+ff::geometry::RigidMotion twist_motion() {
+  ff::geometry::RigidMotion r;
+  r.axis = Eigen::Vector3d::UnitX();
+  r.center = Eigen::Vector3d(0, 0.5, 0.5);
+  r.angle = M_PI / 2;
+  return r;
+}
+
+ff::material::Material beam_material() { return {5e6, 0.45, 1000}; }
+
+ff::Points probes() { return ff::scene::read_probe_file(std::string(FREEFORM_SOURCE_DIR) + "/data/beam/probes_41x9x9.txt"); }
+
+const ff::modes::ModeSet& modes(bool twist) {
+  static const ff::modes::ModeSet sets[2] = {
+      [] {
+        ff::modes::BuildSettings s;
+        s.input = "box:5x1x1";
+        s.modes = 32;
+        s.material = beam_material();
+        s.held_regions = {kHeld};
+        return ff::modes::build_modes(s);
+      }(),
+      [] {
+        ff::modes::BuildSettings s;
+        s.input = "box:5x1x1";
+        s.modes = 32;
+        s.material = beam_material();
+        s.held_regions = {kHeld};
+        s.driven_regions = {kDriven};
+        return ff::modes::build_modes(s);
+      }()};
+  return sets[twist ? 1 : 0];
+}
+
+const ff::Points& fem_solution(bool twist) {
+  static ff::Points cache[2];
+  ff::Points& out = cache[twist ? 1 : 0];
+  if (out.rows() > 0) return out;
+  const double h = 0.25;
+  const auto xs = ff::fem::planes_with(0, 5, h, {0.1, 4.9}), ys = ff::fem::planes_with(0, 1, h, {});
+  ff::fem::FemOptions opt;
+  opt.gravity = twist ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0, -9.81, 0);
+  ff::fem::FemSolver fem(ff::fem::elevate_to_quadratic(ff::fem::structured_box_mesh(xs, ys, ys)), beam_material(), {}, opt);
+  fem.add_held(kHeld);
+  if (twist) fem.add_driven(kDriven, twist_motion());
+  for (int s = 1; s <= kLoadSteps; ++s) EXPECT_TRUE(fem.solve_static(double(s) / kLoadSteps).converged);
+  out = fem.positions(probes());
+  return out;
+}
+
+double reduced_error(bool twist, long m) {
+  ff::sim::SimulatorOptions opt;
+  opt.is_static = true;
+  opt.use_modes = m;
+  opt.gravity = twist ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0, -9.81, 0);
+  ff::sim::Simulator sim(modes(twist), opt);
+  EXPECT_TRUE(sim.add_held(kHeld));
+  if (twist) EXPECT_TRUE(sim.add_driven(kDriven, twist_motion()).second);
+  for (int s = 1; s <= kLoadSteps; ++s) EXPECT_TRUE(sim.solve_static(double(s) / kLoadSteps).converged);
+  const ff::Points x = sim.skin(probes()).positions(sim.state());
+  const double err = ff::scene::compare_positions(x, fem_solution(twist), 5.0).normalized_mse;
+  std::printf("%s m = %ld: normalized MSE %.3e against the FEM at 1/4 m\n", twist ? "twist" : "bend", m, err);
+  return err;
+}
+}  // namespace
+
+// measured figures (see the file comment); the tests allow 1.3 times these
+constexpr double BEND16 = 1.66e-5, BEND32 = 1.36e-5, TWIST16 = 2.18e-7, TWIST32 = 5.41e-8;
+TEST(BeamAccuracy, BendM16) { EXPECT_LT(reduced_error(false, 16), 1.3 * BEND16); }
+TEST(BeamAccuracy, BendM32) { EXPECT_LT(reduced_error(false, 32), 1.3 * BEND32); }
+TEST(BeamAccuracy, TwistM16) { EXPECT_LT(reduced_error(true, 16), 1.3 * TWIST16); }
+TEST(BeamAccuracy, TwistM32) { EXPECT_LT(reduced_error(true, 32), 1.3 * TWIST32); }
