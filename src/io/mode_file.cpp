@@ -157,6 +157,11 @@ modes::ModeSet read_mode_file(const std::string& path) {
     ms.input_hash = h5::read_string_attribute(g.get(), "input_hash", path + ":/meta");
     ms.enclosed_volume = h5::read_double_attribute(g.get(), "enclosed_volume", path + ":/meta");
     ms.bounding_length = h5::read_double_attribute(g.get(), "bounding_length", path + ":/meta");
+    // build timings (stage -> seconds), for tools that report speed beside error
+    const auto timings = nlohmann::json::parse(h5::read_string_attribute(g.get(), "timings", path + ":/meta"), nullptr, false);
+    if (timings.is_object())
+      for (const auto& [stage, t] : timings.items())
+        if (t.is_number()) ms.timings.emplace_back(stage, t.get<double>());
   }
   ms.quadrature.points = h5::read_doubles(f, "/quadrature/points", path);
   const long Q = ms.quadrature.points.rows();

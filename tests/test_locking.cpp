@@ -1,0 +1,148 @@
+// The locking-free volumetric energy (modes/pressure_space.hpp, docs/locking.md): exact
+// derivatives, rigid-motion invariance, identity with the pointwise law when lambda = 0, and
+// the pressure space itself (orthogonal Legendre functions in the principal frame).
+#include "test_support.hpp"
+
+#include "freeform/modes/pressure_space.hpp"
+#include "freeform/sim/simulator.hpp"
+
+using namespace freeform;
+
+namespace {
+modes::ModeSet beam(double nu, int m = 8) {
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = m;
+  s.kernel_spacing = 0.125;
+  s.material = {1e5, nu, 1000};
+  return modes::build_modes(s);
+}
+const modes::ModeSet& beam03() { static const auto m = beam(0.3); return m; }
+
+sim::SimulatorOptions projected(int degree = 2) {
+  sim::SimulatorOptions o;
+  o.is_static = true;
+  o.solver.volumetric = "projected";
+  o.solver.pressure_degree = degree;
+  o.gravity = {0, -9.81, 0};
+  return o;
+}
+
+sim::HandleMatrix random_state(long handles, double scale, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::normal_distribution<double> n(0, scale);
+  sim::HandleMatrix Z(3, 4 * handles);
+  for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
+  return Z;
+}
+}  // namespace
+
+TEST(PressureSpace, ProjectionReproducesTheSpace) {
+  const auto& ms = beam03();
+  const modes::PressureSpace p = modes::automatic_pressure_space(ms.quadrature.points, ms.quadrature.volumes, 2);
+  // box 2 x 0.5 x 0.5: degree 2 along x, round(2 * 0.25) = 1 across (at least 1), total degree <= 2
+  EXPECT_EQ(p.size(), 8);  // 1, x, y, z, x^2, xy, xz, yz
+  EXPECT_NEAR(std::abs(p.axes.col(0).x()), 1.0, 1e-9);
+  const MatrixX phi = p.evaluate(ms.quadrature.points);
+  const VectorX& w = ms.quadrature.volumes;
+  const MatrixX G = phi.transpose() * w.asDiagonal() * phi;
+  auto project = [&](const VectorX& J) -> VectorX { return phi * G.ldlt().solve(phi.transpose() * w.cwiseProduct(J)); };
+  // a field of the space comes back unchanged; one outside it (x^3) does not
+  VectorX inside(ms.quadrature.size()), outside(ms.quadrature.size());
+  for (long q = 0; q < ms.quadrature.size(); ++q) {
+    const Eigen::Vector3d X = ms.quadrature.points.row(q).transpose();
+    inside(q) = 1 + 0.3 * X.x() - 0.2 * X.x() * X.x() + 0.1 * X.x() * X.y() - 0.4 * X.z();
+    outside(q) = X.x() * X.x() * X.x();
+  }
+  EXPECT_LT((project(inside) - inside).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_GT((project(outside) - outside).cwiseAbs().maxCoeff(), 1e-2);
+  // mass is kept: the projection has the same integral
+  EXPECT_NEAR(w.dot(project(outside)), w.dot(outside), 1e-9 * std::abs(w.dot(outside)));
+}
+
+TEST(LockingFree, GradientAndHessianMatchFiniteDifferences) {
+  sim::Simulator S(beam03(), projected());
+  const sim::HandleMatrix Z = random_state(S.handles(), 0.05, 11);
+  sim::HandleMatrix G;
+  MatrixX H;
+  S.objective(Z, &G, &H);
+  const double eps = 1e-6;
+  double worst_g = 0, worst_h = 0;
+  const long N4 = Z.cols();
+  for (int r = 0; r < 3; ++r)
+    for (long c = 0; c < N4; c += 3) {
+      sim::HandleMatrix Zp = Z, Zm = Z, Gp, Gm;
+      Zp(r, c) += eps;
+      Zm(r, c) -= eps;
+      const double fd = (S.objective(Zp, &Gp, nullptr) - S.objective(Zm, &Gm, nullptr)) / (2 * eps);
+      worst_g = std::max(worst_g, std::abs(fd - G(r, c)));
+      const sim::HandleMatrix dG = (Gp - Gm) / (2 * eps);
+      for (int rr = 0; rr < 3; ++rr)
+        for (long cc = 0; cc < N4; ++cc) worst_h = std::max(worst_h, std::abs(dG(rr, cc) - H(r * N4 + c, rr * N4 + cc)));
+    }
+  ASSERT_GT(G.cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_LT(worst_g, 1e-5 * G.cwiseAbs().maxCoeff());
+  EXPECT_LT(worst_h, 1e-5 * H.cwiseAbs().maxCoeff());
+}
+
+TEST(LockingFree, RigidMotionCostsNothing) {
+  sim::SimulatorOptions o = projected();
+  o.gravity.setZero();
+  sim::Simulator S(beam03(), o);
+  const double c = beam03().weights(0, 0);
+  const sim::Mat3 R = Eigen::AngleAxisd(2.1, Eigen::Vector3d(1, 0.4, -0.3).normalized()).toRotationMatrix();
+  sim::HandleMatrix Z = sim::HandleMatrix::Zero(3, 4 * S.handles());
+  Z.block<3, 3>(0, 0) = (R - sim::Mat3::Identity()) / c;
+  Z.col(3) = Eigen::Vector3d(1, 2, 3) / c;
+  sim::HandleMatrix G, Gs;
+  const double E = S.objective(Z, &G, nullptr);
+  sim::HandleMatrix Zs = sim::HandleMatrix::Zero(3, 4 * S.handles());
+  Zs(0, 0) = 0.01 / c;  // a 1% stretch, for scale
+  const double Es = S.objective(Zs, &Gs, nullptr);
+  ASSERT_GT(Es, 0);
+  EXPECT_LT(std::abs(E), 1e-9 * Es);
+  EXPECT_LT(G.norm(), 1e-8 * Gs.norm());
+}
+
+TEST(LockingFree, IdenticalToPointwiseWhenLambdaIsZero) {
+  const auto ms = beam(0.0, 6);
+  sim::SimulatorOptions pw = projected();
+  pw.solver.volumetric = "pointwise";
+  sim::Simulator A(ms, projected()), B(ms, pw);
+  const sim::HandleMatrix Z = random_state(A.handles(), 0.05, 3);
+  sim::HandleMatrix Ga, Gb;
+  const double Ea = A.objective(Z, &Ga, nullptr), Eb = B.objective(Z, &Gb, nullptr);
+  EXPECT_DOUBLE_EQ(Ea, Eb);
+  EXPECT_EQ((Ga - Gb).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(LockingFree, StaticSolveConvergesQuadraticallyAndIsSofterThanLocked) {
+  // held beam under gravity, nu = 0.45: Newton needs no more iterations with the projected
+  // energy than with the pointwise one (no spurious soft modes), and bends further (less locked)
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = 16;
+  s.kernel_spacing = 0.125;
+  s.material = {1e6, 0.45, 1000};
+  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  const auto ms = modes::build_modes(s);
+  double tip[2];
+  int iterations[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    sim::SimulatorOptions o = projected(-1);
+    if (k == 1) o.solver.volumetric = "pointwise";
+    sim::Simulator S(ms, o);
+    ASSERT_TRUE(S.add_held(geometry::Region::half_space({1, 0, 0}, 0.05)));
+    for (int step = 1; step <= 4; ++step) {
+      const sim::StepReport r = S.solve_static(step / 4.0);
+      ASSERT_TRUE(r.converged) << r.message;
+      std::printf("%s load step %d: %d Newton iterations\n", k == 0 ? "projected" : "pointwise", step, r.iterations);
+      iterations[k] += r.iterations;
+    }
+    Points p(1, 3);
+    p << 2, 0.25, 0.25;
+    tip[k] = S.skin(p).positions(S.state())(0, 1) - 0.25;
+  }
+  EXPECT_LT(tip[0], tip[1]);  // deflections are negative: projected bends further
+  EXPECT_LE(iterations[0], iterations[1] + 2);
+}
