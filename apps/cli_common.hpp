@@ -10,6 +10,7 @@
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
+#include "freeform/scene/scene.hpp"
 
 namespace freeform::cli {
 
@@ -57,13 +58,35 @@ inline void add_scene_overrides(CLI::App& app, SceneOverrides& o) {
   app.add_option("--use-modes", o.use_modes, "use the first M modes of the mode file")->check(CLI::PositiveNumber);
 }
 
-/// Applies the overrides; throws freeform::Error for a multi-object scene.
-template <typename SceneT>
-void apply(const SceneOverrides& o, SceneT& scene) {
-  if (o.modes.empty() && o.use_modes == 0) return;
-  if (scene.objects.size() != 1) throw Error("--modes and --use-modes work with single-object scenes");
-  if (!o.modes.empty()) scene.objects[0].modes = o.modes;
-  if (o.use_modes > 0) scene.objects[0].use_modes = o.use_modes;
+/// Reads the scene and applies the overrides into `scene`; on a bad scene logs why and returns
+/// exit code 2.
+inline std::optional<int> load_scene(const std::string& path, const SceneOverrides& o, scene::Scene& scene) {
+  try {
+    scene = scene::read_scene(path);
+    if (!o.modes.empty() || o.use_modes != 0) {
+      if (scene.objects.size() != 1) throw Error("--modes and --use-modes work with single-object scenes");
+      if (!o.modes.empty()) scene.objects[0].modes = o.modes;
+      if (o.use_modes > 0) scene.objects[0].use_modes = o.use_modes;
+    }
+  } catch (const Error& e) {
+    logger()->error("{}", e.what());
+    return 2;
+  }
+  return std::nullopt;
+}
+
+/// Runs `body` (which returns an exit code); a freeform::Error or any other exception is logged
+/// and gives exit code 1.
+template <typename Body>
+int guarded(Body&& body) {
+  try {
+    return body();
+  } catch (const Error& e) {
+    logger()->error("{}", e.what());
+  } catch (const std::exception& e) {
+    logger()->error("unexpected failure: {}", e.what());
+  }
+  return 1;
 }
 
 }  // namespace freeform::cli

@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  try {
+  return ff::cli::guarded([&] {
     ff::Stopwatch total;
     ff::modes::ModeSet ms = ff::modes::build_modes(settings);
     ff::Stopwatch write_clock;
@@ -84,12 +84,6 @@ int main(int argc, char** argv) {
     log->info("timing:{}", stages);
     log->info("wrote {} ({} modes, {} driven handles, {} quadrature points) in {:.3f} s total", output,
               ms.weights.cols(), ms.driven_weights.cols(), ms.quadrature.size(), total.seconds());
-  } catch (const ff::Error& e) {
-    log->error("{}", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    log->error("unexpected failure: {}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

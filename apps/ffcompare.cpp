@@ -38,9 +38,8 @@ int main(int argc, char** argv) {
   const auto parallelism = ff::cli::apply(common);
   auto log = ff::logger();
   ff::scene::Scene scene;
+  if (const auto code = ff::cli::load_scene(scene_path, overrides, scene)) return *code;
   try {
-    scene = ff::scene::read_scene(scene_path);
-    ff::cli::apply(overrides, scene);
     for (size_t i = 0; i < scene.objects.size(); ++i)
       ff::require(!scene.objects[i].probes.empty(), "objects[" + std::to_string(i) + "] has no \"probes\" file; ffcompare "
                                                     "compares positions at probe points");
@@ -49,7 +48,7 @@ int main(int argc, char** argv) {
     log->error("{}", e.what());
     return 2;
   }
-  try {
+  return ff::cli::guarded([&] {
     const std::string red_dir = (fs::path(out_dir) / "reduced").string(), fem_dir = (fs::path(out_dir) / "fem").string();
     const ff::scene::RunSummary red = ff::scene::run_scene(scene, red_dir);
     double fem_seconds = 0;
@@ -94,12 +93,6 @@ int main(int argc, char** argv) {
                             {"fem_seconds", fem_seconds}, {"fem_free_dofs", fem_dofs}};
       std::ofstream(json_path) << doc.dump(2) << "\n";
     }
-  } catch (const ff::Error& e) {
-    log->error("{}", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    log->error("unexpected failure: {}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

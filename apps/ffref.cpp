@@ -28,14 +28,8 @@ int main(int argc, char** argv) {
   const auto parallelism = ff::cli::apply(common);
   auto log = ff::logger();
   ff::scene::Scene scene;
-  try {
-    scene = ff::scene::read_scene(scene_path);
-    ff::cli::apply(overrides, scene);
-  } catch (const ff::Error& e) {
-    log->error("{}", e.what());
-    return 2;
-  }
-  try {
+  if (const auto code = ff::cli::load_scene(scene_path, overrides, scene)) return *code;
+  return ff::cli::guarded([&] {
     const ff::fem::FemRunSummary s = ff::fem::run_scene_fem(scene, out_dir, settings);
     log->info("done: {} steps in {:.3f} s ({:.2f} Newton iterations per step), {} quadratic tets, {} free dofs; outputs in {}",
               s.run.steps, s.run.seconds, s.run.newton_per_step, s.elements, s.free_dofs, out_dir);
@@ -43,12 +37,6 @@ int main(int argc, char** argv) {
       log->error("{} of {} steps did not converge (first: {})", s.run.not_converged, s.run.steps, s.run.failures.front());
       return 1;
     }
-  } catch (const ff::Error& e) {
-    log->error("{}", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    log->error("unexpected failure: {}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -24,14 +24,8 @@ int main(int argc, char** argv) {
   const auto parallelism = ff::cli::apply(common);
   auto log = ff::logger();
   ff::scene::Scene scene;
-  try {
-    scene = ff::scene::read_scene(scene_path);
-    ff::cli::apply(overrides, scene);
-  } catch (const ff::Error& e) {
-    log->error("{}", e.what());
-    return 2;
-  }
-  try {
+  if (const auto code = ff::cli::load_scene(scene_path, overrides, scene)) return *code;
+  return ff::cli::guarded([&] {
     ff::Stopwatch total;
     const ff::scene::RunSummary s = ff::scene::run_scene(scene, out_dir);
     log->info("done: {} frames, {} steps in {:.3f} s of solving ({:.1f} steps/s), {:.2f} Newton iterations per step, "
@@ -42,12 +36,6 @@ int main(int argc, char** argv) {
       log->error("{} of {} steps did not converge (first: {})", s.not_converged, s.steps, s.failures.front());
       return 1;
     }
-  } catch (const ff::Error& e) {
-    log->error("{}", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    log->error("unexpected failure: {}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

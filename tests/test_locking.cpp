@@ -2,6 +2,7 @@
 // derivatives, rigid-motion invariance, identity with the pointwise law when lambda = 0, and
 // the pressure space itself (orthogonal Legendre functions in the principal frame).
 #include "test_support.hpp"
+#include "objective_fd.hpp"
 
 #include "freeform/modes/pressure_space.hpp"
 #include "freeform/sim/simulator.hpp"
@@ -63,26 +64,10 @@ TEST(PressureSpace, ProjectionReproducesTheSpace) {
 TEST(LockingFree, GradientAndHessianMatchFiniteDifferences) {
   sim::Simulator S(beam03(), projected());
   const sim::HandleMatrix Z = random_state(S.handles(), 0.05, 11);
-  sim::HandleMatrix G;
-  MatrixX H;
-  S.objective(Z, &G, &H);
-  const double eps = 1e-6;
-  double worst_g = 0, worst_h = 0;
-  const long N4 = Z.cols();
-  for (int r = 0; r < 3; ++r)
-    for (long c = 0; c < N4; c += 3) {
-      sim::HandleMatrix Zp = Z, Zm = Z, Gp, Gm;
-      Zp(r, c) += eps;
-      Zm(r, c) -= eps;
-      const double fd = (S.objective(Zp, &Gp, nullptr) - S.objective(Zm, &Gm, nullptr)) / (2 * eps);
-      worst_g = std::max(worst_g, std::abs(fd - G(r, c)));
-      const sim::HandleMatrix dG = (Gp - Gm) / (2 * eps);
-      for (int rr = 0; rr < 3; ++rr)
-        for (long cc = 0; cc < N4; ++cc) worst_h = std::max(worst_h, std::abs(dG(rr, cc) - H(r * N4 + c, rr * N4 + cc)));
-    }
-  ASSERT_GT(G.cwiseAbs().maxCoeff(), 1.0);
-  EXPECT_LT(worst_g, 1e-5 * G.cwiseAbs().maxCoeff());
-  EXPECT_LT(worst_h, 1e-5 * H.cwiseAbs().maxCoeff());
+  const fft::FdErrors e = fft::objective_fd_errors(S, Z, 3);
+  ASSERT_GT(e.gradient_scale, 1.0);
+  EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale);
+  EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale);
 }
 
 TEST(LockingFree, RigidMotionCostsNothing) {

@@ -1,4 +1,5 @@
 #include "test_support.hpp"
+#include "objective_fd.hpp"
 
 #include <csignal>
 #include <fstream>
@@ -75,26 +76,10 @@ TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
   std::normal_distribution<double> n(0, 0.02);
   sim::HandleMatrix Z(3, 4 * S.handles());
   for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
-  sim::HandleMatrix G;
-  MatrixX H;
-  S.objective(Z, &G, &H);
-  const double eps = 1e-6;
-  double worst_g = 0, worst_h = 0;
-  const long N4 = Z.cols();
-  for (int r = 0; r < 3; ++r)
-    for (long c = 0; c < N4; c += 5) {
-      sim::HandleMatrix Zp = Z, Zm = Z, Gp, Gm;
-      Zp(r, c) += eps;
-      Zm(r, c) -= eps;
-      const double fd = (S.objective(Zp, &Gp, nullptr) - S.objective(Zm, &Gm, nullptr)) / (2 * eps);
-      worst_g = std::max(worst_g, std::abs(fd - G(r, c)));
-      const sim::HandleMatrix dG = (Gp - Gm) / (2 * eps);
-      for (int rr = 0; rr < 3; ++rr)
-        for (long cc = 0; cc < N4; ++cc) worst_h = std::max(worst_h, std::abs(dG(rr, cc) - H(r * N4 + c, rr * N4 + cc)));
-    }
-  ASSERT_GT(G.cwiseAbs().maxCoeff(), 1.0);
-  EXPECT_LT(worst_g, 1e-5 * G.cwiseAbs().maxCoeff());
-  EXPECT_LT(worst_h, 1e-5 * H.cwiseAbs().maxCoeff());
+  const fft::FdErrors e = fft::objective_fd_errors(S, Z, 5);
+  ASSERT_GT(e.gradient_scale, 1.0);
+  EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale);
+  EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale);
 }
 
 // any rigid motion of a free-boundary body costs no elastic energy and no elastic force
