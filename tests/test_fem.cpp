@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sys/wait.h>
 
 #include "freeform/fem/fem_solver.hpp"
 #include "freeform/fem/tet_locator.hpp"
@@ -162,4 +165,38 @@ TEST(FemMesh, CgalMeshOfARealShapeHasItsVolume) {
     previous_error = error;
   }
   EXPECT_LT(previous_error, 0.01);
+}
+
+TEST(FfrefCli, ExitCodesAndMessages) {
+  fft::TempDir dir;
+  const std::string bin = std::string(FFBUILD_PATH).substr(0, std::string(FFBUILD_PATH).rfind('/'));
+  auto run = [&](const std::string& tool, const std::string& args) {
+    const std::string cmd = bin + "/" + tool + " " + args + " > " + dir.file("log.txt") + " 2>&1";
+    const int status = std::system(cmd.c_str());
+    std::ifstream in(dir.file("log.txt"));
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return std::pair{WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+  };
+  // a small beam's modes, then scenes the reference must refuse
+  ASSERT_EQ(run("ffbuild", "box:1x0.25x0.25 -m 4 -E 1e5 --held halfspace:1,0,0,0.05 -o " + dir.file("m.h5") + " -q").first, 0);
+  std::ofstream(dir.file("probes.txt")) << "1 0.125 0.125\n0.5 0.125 0.125\n";
+  std::ofstream(dir.file("ground.json")) << R"({"objects": [{"modes": "m.h5"}], "ground": {"normal": [0, 1, 0], "offset": -1}, "frames": 2})";
+  std::ofstream(dir.file("noprobes.json")) << R"({"integrator": "static", "load_steps": 1, "objects": [{"modes": "m.h5"}]})";
+  std::ofstream(dir.file("bend.json"))
+      << R"({"integrator": "static", "load_steps": 2, "objects": [{"modes": "m.h5", "probes": "probes.txt",
+             "boundary": [{"type": "held", "region": {"type": "half_space", "normal": [1, 0, 0], "offset": 0.05}}]}],
+             "output": {"mesh_format": "none", "vtu": false}})";
+  auto [c1, t1] = run("ffref", dir.file("ground.json") + " -o " + dir.file("o1"));
+  EXPECT_EQ(c1, 1);
+  EXPECT_NE(t1.find("ground contact"), std::string::npos) << t1;
+  auto [c2, t2] = run("ffcompare", dir.file("noprobes.json") + " -o " + dir.file("o2"));
+  EXPECT_EQ(c2, 2);
+  EXPECT_NE(t2.find("probes"), std::string::npos) << t2;
+  EXPECT_EQ(run("ffref", dir.file("absent.json")).first, 2);
+  // a good scene: both tools succeed and ffcompare prints the metric with N and L
+  auto [c3, t3] = run("ffcompare", dir.file("bend.json") + " -o " + dir.file("o3") + " --fem-size 0.125 --json " + dir.file("c.json"));
+  EXPECT_EQ(c3, 0) << t3;
+  EXPECT_NE(t3.find("normalized MSE"), std::string::npos) << t3;
+  EXPECT_NE(t3.find("N = 2, L = 1 m"), std::string::npos) << t3;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("c.json")));
 }
