@@ -48,6 +48,8 @@ def beam_table():
         if paper:
             ax.loglog(*zip(*paper), "k*", markersize=12, label="paper (FreeForm)")
         ax.set_title(f"beam {test}")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xticks([6, 16, 32, 64], ["6", "16", "32", "64"])
         ax.set_xlabel("modes m")
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("normalized MSE vs FEM (h = 1/10)")
