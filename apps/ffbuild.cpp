@@ -47,6 +47,10 @@ int main(int argc, char** argv) {
   try {
     if (!config.empty()) settings = ff::io::read_build_config(config, settings);
     if (!input.empty()) settings.input = input;
+    // the mode file records where the geometry is, for ffsim's surfaces and ffref's meshing from
+    // any folder: an absolute path
+    if (settings.input.rfind("box:", 0) != 0 && !settings.input.empty() && std::filesystem::exists(settings.input))
+      settings.input = std::filesystem::absolute(settings.input).lexically_normal().string();
     if (app.count("--modes")) settings.modes = modes;
     if (app.count("--youngs")) settings.material.youngs = youngs;
     if (app.count("--poisson")) settings.material.poisson = poisson;

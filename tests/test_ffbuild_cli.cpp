@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sys/wait.h>
 
+#include "freeform/io/mode_file.hpp"
+
 namespace {
 struct Run {
   int code;
@@ -93,4 +95,18 @@ TEST(FfbuildCli, HelpAndVersion) {
   const auto v = ffbuild("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.output.find(FREEFORM_VERSION), std::string::npos);
+}
+
+TEST(FfbuildCli, ConfigMeshPathIsRelativeToTheConfigAndStoredAbsolute) {
+  // the config names its mesh relative to itself; ffbuild runs from another folder, and the
+  // mode file records an absolute path (ffsim's surfaces and ffref's meshing read it)
+  fft::TempDir dir;
+  std::filesystem::create_directories(dir.file("cfg"));
+  std::filesystem::copy_file(std::string(FREEFORM_SOURCE_DIR) + "/data/meshes/spot.obj", dir.file("cfg/cow.obj"));
+  std::ofstream(dir.file("cfg/build.json")) << R"({"input": "cow.obj", "modes": 4})";
+  const auto r = ffbuild("-c " + dir.file("cfg/build.json") + " -o " + dir.file("cow.h5") + " --no-xdmf");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto ms = freeform::io::read_mode_file(dir.file("cow.h5"));
+  EXPECT_TRUE(std::filesystem::path(ms.settings.input).is_absolute()) << ms.settings.input;
+  EXPECT_TRUE(std::filesystem::equivalent(ms.settings.input, dir.file("cfg/cow.obj")));
 }

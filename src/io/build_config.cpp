@@ -1,5 +1,6 @@
 #include "freeform/io/build_config.hpp"
 
+#include <filesystem>
 #include <fstream>
 #include <cmath>
 #include <sstream>
@@ -96,7 +97,11 @@ modes::BuildSettings read_build_config(const std::string& path, const modes::Bui
   require(in.good(), "cannot open config file '" + path + "'; check --config");
   std::stringstream text;
   text << in.rdbuf();
-  return parse_build_config(text.str(), base, path);
+  modes::BuildSettings s = parse_build_config(text.str(), base, path);
+  // a mesh named by the config is relative to the config file, as scene paths are to the scene
+  if (s.input != base.input && !s.input.empty() && s.input.rfind("box:", 0) != 0 && std::filesystem::path(s.input).is_relative())
+    s.input = (std::filesystem::absolute(path).parent_path() / s.input).lexically_normal().string();
+  return s;
 }
 
 geometry::Region parse_region_spec(const std::string& spec, const std::string& option) {
