@@ -129,7 +129,12 @@ struct Simulator::Impl {
         const double w = cubature.weights(p);
         if (grad) stress.middleCols<3>(3 * p) = w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cof[size_t(p)]);
         if (hess) {
-          const Mat9 H = deviatoric[size_t(p)].hessian(F) + ptil(p) * NeoHookean::determinant_hessian(F);
+          // d^2 Psi_dev + ptil d^2 J in one pass (Psi_dev: lambda_bar = mu, gamma = 2)
+          const double mu = deviatoric[size_t(p)].mu;
+          Eigen::Matrix<double, 9, 1> g;
+          for (int c = 0; c < 3; ++c) g.segment<3>(3 * c) = cof[size_t(p)].col(c);
+          const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) +
+                         (mu * (J(p) - 2.0) + ptil(p)) * NeoHookean::determinant_hessian(F);
           if (!project) hessians[size_t(p)] = w * H;
           else {
             const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
@@ -141,9 +146,17 @@ struct Simulator::Impl {
         // Gauss-Newton-exact low-rank part: (G^-1 Y)^T A (G^-1 Y), Y_k = sum_q phi_qk w_q dJ_q/dz
         const long K = pressure.size();
         MatrixX Y = MatrixX::Zero(K, 3 * N4);
-        for (long p = 0; p < P; ++p) {
-          const MatrixX Gq = (cubature.weights(p) * cof[size_t(p)]) * cub.B.middleCols<3>(3 * p).transpose();  // 3 x N4
-          for (int rr = 0; rr < 3; ++rr) Y.middleCols(rr * N4, N4).noalias() += phi.row(p).transpose() * Gq.row(rr);
+        const long chunk = 512;
+        MatrixX C(std::min(chunk, P), 3 * N4);  // rows: vec of w_q dJ_q/dZ = w_q cof_q B_q^T
+        for (long start = 0; start < P; start += chunk) {
+          const long len = std::min(chunk, P - start);
+          for (long i = 0; i < len; ++i) {
+            const long p = start + i;
+            const Mat3 wc = cubature.weights(p) * cof[size_t(p)];
+            const auto Bp = cub.B.middleCols<3>(3 * p);
+            for (int rr = 0; rr < 3; ++rr) C.row(i).segment(rr * N4, N4).noalias() = (Bp * wc.row(rr).transpose()).transpose();
+          }
+          Y.noalias() += phi.middleRows(start, len).transpose() * C.topRows(len);
         }
         Ytilde = G_ldlt.solve(Y);
       }
