@@ -147,7 +147,7 @@ struct Simulator::Impl {
         const long K = pressure.size();
         MatrixX Y = MatrixX::Zero(K, 3 * N4);
         const long chunk = 512;
-        MatrixX C(std::min(chunk, P), 3 * N4);  // rows: vec of w_q dJ_q/dZ = w_q cof_q B_q^T
+        RowMatrixX C(std::min(chunk, P), 3 * N4);  // rows (contiguous): vec of w_q dJ_q/dZ = w_q cof_q B_q^T
         for (long start = 0; start < P; start += chunk) {
           const long len = std::min(chunk, P - start);
           for (long i = 0; i < len; ++i) {
