@@ -29,32 +29,37 @@ void region_planes(const geometry::Region& r, int axis, std::vector<double>& out
 }
 }  // namespace
 
-double resolve_element_size(const modes::ModeSet& modes, double requested) {
-  if (requested > 0) return requested;
-  const auto box = modes::make_solid(modes.settings.input)->bounds();
-  return (box.hi - box.lo).minCoeff() / 6.0;
-}
-
-TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& object, double element_size) {
+TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& object, double element_size,
+                        double* used_size) {
   const std::string& input = modes.settings.input;
-  const auto box = modes::make_solid(input)->bounds();
-  const Eigen::Vector3d size = box.hi - box.lo;
-  const double h = resolve_element_size(modes, element_size);
+  const bool is_box = input.rfind("box:", 0) == 0;
+  // the geometry is read once: the box's bounds, or the closed surface that is also meshed
+  geometry::TriangleMesh surface;
+  Eigen::Vector3d lo, hi;
+  if (is_box) {
+    const auto box = modes::make_solid(input)->bounds();
+    lo = box.lo;
+    hi = box.hi;
+  } else {
+    surface = geometry::read_triangle_mesh(input);
+    lo = surface.V.colwise().minCoeff().transpose();
+    hi = surface.V.colwise().maxCoeff().transpose();
+  }
+  const Eigen::Vector3d size = hi - lo;
+  const double h = element_size > 0 ? element_size : size.minCoeff() / 6.0;
   require(std::isfinite(h) && h > 0, "FEM reference: bad element size; set --fem-size");
   require(size.maxCoeff() / h < 2000, "FEM reference: element size " + std::to_string(h) +
                                           " m is too small for an object of " + std::to_string(size.maxCoeff()) + " m; raise --fem-size");
-  if (input.rfind("box:", 0) == 0) {
-    std::vector<double> planes[3];
-    for (int k = 0; k < 3; ++k) {
-      std::vector<double> req;
-      for (const auto& bc : object.boundary)
-        if (bc.region && bc.kind != scene::BoundaryCondition::Kind::Pull) region_planes(*bc.region, k, req);
-      planes[k] = planes_with(box.lo(k), box.hi(k), h, req);
-    }
-    return structured_box_mesh(planes[0], planes[1], planes[2]);
+  if (used_size) *used_size = h;
+  if (!is_box) return mesh_closed_surface(surface, h, h / 10.0);
+  std::vector<double> planes[3];
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> req;
+    for (const auto& bc : object.boundary)
+      if (bc.region && bc.kind != scene::BoundaryCondition::Kind::Pull) region_planes(*bc.region, k, req);
+    planes[k] = planes_with(lo(k), hi(k), h, req);
   }
-  const geometry::TriangleMesh surface = geometry::read_triangle_mesh(input);
-  return mesh_closed_surface(surface, h, h / 10.0);
+  return structured_box_mesh(planes[0], planes[1], planes[2]);
 }
 
 FemRunSummary run_scene_fem(const scene::Scene& scene, const std::string& out_dir, const FemSceneSettings& settings) {
@@ -75,10 +80,9 @@ FemRunSummary run_scene_fem(const scene::Scene& scene, const std::string& out_di
     const scene::SceneObject& o = scene.objects[i];
     const modes::ModeSet ms = io::read_mode_file(o.modes);
     Stopwatch mesh_clock;
-    const TetMesh linear = object_tet_mesh(ms, o, settings.element_size);
+    const TetMesh linear = object_tet_mesh(ms, o, settings.element_size, &summary.element_size);
     QuadraticTetMesh mesh = elevate_to_quadratic(linear);
     summary.mesh_seconds += mesh_clock.seconds();
-    summary.element_size = resolve_element_size(ms, settings.element_size);
     FemOptions opt;
     opt.is_static = scene.is_static;
     opt.time_step = scene.time_step;

@@ -123,6 +123,14 @@ struct FemSolver::Impl {
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> chol;
   bool analyzed = false;
 
+  // point location in the rest mesh, built on first use and kept (probes are evaluated per frame)
+  Tets corners;
+  mutable std::unique_ptr<TetLocator> located;
+  const TetLocator& locator() const {
+    if (!located) located = std::make_unique<TetLocator>(mesh.nodes, corners);
+    return *located;
+  }
+
   sim::NeoHookean law(long p) const { return sim::NeoHookean{lam(p), mu(p)}; }
 
   Eigen::Matrix3d deformation_gradient(long e, int q, const Points& X) const {
@@ -425,6 +433,7 @@ FemSolver::FemSolver(QuadraticTetMesh mesh, const material::Material& base,
   s.opt = options;
   s.nodes = s.mesh.nodes.rows();
   s.elements = s.mesh.elements.rows();
+  s.corners = s.mesh.elements.leftCols<4>();
   const Eigen::Vector3d lo = s.mesh.nodes.colwise().minCoeff(), hi = s.mesh.nodes.colwise().maxCoeff();
   s.length = (hi - lo).maxCoeff();
   const auto& qb = quad_barycentric();
@@ -509,10 +518,8 @@ long FemSolver::add_driven(const geometry::Region& region, const geometry::Rigid
 void FemSolver::add_pull(const Points& points, const Eigen::Vector3d& force) {
   Impl& s = *impl_;
   require(points.rows() > 0, "a pull needs at least one point");
-  Tets corners = s.mesh.elements.leftCols<4>();
-  const TetLocator locator(s.mesh.nodes, corners);
   for (long i = 0; i < points.rows(); ++i) {
-    const TetLocation loc = locator.locate(points.row(i).transpose());
+    const TetLocation loc = s.locator().locate(points.row(i).transpose());
     const Eigen::Matrix<double, 10, 1> N = shape_values(loc.barycentric);
     for (int a = 0; a < 10; ++a)
       s.f_pull.row(s.mesh.elements(loc.tet, a)) += (N(a) / double(points.rows())) * force.transpose();
@@ -566,8 +573,7 @@ FemStepReport FemSolver::step() {
 
 Points FemSolver::positions(const Points& rest) const {
   const Impl& s = *impl_;
-  Tets corners = s.mesh.elements.leftCols<4>();
-  const TetLocator locator(s.mesh.nodes, corners);
+  const TetLocator& locator = s.locator();
   Points out(rest.rows(), 3);
   tbb::parallel_for(tbb::blocked_range<long>(0, rest.rows(), 256), [&](const tbb::blocked_range<long>& r) {
     for (long i = r.begin(); i < r.end(); ++i) {

@@ -387,7 +387,7 @@ struct Simulator::Impl {
 
   /// The locking-free volumetric term (pressure_space.hpp) when the options ask for it and
   /// the material has a volumetric part.
-  void setup_volumetric(const modes::ModeSet& ms) {
+  void setup_volumetric() {
     const std::string& mode = options.solver.volumetric;
     require(mode == "auto" || mode == "projected" || mode == "pointwise",
             "volumetric must be auto, projected or pointwise (got '" + mode + "')");
@@ -399,7 +399,6 @@ struct Simulator::Impl {
     double lambda_max = 0;
     for (const NeoHookean& nh : material) lambda_max = std::max(lambda_max, nh.lambda);
     if (lambda_max <= 0) return;  // nu = 0: nothing to project, results identical to pointwise
-    (void)ms;
     const int degree = options.solver.pressure_degree >= 0
                            ? options.solver.pressure_degree
                            : std::max(1, int(std::floor(std::log(double(m)) / std::log(4.0) + 1e-9)));
@@ -468,7 +467,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
   for (long q : s.cubature.source) s.material.push_back({s.quad_lame(q, 0), s.quad_lame(q, 1)});
   s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);
-  s.setup_volumetric(ms);
+  s.setup_volumetric();
 
   // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
   s.mass.setZero(s.N4, s.N4);

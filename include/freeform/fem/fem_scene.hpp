@@ -16,12 +16,11 @@ struct FemSceneSettings {
   double tolerance = 1e-10;   ///< Newton: largest node move < tolerance * L
 };
 
-/// The element size used for a mode file's object: `requested`, or the shortest side / 6.
-double resolve_element_size(const modes::ModeSet& modes, double requested);
-
 /// The tetrahedral mesh of a mode file's object: a structured box mesh with node planes on the
 /// axis-aligned faces of the scene's held and driven regions, or CGAL's mesh of a closed input.
-TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& object, double element_size);
+/// `element_size` 0 means the shortest side / 6; the size used lands in `used_size`.
+TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& object, double element_size,
+                        double* used_size = nullptr);
 
 struct FemRunSummary {
   scene::RunSummary run;
