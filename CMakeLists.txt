@@ -42,6 +42,12 @@ add_library(freeform SHARED
   src/core/hash.cpp
   src/geometry/mesh_reader.cpp
   src/geometry/mesh_solid.cpp
+  src/geometry/point_cloud.cpp
+  src/geometry/gaussian_splats.cpp
+  src/geometry/alpha_wrap.cpp
+  src/geometry/input_geometry.cpp
+  src/geometry/volume_recovery.cpp
+  src/io/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp
   src/modes/build_modes.cpp
   src/io/build_config.cpp
@@ -76,7 +82,7 @@ if(FREEFORM_NATIVE)
   target_compile_options(freeform PUBLIC -march=native)
 endif()
 # CGAL asks for -frounding-math for its exact predicates
-set_source_files_properties(src/geometry/mesh_solid.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
+set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 
 if(FREEFORM_BUILD_APPS)
   find_package(CLI11 REQUIRED)

@@ -12,7 +12,8 @@ namespace ff = freeform;
 int main(int argc, char** argv) {
   CLI::App app{"ffbuild " FREEFORM_VERSION
                ": build RKPM skinning eigenmodes of an object into an HDF5 mode file.\n"
-               "INPUT is a closed mesh (OBJ, STL, PLY, OFF, glTF, ... anything assimp reads) or box:LXxLYxLZ.\n"
+               "INPUT is a mesh (OBJ, STL, PLY, OFF, glTF, ... anything assimp reads; open or messy meshes are\n"
+               "alpha-wrapped), a point cloud (PLY, XYZ), a 3D Gaussian splat PLY, or box:LXxLYxLZ.\n"
                "Lengths left at 0 are chosen from the object's size and printed."};
   ff::modes::BuildSettings cli;
   std::string input, output, config, xdmf;
@@ -20,7 +21,11 @@ int main(int argc, char** argv) {
   bool no_xdmf = false;
   double youngs = 0, poisson = -2, density = 0;
   int modes = 0;
-  app.add_option("input", input, "mesh file or box:LXxLYxLZ (may also come from the config's \"input\")");
+  app.add_option("input", input, "mesh, point cloud or splat file, or box:LXxLYxLZ (may also come from the config's \"input\")");
+  app.add_option("--scale", cli.input_scale, "multiply every length of the input by this (e.g. 0.001 for millimetres)");
+  app.add_option("--volume-method", cli.volume.method, "auto (closed mesh as is, else alpha wrap), mesh, alpha_wrap")
+      ->check(CLI::IsMember({"auto", "mesh", "alpha_wrap"}));
+  app.add_option("--alpha", cli.volume.alpha, "alpha-wrap alpha in m after --scale (0: bbox diagonal/50, raised while hollow)");
   app.add_option("-o,--output", output, "mode file to write (HDF5)")->required();
   app.add_option("-c,--config", config, "JSON config holding any setting (docs/config.md); flags override it");
   app.add_option("-m,--modes", modes, "number of skinning modes m (default 16)");
@@ -52,6 +57,9 @@ int main(int argc, char** argv) {
     if (settings.input.rfind("box:", 0) != 0 && !settings.input.empty() && std::filesystem::exists(settings.input))
       settings.input = std::filesystem::absolute(settings.input).lexically_normal().string();
     if (app.count("--modes")) settings.modes = modes;
+    if (app.count("--scale")) settings.input_scale = cli.input_scale;
+    if (app.count("--volume-method")) settings.volume.method = cli.volume.method;
+    if (app.count("--alpha")) settings.volume.alpha = cli.volume.alpha;
     if (app.count("--youngs")) settings.material.youngs = youngs;
     if (app.count("--poisson")) settings.material.poisson = poisson;
     if (app.count("--density")) settings.material.density = density;
@@ -65,7 +73,7 @@ int main(int argc, char** argv) {
     for (const auto& h : held) settings.held_regions.push_back(ff::io::parse_region_spec(h, "--held"));
     if (!driven.empty()) settings.driven_regions.clear();
     for (const auto& d : driven) settings.driven_regions.push_back(ff::io::parse_region_spec(d, "--driven"));
-    if (settings.input.empty()) throw ff::Error("no input: pass a mesh file or box:LXxLYxLZ, or set \"input\" in --config");
+    if (settings.input.empty()) throw ff::Error("no input: pass a mesh, point cloud or splat file or box:LXxLYxLZ, or set \"input\" in --config");
     ff::modes::validate(settings);
     const std::filesystem::path out(output);
     const auto dir = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");

@@ -32,7 +32,7 @@ void region_planes(const geometry::Region& r, int axis, std::vector<double>& out
 TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& object, double element_size,
                         double* used_size) {
   const std::string& input = modes.settings.input;
-  const bool is_box = input.rfind("box:", 0) == 0;
+  const bool is_box = modes::is_primitive(input);
   // the geometry is read once: the box's bounds, or the closed surface that is also meshed
   geometry::TriangleMesh surface;
   Eigen::Vector3d lo, hi;
@@ -41,7 +41,14 @@ TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& o
     lo = box.lo;
     hi = box.hi;
   } else {
-    surface = geometry::read_triangle_mesh(input);
+    // the closed surface the reduced model integrated over (a closed input mesh or its alpha
+    // wrap); mode files without one name a closed mesh
+    if (modes.volume_boundary.F.rows() > 0) {
+      surface = modes.volume_boundary;
+    } else {
+      surface = geometry::read_triangle_mesh(input);
+      surface.V *= modes.settings.input_scale;
+    }
     lo = surface.V.colwise().minCoeff().transpose();
     hi = surface.V.colwise().maxCoeff().transpose();
   }

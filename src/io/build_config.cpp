@@ -24,6 +24,17 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
     JsonObject root(doc, "");
     s.input = root.string("input", s.input);
     s.modes = root.integer("modes", s.modes);
+    s.input_scale = root.number("input_scale", s.input_scale);
+    if (root.has("volume")) {
+      JsonObject v = root.object("volume");
+      s.volume.method = v.string("method", s.volume.method);
+      s.volume.alpha = v.number("alpha", s.volume.alpha);
+      s.volume.offset = v.number("offset", s.volume.offset);
+      s.volume.min_component_fraction = v.number("min_component_fraction", s.volume.min_component_fraction);
+      s.volume.splat_min_opacity = v.number("splat_min_opacity", s.volume.splat_min_opacity);
+      s.volume.splat_extent = v.number("splat_extent", s.volume.splat_extent);
+      v.finish();
+    }
     if (root.has("material")) {
       JsonObject m = root.object("material");
       s.material.youngs = m.number("E", s.material.youngs);
@@ -148,6 +159,10 @@ std::string build_config_to_json(const modes::BuildSettings& s) {
   json j;
   j["input"] = s.input;
   j["modes"] = s.modes;
+  j["input_scale"] = s.input_scale;
+  j["volume"] = {{"method", s.volume.method}, {"alpha", s.volume.alpha}, {"offset", s.volume.offset},
+                 {"min_component_fraction", s.volume.min_component_fraction},
+                 {"splat_min_opacity", s.volume.splat_min_opacity}, {"splat_extent", s.volume.splat_extent}};
   j["material"] = {{"E", s.material.youngs}, {"nu", s.material.poisson}, {"rho", s.material.density}};
   json overrides = json::array();
   for (const auto& o : s.material_overrides) {

@@ -116,6 +116,14 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       h5::write_attribute(g.get(), "blend_width", b.regions.blend_width);
       h5::write_attribute(g.get(), "active_kernels", ms.active_kernels);
     }
+    if (ms.volume_boundary.F.rows() > 0) {
+      // the closed surface the quadrature integrated over (the input mesh, or its alpha wrap)
+      h5::Handle g = h5::create_group(f, "geometry");
+      write_matrix(g.get(), "boundary_vertices", ms.volume_boundary.V);
+      const auto& F = ms.volume_boundary.F;
+      h5::write_ints(g.get(), "boundary_faces", std::vector<int>(F.data(), F.data() + F.size()));
+      h5::write_attribute(g.get(), "volume_method", ms.volume_method);
+    }
     {
       h5::Handle g = h5::create_group(f, "meta");
       h5::write_attribute(g.get(), "format_version", long(mode_file_format_version));
@@ -124,6 +132,9 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       h5::write_attribute(g.get(), "input", ms.settings.input);
       h5::write_attribute(g.get(), "input_hash", ms.input_hash);
       h5::write_attribute(g.get(), "enclosed_volume", ms.enclosed_volume);
+      h5::write_attribute(g.get(), "input_kind", ms.input_kind);
+      h5::write_attribute(g.get(), "volume_method", ms.volume_method);
+      h5::write_attribute(g.get(), "input_volume", ms.input_volume);
       h5::write_attribute(g.get(), "bounding_length", ms.bounding_length);
       h5::write_attribute(g.get(), "max_moment_condition_seen", ms.moment.max_condition);
       nlohmann::json timings = nlohmann::json::object();
@@ -157,6 +168,11 @@ modes::ModeSet read_mode_file(const std::string& path) {
     ms.input_hash = h5::read_string_attribute(g.get(), "input_hash", path + ":/meta");
     ms.enclosed_volume = h5::read_double_attribute(g.get(), "enclosed_volume", path + ":/meta");
     ms.bounding_length = h5::read_double_attribute(g.get(), "bounding_length", path + ":/meta");
+    if (h5::has_attribute(g.get(), "input_kind")) {
+      ms.input_kind = h5::read_string_attribute(g.get(), "input_kind", path + ":/meta");
+      ms.volume_method = h5::read_string_attribute(g.get(), "volume_method", path + ":/meta");
+      ms.input_volume = h5::read_double_attribute(g.get(), "input_volume", path + ":/meta");
+    }
     // build timings (stage -> seconds), for tools that report speed beside error
     const auto timings = nlohmann::json::parse(h5::read_string_attribute(g.get(), "timings", path + ":/meta"), nullptr, false);
     if (timings.is_object())
@@ -203,6 +219,18 @@ modes::ModeSet read_mode_file(const std::string& path) {
               ms.driven_weights.cols() == nd,
           path + ": driven handle datasets disagree with /basis/driven_regions");
   ms.eigen.vectors = ms.basis.coefficients;
+  if (h5::exists(f, "/geometry")) {
+    ms.volume_boundary.V = h5::read_doubles(f, "/geometry/boundary_vertices", path);
+    const std::vector<int> faces = h5::read_ints(f, "/geometry/boundary_faces", path);
+    const long nv = ms.volume_boundary.V.rows();
+    require(ms.volume_boundary.V.cols() == 3 && faces.size() % 3 == 0 && ms.volume_boundary.V.allFinite(),
+            path + ": /geometry/boundary_vertices must be V x 3 finite values and boundary_faces a multiple of 3 long");
+    ms.volume_boundary.F.resize(long(faces.size() / 3), 3);
+    for (size_t k = 0; k < faces.size(); ++k) {
+      require(faces[k] >= 0 && faces[k] < nv, path + ": /geometry/boundary_faces has an index out of range");
+      ms.volume_boundary.F(long(k / 3), int(k % 3)) = faces[k];
+    }
+  }
   require(ms.weights.allFinite() && ms.basis.coefficients.allFinite() && ms.quadrature.points.allFinite(),
           path + ": the mode file holds non-finite values (corrupted?)");
   return ms;

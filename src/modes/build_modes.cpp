@@ -17,6 +17,8 @@
 
 namespace freeform::modes {
 
+bool is_primitive(const std::string& input) { return input.rfind("box:", 0) == 0; }
+
 std::unique_ptr<geometry::Solid> make_solid(const std::string& input) {
   require(!input.empty(), "no input given: pass a mesh file or box:LXxLYxLZ");
   if (input.rfind("box:", 0) == 0) {
@@ -56,6 +58,8 @@ void validate(const BuildSettings& s) {
           "--kernel-radius (a multiple of the kernel spacing) must be at least 1; 2 to 3 is usual");
   require(s.eigensolver == "auto" || s.eigensolver == "arpack" || s.eigensolver == "dense",
           "--eigensolver must be auto, arpack or dense (got '" + s.eigensolver + "')");
+  require(std::isfinite(s.input_scale) && s.input_scale > 0, "--scale must be a positive number");
+  geometry::validate(s.volume);
 }
 
 BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
@@ -85,12 +89,39 @@ BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
 }
 
 ModeSet build_modes(const BuildSettings& settings) {
+  validate(settings);
+  require(!settings.input.empty(), "no input given: pass a mesh, point cloud or splat file, or box:LXxLYxLZ");
   Stopwatch clock;
-  auto solid = make_solid(settings.input);
+  if (is_primitive(settings.input)) {
+    auto solid = make_solid(settings.input);
+    ModeSet out = build_modes(settings, *solid);
+    out.timings.insert(out.timings.begin(), {"read", clock.seconds()});
+    out.input_volume = out.enclosed_volume;
+    return out;
+  }
+  // any file: read it, find the closed volume it describes, integrate over that
+  const geometry::InputGeometry input = geometry::read_input_geometry(settings.input, settings.input_scale);
   const double t_read = clock.seconds();
-  ModeSet out = build_modes(settings, *solid);
+  geometry::RecoveredVolume volume = geometry::recover_volume(input, settings.volume);
+  auto log = logger();
+  log->info("volume: {} {} by {}: {:.6g} m^3{} ({:.2f} s)", geometry::input_kind_name(input.kind), settings.input,
+            volume.method == "mesh" ? "the closed mesh itself" : "alpha wrap", volume.volume,
+            std::isnan(volume.input_volume) ? std::string()
+                                            : fmt::format(", the mesh's own {:.6g} m^3 ({:+.2f}%)", volume.input_volume,
+                                                          100.0 * (volume.volume / volume.input_volume - 1.0)),
+            volume.seconds);
+  auto solid = geometry::make_mesh_solid(volume.boundary, volume.method == "mesh" ? settings.input : "alpha wrap of " + settings.input);
+  BuildSettings resolved_input = settings;
+  resolved_input.volume.alpha = volume.alpha;
+  resolved_input.volume.offset = volume.offset;
+  ModeSet out = build_modes(resolved_input, *solid);
+  out.timings.insert(out.timings.begin(), {"volume", volume.seconds});
   out.timings.insert(out.timings.begin(), {"read", t_read});
-  if (settings.input.rfind("box:", 0) != 0) out.input_hash = hash_file(settings.input);
+  out.input_hash = hash_file(settings.input);
+  out.input_kind = geometry::input_kind_name(input.kind);
+  out.volume_method = volume.method;
+  out.input_volume = volume.input_volume;
+  out.volume_boundary = std::move(volume.boundary);
   return out;
 }
 

@@ -10,7 +10,9 @@
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
 #include "freeform/core/timer.hpp"
+#include "freeform/geometry/input_geometry.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
+#include "freeform/io/ply_file.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
@@ -154,6 +156,7 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       require(s.output.mesh_format == "obj" || s.output.mesh_format == "ply" || s.output.mesh_format == "none",
               o.where("mesh_format") + " must be \"obj\", \"ply\" or \"none\"");
       s.output.vtu = o.boolean("vtu", s.output.vtu);
+      s.output.points = o.boolean("points", s.output.points);
       s.output.every = o.integer("every", int(s.output.every));
       require(s.output.every >= 1, o.where("every") + " must be at least 1");
       if (o.has("png_frames")) {
@@ -246,6 +249,9 @@ struct ObjectRun {
   sim::SkinnedPoints probes, surface;
   geometry::TriangleMesh rest_surface;
   bool has_surface = false;
+  geometry::InputGeometry cloud;      ///< a point cloud or splat input, when its points are output
+  sim::SkinnedPoints cloud_points;    ///< with gradients for splats and for normals
+  bool has_cloud = false;
   std::unique_ptr<io::TrajectoryWriter> writer;
   std::vector<std::pair<double, std::string>> pvd;
   std::vector<std::pair<long, geometry::TriangleMesh>> previews;
@@ -277,6 +283,38 @@ Points farthest_point(const modes::ModeSet& modes, const geometry::Region& regio
   }
   return modes.quadrature.points.row(best);
 }
+
+namespace {
+/// The deformed point cloud or splat file of one frame, in the input's own layout.
+void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const std::string& stem) {
+  const sim::HandleMatrix& Z = run.sim->state();
+  const sim::SkinnedPoints& p = run.cloud_points;
+  const Points x = to_world(*run.spec, p.positions(Z));
+  const Eigen::Matrix3d& R = run.spec->rest_rotation;
+  if (run.cloud.kind == geometry::InputKind::Splats) {
+    Eigen::MatrixX3d F(3 * p.size(), 3);
+    for (long k = 0; k < p.size(); ++k) F.middleRows<3>(3 * k) = R * p.deformation_gradient(Z, k);
+    fs::create_directories(fs::path(out_dir) / "splats");
+    io::write_ply_file((fs::path(out_dir) / "splats" / (stem + ".ply")).string(),
+                       geometry::deformed_splats(run.cloud.splats, x, F));
+    return;
+  }
+  const geometry::PointCloud& c = run.cloud.cloud;
+  Points n(0, 3);
+  if (c.normals.rows() > 0) {
+    n.resize(c.normals.rows(), 3);
+    for (long k = 0; k < p.size(); ++k) {
+      const Eigen::Vector3d n0 = c.normals.row(k).transpose();
+      Eigen::Vector3d m = R * (p.deformation_gradient(Z, k).inverse().transpose() * n0);  // cofactor map
+      if (m.allFinite() && m.norm() > 0) m *= n0.norm() / m.norm();
+      else m = R * n0;
+      n.row(k) = m.transpose();
+    }
+  }
+  fs::create_directories(fs::path(out_dir) / "points");
+  geometry::write_point_cloud((fs::path(out_dir) / "points" / (stem + (c.text_format ? ".xyz" : ".ply"))).string(), c, x, n);
+}
+}  // namespace
 
 RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   auto log = logger();
@@ -323,22 +361,38 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     // geometry to deform, only what the outputs need
     const bool wants_surface = scene.output.mesh_format != "none" || scene.output.vtu || !scene.output.png_frames.empty() ||
                                scene.ground.has_value();
+    const bool is_cloud = ms.input_kind == "point cloud" || ms.input_kind == "Gaussian splats";
     if (wants_surface) {
       if (!o.surface.empty()) {
         run.rest_surface = geometry::read_triangle_mesh(o.surface);
         run.has_surface = true;
-      } else if (ms.settings.input.rfind("box:", 0) == 0) {
+      } else if (modes::is_primitive(ms.settings.input)) {
         const auto box = modes::make_solid(ms.settings.input)->bounds();
         run.rest_surface = io::box_surface(box.lo, box.hi, 40);
         run.has_surface = true;
-      } else if (fs::exists(ms.settings.input)) {
+      } else if (!is_cloud && fs::exists(ms.settings.input)) {
         run.rest_surface = geometry::read_triangle_mesh(ms.settings.input);
+        run.rest_surface.V *= ms.settings.input_scale;
+        run.has_surface = true;
+      } else if (ms.volume_boundary.F.rows() > 0) {
+        // a point cloud or splats (or a mesh that moved): the closed surface of the volume found
+        run.rest_surface = ms.volume_boundary;
         run.has_surface = true;
       } else {
         log->warn("objects[{}]: the mode file's input '{}' is not found and no surface is given: no mesh output", i,
                   ms.settings.input);
       }
       if (run.has_surface) run.surface = run.sim->skin(run.rest_surface.V);
+    }
+    if (is_cloud && scene.output.points) {
+      if (fs::exists(ms.settings.input)) {
+        run.cloud = geometry::read_input_geometry(ms.settings.input, ms.settings.input_scale);
+        const bool gradients = run.cloud.kind == geometry::InputKind::Splats || run.cloud.cloud.normals.rows() > 0;
+        run.cloud_points = run.sim->skin(run.cloud.points(), gradients);
+        run.has_cloud = true;
+      } else {
+        log->warn("objects[{}]: the mode file's input '{}' is not found: no point output", i, ms.settings.input);
+      }
     }
     if (scene.ground) {
       // contact samples: the surface vertices (at most ~4000 of them)
@@ -371,8 +425,11 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     fr.converged = report ? report->converged : true;
     fr.probes = to_world(*run.spec, run.probes.positions(run.sim->state()));
     run.writer->append(fr);
-    if (!run.has_surface) return;
     const bool last = frame == geometry_frames - 1;
+    char cloud_stem[64];
+    std::snprintf(cloud_stem, sizeof cloud_stem, "%s_%05ld", run.name.c_str(), frame);
+    if (run.has_cloud && (frame % scene.output.every == 0 || last)) write_cloud_frame(run, out_dir, cloud_stem);
+    if (!run.has_surface) return;
     geometry::TriangleMesh m;
     auto deformed = [&]() -> const geometry::TriangleMesh& {
       if (m.V.rows() == 0) {

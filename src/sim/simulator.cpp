@@ -625,7 +625,33 @@ void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
   impl_->have_factor = false;
 }
 SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
-  return skin_points(rest, impl_->basis.evaluate(rest, impl_->m, with_gradients), with_gradients);
+  std::vector<char> uncovered;
+  modes::HandleWeights w = impl_->basis.evaluate(rest, impl_->m, with_gradients, &uncovered);
+  // Output points beyond the kernels' reach (splat floaters, outliers the volume left out, a
+  // surface slightly outside the quadrature) follow their nearest quadrature point, whose
+  // weights always exist: zeroth-order extrapolation of the weight field.
+  std::vector<long> far;
+  for (long p = 0; p < rest.rows(); ++p)
+    if (uncovered[size_t(p)]) far.push_back(p);
+  if (!far.empty()) {
+    using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Points, 3, nanoflann::metric_L2_Simple>;
+    const Tree tree(3, std::cref(impl_->quad_points), 16);
+    Points anchors(long(far.size()), 3);
+    for (size_t k = 0; k < far.size(); ++k) {
+      Eigen::Index nearest = 0;
+      double d2 = 0;
+      tree.index->knnSearch(rest.row(far[k]).data(), 1, &nearest, &d2);
+      anchors.row(long(k)) = impl_->quad_points.row(nearest);
+    }
+    const modes::HandleWeights wa = impl_->basis.evaluate(anchors, impl_->m, with_gradients);
+    for (size_t k = 0; k < far.size(); ++k) {
+      w.W.row(far[k]) = wa.W.row(long(k));
+      if (with_gradients) w.gradient.row(far[k]) = wa.gradient.row(long(k));
+    }
+    logger()->warn("{} of {} output points lie beyond the kernels' reach and follow their nearest quadrature point",
+                   far.size(), rest.rows());
+  }
+  return skin_points(rest, w, with_gradients);
 }
 const Cubature& Simulator::cubature() const { return impl_->cubature; }
 double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z); }

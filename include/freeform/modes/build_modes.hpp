@@ -10,6 +10,7 @@
 
 #include "freeform/eigen/eigen_result.hpp"
 #include "freeform/geometry/solid.hpp"
+#include "freeform/geometry/volume_recovery.hpp"
 #include "freeform/material/material.hpp"
 #include "freeform/modes/skinning_basis.hpp"
 #include "freeform/quadrature/grid_quadrature.hpp"
@@ -18,7 +19,9 @@ namespace freeform::modes {
 
 /// Every setting of a build. Lengths left at 0 are chosen from the object's size (resolve()).
 struct BuildSettings {
-  std::string input;                  ///< mesh path, or "box:LXxLYxLZ" (the box [0,LX]x[0,LY]x[0,LZ])
+  std::string input;                  ///< mesh, point cloud or splat file, or "box:LXxLYxLZ" ([0,LX]x[0,LY]x[0,LZ])
+  double input_scale = 1;             ///< every length of the input file is multiplied by this (e.g. 0.001 for mm)
+  geometry::VolumeSettings volume;    ///< how a closed volume is found for inputs that are not closed meshes
   int modes = 16;                     ///< m, including the constant mode of a free-boundary basis
   material::Material material;
   std::vector<material::MaterialOverride> material_overrides;
@@ -48,6 +51,10 @@ struct ModeSet {
   long active_kernels = 0;            ///< kernels in the eigenproblem (K of Hw)
   rkpm::MomentStats moment;
   double enclosed_volume = 0;         ///< the solid's own volume (before held/driven regions are removed)
+  std::string input_kind = "box";     ///< box, mesh, point cloud, Gaussian splats
+  std::string volume_method = "box";  ///< box, mesh (a closed mesh as given) or alpha_wrap
+  double input_volume = 0;            ///< a closed input mesh's own enclosed volume (NaN when open, box: exact)
+  geometry::TriangleMesh volume_boundary;  ///< the closed surface integrated over (empty for the box)
   double bounding_length = 0;         ///< longest side of the bounding box
   std::string input_hash;             ///< xxh64 of the input file ("" for primitives)
   std::vector<std::pair<std::string, double>> timings;  ///< stage name -> seconds
@@ -56,6 +63,8 @@ struct ModeSet {
 
 /// Turns settings.input into a solid: "box:5x1x1" or a closed mesh file.
 std::unique_ptr<geometry::Solid> make_solid(const std::string& input);
+/// True for "box:..." inputs (primitives, no file).
+bool is_primitive(const std::string& input);
 
 /// Checks the settings that do not depend on the geometry (counts, materials, factors).
 /// Throws freeform::Error naming the option to change.

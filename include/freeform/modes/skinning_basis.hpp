@@ -45,13 +45,21 @@ struct SkinningBasis {
   long handles() const { return modes() + driven_handles(); }
 
   /// Weights of the first `use_modes` eigenmodes (all if negative) and every driven handle.
-  HandleWeights evaluate(const Points& points, long use_modes = -1, bool with_gradients = true) const {
+  /// With `uncovered` given, a point the kernels do not cover is flagged there instead of
+  /// throwing, unless it lies inside a held or driven region (blend 0: its mode weights are 0).
+  HandleWeights evaluate(const Points& points, long use_modes = -1, bool with_gradients = true,
+                         std::vector<char>* uncovered = nullptr) const {
     const long m = use_modes < 0 ? modes() : std::min(use_modes, modes());
     const long nd = driven_handles(), n = m + nd;
     rkpm::BasisOptions opts = basis_options;
     opts.with_gradients = with_gradients;
-    rkpm::BasisAtPoints basis = rkpm::evaluate_rkpm_basis(kernels, points, opts);
+    rkpm::BasisAtPoints basis = rkpm::evaluate_rkpm_basis(kernels, points, opts, nullptr, uncovered);
     apply_blend(regions, points, basis);
+    if (uncovered && !regions.empty())
+      for (long p = 0; p < points.rows(); ++p) {
+        Eigen::Vector3d g;
+        if ((*uncovered)[size_t(p)] && regions.blend(points.row(p).transpose(), &g) == 0.0) (*uncovered)[size_t(p)] = 0;
+      }
     HandleWeights out;
     out.W.setZero(points.rows(), n);
     if (with_gradients) out.gradient.setZero(points.rows(), 3 * n);

@@ -62,8 +62,10 @@ struct BasisOptions {
 /// Evaluates the RKPM shape functions of `kernels` at `points` (P x 3).
 /// Throws freeform::Error if a point is covered by fewer than 4 kernels or its moment matrix
 /// is ill-conditioned; `stats` (optional) receives the worst condition number and its place.
+/// With `failed` given, such points are flagged there instead (their shape functions are 0).
 inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points& points,
-                                         const BasisOptions& options = {}, MomentStats* stats = nullptr) {
+                                         const BasisOptions& options = {}, MomentStats* stats = nullptr,
+                                         std::vector<char>* failed = nullptr) {
   using Mat4 = Eigen::Matrix4d;
   using Vec4 = Eigen::Vector4d;
   const long P = points.rows();
@@ -165,6 +167,11 @@ inline BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points&
   }
   if (P == 0) worst.min_covering = 0;
   if (stats) *stats = worst;
+  if (failed) {
+    failed->assign(size_t(P), 0);
+    for (long p = 0; p < P; ++p) (*failed)[size_t(p)] = !(condition[size_t(p)] <= options.max_condition);
+    return out;
+  }
   if (P > 0 && !(worst.max_condition <= options.max_condition)) {
     std::ostringstream msg;
     const Eigen::Vector3d& w = worst.worst_position;

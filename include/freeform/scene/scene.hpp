@@ -36,6 +36,7 @@ struct SceneOutput {
   std::string trajectory = "trajectory.h5";
   std::string mesh_format = "obj";  ///< obj, ply or none
   bool vtu = true;
+  bool points = true;               ///< deformed point cloud / splat file per frame, for such inputs
   std::vector<long> png_frames;     ///< frames to preview (negative counts from the end)
   long every = 1;                   ///< write geometry every this many frames
 };

@@ -1,0 +1,48 @@
+#pragma once
+// 3D Gaussian splats in the standard 3DGS PLY layout (Kerbl et al. 2023): per Gaussian a
+// centre x, y, z; log scales scale_0..2; a rotation quaternion rot_0..3 = (w, x, y, z), not
+// necessarily normalised; an opacity logit; colour as spherical harmonics f_dc_* (and f_rest_*);
+// optional nx, ny, nz. The covariance is Sigma = R S S R^T with S = diag(exp(scale)).
+#include <string>
+
+#include "freeform/core/types.hpp"
+#include "freeform/io/ply_file.hpp"
+
+namespace freeform::geometry {
+
+struct GaussianSplats {
+  Points centres;                                      ///< N x 3
+  Points scales;                                       ///< N x 3 standard deviations, exp(scale_i)
+  Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> rotations;  ///< unit (w, x, y, z)
+  VectorX opacity;                                     ///< sigmoid(opacity logit), in (0, 1)
+  io::PlyFile layout;                                  ///< the file as read, for writing back
+  long size() const { return centres.rows(); }
+};
+
+/// True when the PLY's vertex element has the splat properties (opacity, scale_0..2, rot_0..3)
+/// and there is no face element.
+bool is_splat_layout(const io::PlyFile& ply);
+
+/// Reads a splat PLY. Throws freeform::Error for missing properties and for Gaussians with
+/// non-finite values or a zero quaternion (the message gives the row).
+GaussianSplats read_splats(const std::string& path);
+GaussianSplats splats_from_ply(io::PlyFile ply, const std::string& source);
+
+/// Multiplies centres and scales by `factor` (a change of units).
+void scale_splats(GaussianSplats& splats, double factor);
+
+/// Sigma = R diag(s)^2 R^T of Gaussian i.
+Eigen::Matrix3d splat_covariance(const GaussianSplats& splats, long i);
+
+/// Scale (standard deviations, descending) and a unit quaternion (w, x, y, z) with w >= 0 such
+/// that R diag(s)^2 R^T = Sigma, for a symmetric positive semi-definite Sigma.
+void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, Eigen::Vector3d& scale, Eigen::Vector4d& quaternion);
+
+/// The splat file of the deformed Gaussians: centre i moved to centres.row(i), covariance
+/// mapped to F_i Sigma_i F_i^T (written back as log scales and a normalised quaternion),
+/// normals (if any) mapped by the cofactor of F_i; opacity and the spherical-harmonics
+/// coefficients are kept (view-dependent colour is not rotated; docs/formats.md).
+/// `gradients` holds F_i as rows 3i..3i+2.
+io::PlyFile deformed_splats(const GaussianSplats& splats, const Points& centres, const Eigen::MatrixX3d& gradients);
+
+}  // namespace freeform::geometry

@@ -1,0 +1,45 @@
+#pragma once
+// From any input to the closed surface of a solid (docs/geometry.md): a closed mesh is its own
+// boundary; anything else (open or non-manifold meshes, overlapping parts, point clouds,
+// splats) is alpha-wrapped. Splats are first turned into points on their ellipsoids, so the
+// wrap follows the body the Gaussians describe rather than the cloud of their centres.
+#include <limits>
+#include <string>
+
+#include "freeform/geometry/input_geometry.hpp"
+
+namespace freeform::geometry {
+
+struct VolumeSettings {
+  std::string method = "auto";        ///< auto (mesh if closed, else alpha_wrap), mesh, alpha_wrap
+  double alpha = 0;                   ///< wrap alpha (m); 0: bounding-box diagonal / 50, raised until the wrap is solid
+  double offset = 0;                  ///< wrap offset (m); 0: alpha / 30
+  double min_component_fraction = 0.01;  ///< drop wrapped parts smaller than this fraction of the largest
+  double splat_min_opacity = 0.1;     ///< Gaussians fainter than this (after the sigmoid) are ignored
+  double splat_extent = 2.0;          ///< ellipsoid half-axes in standard deviations
+};
+
+struct RecoveredVolume {
+  TriangleMesh boundary;              ///< closed, outward oriented
+  std::string method;                 ///< "mesh" or "alpha_wrap"
+  double volume = 0;                  ///< enclosed by `boundary`
+  double input_volume = std::numeric_limits<double>::quiet_NaN();  ///< the input mesh's own, when closed
+  double alpha = 0, offset = 0;       ///< the wrap's (0 for "mesh")
+  long wrapped_points = 0;            ///< points given to the wrap (splat ellipsoid samples, cloud points)
+  long dropped_components = 0;
+  double seconds = 0;
+};
+
+/// Checks the settings (names the option on error).
+void validate(const VolumeSettings& settings);
+
+/// Throws freeform::Error when no solid can be found (a point cloud too sparse even at the
+/// largest alpha tried, every splat below the opacity threshold, method "mesh" on an open mesh),
+/// saying which option to change.
+RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings& settings);
+
+/// The points a splat file's volume is wrapped from: per Gaussian at least `min_opacity`, its
+/// centre and the six ends of its ellipsoid's axes at `extent` standard deviations.
+Points splat_volume_samples(const GaussianSplats& splats, double min_opacity, double extent);
+
+}  // namespace freeform::geometry

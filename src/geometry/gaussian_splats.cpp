@@ -1,0 +1,136 @@
+// 3DGS splat files in and out (include/freeform/geometry/gaussian_splats.hpp).
+#include "freeform/geometry/gaussian_splats.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "freeform/core/error.hpp"
+
+namespace freeform::geometry {
+
+namespace {
+const char* kScale[] = {"scale_0", "scale_1", "scale_2"};
+const char* kRot[] = {"rot_0", "rot_1", "rot_2", "rot_3"};
+const char* kPos[] = {"x", "y", "z"};
+const char* kNormal[] = {"nx", "ny", "nz"};
+}  // namespace
+
+bool is_splat_layout(const io::PlyFile& ply) {
+  const io::PlyElement* v = ply.find("vertex");
+  const io::PlyElement* f = ply.find("face");
+  if (!v || (f && f->count > 0)) return false;
+  for (const char* n : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
+    if (v->find(n) < 0) return false;
+  return true;
+}
+
+GaussianSplats splats_from_ply(io::PlyFile ply, const std::string& source) {
+  require(is_splat_layout(ply), "'" + source + "' is not a Gaussian splat PLY: its vertex element needs opacity, "
+                                "scale_0..2 and rot_0..3 (the 3DGS layout)");
+  const io::PlyElement& v = *ply.find("vertex");
+  require(v.count > 0, "splat file '" + source + "' has no Gaussians");
+  GaussianSplats s;
+  const long n = v.count;
+  s.centres.resize(n, 3);
+  s.scales.resize(n, 3);
+  s.rotations.resize(n, 4);
+  s.opacity.resize(n);
+  const auto& op = v.column("opacity", source);
+  for (int d = 0; d < 3; ++d) {
+    const auto& p = v.column(kPos[d], source);
+    const auto& sc = v.column(kScale[d], source);
+    for (long r = 0; r < n; ++r) {
+      s.centres(r, d) = p[size_t(r)];
+      s.scales(r, d) = std::exp(sc[size_t(r)]);
+    }
+  }
+  for (int k = 0; k < 4; ++k) {
+    const auto& q = v.column(kRot[k], source);
+    for (long r = 0; r < n; ++r) s.rotations(r, k) = q[size_t(r)];
+  }
+  for (long r = 0; r < n; ++r) {
+    const std::string where = "splat file '" + source + "': Gaussian " + std::to_string(r);
+    require(s.centres.row(r).allFinite(), where + " has a NaN or Inf centre");
+    require(std::isfinite(op[size_t(r)]), where + " has a NaN or Inf opacity");
+    require(s.scales.row(r).allFinite(), where + " has a NaN, Inf or overflowing scale (scale_i are log standard deviations)");
+    const double qn = s.rotations.row(r).norm();
+    require(std::isfinite(qn) && qn > 1e-12, where + " has a zero or non-finite rotation quaternion");
+    s.rotations.row(r) /= qn;
+    s.opacity(r) = 1.0 / (1.0 + std::exp(-op[size_t(r)]));
+  }
+  s.layout = std::move(ply);
+  return s;
+}
+
+GaussianSplats read_splats(const std::string& path) { return splats_from_ply(io::read_ply_file(path), path); }
+
+void scale_splats(GaussianSplats& splats, double factor) {
+  splats.centres *= factor;
+  splats.scales *= factor;
+}
+
+Eigen::Matrix3d splat_covariance(const GaussianSplats& s, long i) {
+  const Eigen::Quaterniond q(s.rotations(i, 0), s.rotations(i, 1), s.rotations(i, 2), s.rotations(i, 3));
+  const Eigen::Matrix3d R = q.toRotationMatrix();
+  const Eigen::Vector3d sd = s.scales.row(i).transpose();
+  return R * sd.cwiseAbs2().asDiagonal() * R.transpose();
+}
+
+void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, Eigen::Vector3d& scale, Eigen::Vector4d& quaternion) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (sigma + sigma.transpose()));
+  // descending, so that an undeformed splat keeps a stable ordering; eigenvectors made a rotation
+  Eigen::Matrix3d R;
+  for (int k = 0; k < 3; ++k) {
+    scale(k) = std::sqrt(std::max(eig.eigenvalues()(2 - k), 0.0));
+    R.col(k) = eig.eigenvectors().col(2 - k);
+  }
+  if (R.determinant() < 0) R.col(2) = -R.col(2);
+  Eigen::Quaterniond q(R);
+  q.normalize();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  quaternion << q.w(), q.x(), q.y(), q.z();
+}
+
+io::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, const Eigen::MatrixX3d& gradients) {
+  require(centres.rows() == s.size() && gradients.rows() == 3 * s.size(), "internal: splat count changed on output");
+  io::PlyFile ply = s.layout;
+  io::PlyElement& v = *ply.find("vertex");
+  const bool normals = v.find("nx") >= 0 && v.find("ny") >= 0 && v.find("nz") >= 0;
+  std::vector<double>* pos[3];
+  std::vector<double>* sc[3];
+  std::vector<double>* rot[4];
+  std::vector<double>* nrm[3] = {nullptr, nullptr, nullptr};
+  for (int d = 0; d < 3; ++d) {
+    pos[d] = &v.column(kPos[d], "splats");
+    sc[d] = &v.column(kScale[d], "splats");
+    if (normals) nrm[d] = &v.column(kNormal[d], "splats");
+  }
+  for (int k = 0; k < 4; ++k) rot[k] = &v.column(kRot[k], "splats");
+  for (long i = 0; i < s.size(); ++i) {
+    const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
+    Eigen::Vector3d scale;
+    Eigen::Vector4d q;
+    scale_rotation_from_covariance(F * splat_covariance(s, i) * F.transpose(), scale, q);
+    // a splat flattened to zero width stays representable: log of at least 1e-30 of its size
+    const double floor = std::max(1e-30, 1e-12 * scale.maxCoeff());
+    for (int d = 0; d < 3; ++d) {
+      (*pos[d])[size_t(i)] = centres(i, d);
+      (*sc[d])[size_t(i)] = std::log(std::max(scale(d), floor));
+    }
+    for (int k = 0; k < 4; ++k) (*rot[k])[size_t(i)] = q(k);
+    if (normals) {
+      const Eigen::Vector3d n((*nrm[0])[size_t(i)], (*nrm[1])[size_t(i)], (*nrm[2])[size_t(i)]);
+      if (n.squaredNorm() > 0) {
+        // normals move with the cofactor of F (det F F^-T), renormalised
+        Eigen::Vector3d m = F.inverse().transpose() * n;
+        if (m.allFinite() && m.norm() > 0) m *= n.norm() / m.norm();
+        else m = n;
+        for (int d = 0; d < 3; ++d) (*nrm[d])[size_t(i)] = m(d);
+      }
+    }
+  }
+  return ply;
+}
+
+}  // namespace freeform::geometry
