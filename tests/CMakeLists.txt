@@ -15,6 +15,7 @@ add_executable(freeform_tests
   test_fem.cpp
   test_accuracy.cpp
   test_locking.cpp
+  test_inputs.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -77,19 +77,40 @@ Eigen::Matrix3d splat_covariance(const GaussianSplats& s, long i) {
   return R * sd.cwiseAbs2().asDiagonal() * R.transpose();
 }
 
-void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, Eigen::Vector3d& scale, Eigen::Vector4d& quaternion) {
+void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::Matrix3d& reference_axes,
+                                    const Eigen::Vector4d& reference_quaternion, Eigen::Vector3d& scale,
+                                    Eigen::Vector4d& quaternion) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (sigma + sigma.transpose()));
-  // descending, so that an undeformed splat keeps a stable ordering; eigenvectors made a rotation
+  const Eigen::Matrix3d& E = eig.eigenvectors();
+  // the assignment of eigenvectors to the reference axes that aligns them best (3! choices)
+  Eigen::Matrix3d ref = reference_axes;
+  for (int k = 0; k < 3; ++k)
+    if (ref.col(k).norm() > 0) ref.col(k).normalize();
+  static const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  int best = 0;
+  double best_score = -1;
+  for (int p = 0; p < 6; ++p) {
+    double score = 0;
+    for (int k = 0; k < 3; ++k) score += std::abs(E.col(perms[p][k]).dot(ref.col(k)));
+    if (score > best_score) best_score = score, best = p;
+  }
   Eigen::Matrix3d R;
   for (int k = 0; k < 3; ++k) {
-    scale(k) = std::sqrt(std::max(eig.eigenvalues()(2 - k), 0.0));
-    R.col(k) = eig.eigenvectors().col(2 - k);
+    const int e = perms[best][k];
+    scale(k) = std::sqrt(std::max(eig.eigenvalues()(e), 0.0));
+    R.col(k) = E.col(e) * (E.col(e).dot(ref.col(k)) < 0 ? -1.0 : 1.0);
   }
-  if (R.determinant() < 0) R.col(2) = -R.col(2);
+  if (R.determinant() < 0) {
+    // a reflection: flip the axis that follows its reference least
+    int worst = 0;
+    for (int k = 1; k < 3; ++k)
+      if (std::abs(R.col(k).dot(ref.col(k))) < std::abs(R.col(worst).dot(ref.col(worst)))) worst = k;
+    R.col(worst) = -R.col(worst);
+  }
   Eigen::Quaterniond q(R);
   q.normalize();
-  if (q.w() < 0) q.coeffs() = -q.coeffs();
   quaternion << q.w(), q.x(), q.y(), q.z();
+  if (quaternion.dot(reference_quaternion) < 0) quaternion = -quaternion;
 }
 
 io::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, const Eigen::MatrixX3d& gradients) {
@@ -109,9 +130,11 @@ io::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, cons
   for (int k = 0; k < 4; ++k) rot[k] = &v.column(kRot[k], "splats");
   for (long i = 0; i < s.size(); ++i) {
     const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
+    const Eigen::Vector4d q0 = s.rotations.row(i).transpose();
+    const Eigen::Matrix3d R0 = Eigen::Quaterniond(q0(0), q0(1), q0(2), q0(3)).toRotationMatrix();
     Eigen::Vector3d scale;
     Eigen::Vector4d q;
-    scale_rotation_from_covariance(F * splat_covariance(s, i) * F.transpose(), scale, q);
+    scale_rotation_from_covariance(F * splat_covariance(s, i) * F.transpose(), F * R0, q0, scale, q);
     // a splat flattened to zero width stays representable: log of at least 1e-30 of its size
     const double floor = std::max(1e-30, 1e-12 * scale.maxCoeff());
     for (int d = 0; d < 3; ++d) {

@@ -34,9 +34,14 @@ void scale_splats(GaussianSplats& splats, double factor);
 /// Sigma = R diag(s)^2 R^T of Gaussian i.
 Eigen::Matrix3d splat_covariance(const GaussianSplats& splats, long i);
 
-/// Scale (standard deviations, descending) and a unit quaternion (w, x, y, z) with w >= 0 such
-/// that R diag(s)^2 R^T = Sigma, for a symmetric positive semi-definite Sigma.
-void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, Eigen::Vector3d& scale, Eigen::Vector4d& quaternion);
+/// Scale (standard deviations) and a unit quaternion (w, x, y, z) such that
+/// R diag(s)^2 R^T = Sigma, for a symmetric positive semi-definite Sigma. The axes are ordered
+/// and signed to follow the columns of `reference_axes` (e.g. F R of the undeformed splat) and
+/// the quaternion's sign to follow `reference_quaternion`, so that an undeformed splat gets
+/// back its own scale_i and rot_i (normalised).
+void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::Matrix3d& reference_axes,
+                                    const Eigen::Vector4d& reference_quaternion, Eigen::Vector3d& scale,
+                                    Eigen::Vector4d& quaternion);
 
 /// The splat file of the deformed Gaussians: centre i moved to centres.row(i), covariance
 /// mapped to F_i Sigma_i F_i^T (written back as log scales and a normalised quaternion),
