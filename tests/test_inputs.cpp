@@ -405,3 +405,26 @@ TEST(Inputs, SplatObjectBuildsSimulatesAndWritesItsLayout) {
   EXPECT_LT(d.centres(top, 2), s0.centres(top, 2) - 1e-5);
   EXPECT_NEAR(d.centres(bottom, 2), s0.centres(bottom, 2), 1e-6);
 }
+
+TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
+  // The armadillo scaled to 1 m and held at its low-x 10%: at the default quadrature spacing
+  // (h_k / 4) one eigenmode peaks on an isolated quadrature point with zero energy (lambda_0 ~
+  // -1e-15 of the spectrum's top) and sags by metres under gravity. The build must see it and
+  // halve the spacing; with the spacing fixed by the user it must warn and name the option.
+  const std::string armadillo = fft::shared_data("meshes/armadillo.off");
+  FF_REQUIRE_SHARED(armadillo);
+  modes::BuildSettings b;
+  b.input = armadillo;
+  b.input_scale = 1.0 / 151.3094;
+  b.modes = 16;
+  b.held_regions = {geometry::Region::half_space({1, 0, 0}, -0.33572666594126493)};
+  const modes::ModeSet automatic = modes::build_modes(b);
+  EXPECT_EQ(automatic.spurious_modes, 0);
+  EXPECT_LT(automatic.settings.quad_spacing, automatic.settings.kernel_spacing / 4 * 0.99);
+  EXPECT_GT(automatic.eigen.eigenvalues(0), 1e3);  // no zero mode left
+  b.quad_spacing = automatic.settings.kernel_spacing / 4;
+  const modes::ModeSet fixed = modes::build_modes(b);
+  EXPECT_EQ(fixed.spurious_modes, 1);
+  ASSERT_FALSE(fixed.warnings.empty());
+  EXPECT_NE(fixed.warnings.back().find("--quad-spacing"), std::string::npos);
+}

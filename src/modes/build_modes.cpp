@@ -17,6 +17,8 @@
 
 namespace freeform::modes {
 
+ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid);
+
 bool is_primitive(const std::string& input) { return input.rfind("box:", 0) == 0; }
 
 std::unique_ptr<geometry::Solid> make_solid(const std::string& input) {
@@ -126,6 +128,27 @@ ModeSet build_modes(const BuildSettings& settings) {
 }
 
 ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
+  // an automatic quadrature spacing is halved (at most twice) while spurious modes remain
+  BuildSettings s = raw;
+  for (int attempt = 0;; ++attempt) {
+    ModeSet out = build_modes_once(s, solid);
+    if (out.spurious_modes == 0) return out;
+    const bool automatic = raw.quad_spacing == 0 && attempt < 2;
+    std::ostringstream w;
+    w << out.spurious_modes << " spurious zero-energy mode(s) at quadrature spacing " << out.settings.quad_spacing
+      << " m (lambda_0 = " << out.eigen.eigenvalues(0) << "): the quadrature under-integrates some of the kernels";
+    if (!automatic) {
+      w << "; decrease --quad-spacing";
+      out.warnings.push_back(w.str());
+      logger()->warn("{}", w.str());
+      return out;
+    }
+    s.quad_spacing = out.settings.quad_spacing / 2;
+    logger()->warn("{}; rebuilding at quadrature spacing {} m", w.str(), s.quad_spacing);
+  }
+}
+
+ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid) {
   auto log = logger();
   ModeSet out;
   out.settings = resolve(raw, solid);
@@ -283,6 +306,18 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
     log->warn("{}", w);
   }
   require(out.eigen.vectors.allFinite() && out.eigen.eigenvalues.allFinite(), "the eigen-solve produced non-finite values");
+  {
+    // Spurious zero-energy modes: a free basis has exactly one zero eigenvalue (the constant
+    // weight, rigid and affine motion), a boundary-aware one none. More are weight fields the
+    // quadrature cannot see (peaks at isolated points), a sign of under-integration; zero means
+    // below 1e-11 of the largest diagonal ratio H_ii / M_ii (round-off of the spectrum's top).
+    double top = 0;
+    for (long i = 0; i < mats.hessian.rows(); ++i) top = std::max(top, mats.hessian.coeff(i, i) / mats.mass.coeff(i, i));
+    long zero = 0;
+    for (long k = 0; k < out.eigen.eigenvalues.size(); ++k) zero += std::abs(out.eigen.eigenvalues(k)) <= 1e-11 * top;
+    out.spurious_modes = std::max(0L, zero - (regions.empty() ? 1L : 0L));
+    log->debug("eigen: lambda_0 / top = {:.3e}", out.eigen.eigenvalues(0) / top);
+  }
 
   // 5. driven handles: harmonic completion of the 0/1 profile in the blended space
   const long nd = long(regions.driven.size());

@@ -55,6 +55,7 @@ struct Ground {
 struct Simulator::Impl {
   modes::SkinningBasis basis;
   Points quad_points;
+  Eigen::RowVectorXd weight_bound;  // max |W_j| over the quadrature points, per handle
   VectorX quad_volumes, quad_density;
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> quad_lame;
   double length = 1, quad_spacing = 1;
@@ -476,7 +477,10 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   for (long start = 0; start < s.quad_points.rows(); start += chunk) {
     const long len = std::min(chunk, s.quad_points.rows() - start);
     const Points X = s.quad_points.middleRows(start, len);
-    const SkinnedPoints sp = skin_points(X, s.basis.evaluate(X, s.m, false), false);
+    const modes::HandleWeights hw = s.basis.evaluate(X, s.m, false);
+    const Eigen::RowVectorXd bound = hw.W.cwiseAbs().colwise().maxCoeff();
+    s.weight_bound = start == 0 ? bound : s.weight_bound.cwiseMax(bound);
+    const SkinnedPoints sp = skin_points(X, hw, false);
     const VectorX rv = s.quad_density.segment(start, len).cwiseProduct(s.quad_volumes.segment(start, len));
     s.mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
     s.gravity_moment.noalias() += sp.a * rv;
@@ -627,12 +631,15 @@ void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
 SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
   std::vector<char> uncovered;
   modes::HandleWeights w = impl_->basis.evaluate(rest, impl_->m, with_gradients, &uncovered);
-  // Output points beyond the kernels' reach (splat floaters, outliers the volume left out, a
-  // surface slightly outside the quadrature) follow their nearest quadrature point, whose
-  // weights always exist: zeroth-order extrapolation of the weight field.
+  // Output points beyond the kernels' reach (splat floaters, outliers the volume left out) and
+  // points where the weights extrapolate beyond anything the body has (a thin feature the
+  // quadrature grid missed: |W_j| above 1.5 x its largest over the quadrature points) take
+  // the weights of their nearest quadrature point: the affine handles then carry them rigidly
+  // with that point's neighbourhood instead of amplifying an unconstrained extrapolation.
   std::vector<long> far;
+  const Eigen::RowVectorXd limit = 1.5 * impl_->weight_bound.head(w.W.cols()).array() + 1e-12;
   for (long p = 0; p < rest.rows(); ++p)
-    if (uncovered[size_t(p)]) far.push_back(p);
+    if (uncovered[size_t(p)] || (w.W.row(p).cwiseAbs().array() > limit.array()).any()) far.push_back(p);
   if (!far.empty()) {
     using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Points, 3, nanoflann::metric_L2_Simple>;
     const Tree tree(3, std::cref(impl_->quad_points), 16);
@@ -648,7 +655,8 @@ SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
       w.W.row(far[k]) = wa.W.row(long(k));
       if (with_gradients) w.gradient.row(far[k]) = wa.gradient.row(long(k));
     }
-    logger()->warn("{} of {} output points lie beyond the kernels' reach and follow their nearest quadrature point",
+    logger()->warn("{} of {} output points lie beyond the kernels' reach or where the weights extrapolate; they "
+                   "follow their nearest quadrature point (a finer --quad-spacing resolves thin features)",
                    far.size(), rest.rows());
   }
   return skin_points(rest, w, with_gradients);

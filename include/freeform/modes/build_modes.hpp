@@ -49,6 +49,7 @@ struct ModeSet {
   RowMatrixX weights;                 ///< Q x m, eigenmode weights at the quadrature points
   RowMatrixX driven_weights;          ///< Q x n_driven
   long active_kernels = 0;            ///< kernels in the eigenproblem (K of Hw)
+  long spurious_modes = 0;            ///< zero-energy modes beyond the expected (0 when healthy)
   rkpm::MomentStats moment;
   double enclosed_volume = 0;         ///< the solid's own volume (before held/driven regions are removed)
   std::string input_kind = "box";     ///< box, mesh, point cloud, Gaussian splats
