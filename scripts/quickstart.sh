@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's main job: set up, build, build the bundled beam's modes, and simulate it
-# (a static bend under gravity, then two seconds of dynamics), with outputs in out/.
+# (a static bend under gravity, then two seconds of dynamics), then a bundled Gaussian splat
+# (built straight from its PLY, sagging under gravity), with outputs in out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
@@ -8,3 +9,5 @@ mkdir -p out
 ./build/ffbuild --config data/beam/beam_bend_modes.json -o out/beam_bend_modes.h5
 ./build/ffsim data/beam/beam_bend_static.json -o out/bend_static
 ./build/ffsim data/beam/beam_bend_dynamic.json -o out/bend_dynamic
+./build/ffbuild --config data/splats/udon_build.json -o out/udon_modes.h5
+./build/ffsim data/splats/udon_gravity.json -o out/udon_splat

@@ -110,3 +110,41 @@ TEST(FfbuildCli, ConfigMeshPathIsRelativeToTheConfigAndStoredAbsolute) {
   EXPECT_TRUE(std::filesystem::path(ms.settings.input).is_absolute()) << ms.settings.input;
   EXPECT_TRUE(std::filesystem::equivalent(ms.settings.input, dir.file("cfg/cow.obj")));
 }
+
+TEST(FfbuildCli, BundledSplatBuildsAndSimulatesInItsOwnLayout) {
+  // the quick start's splat: ffbuild from the PLY with its config, ffsim writes 3DGS files
+  // whose header is the input's, byte for byte
+  fft::TempDir dir;
+  const std::string src = std::string(FREEFORM_SOURCE_DIR) + "/data/splats/";
+  const auto r = ffbuild("--config " + src + "udon_build.json -o " + dir.file("udon.h5") + " --no-xdmf");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("Gaussian splats"), std::string::npos) << r.output;
+  std::ifstream in(src + "udon_gravity.json");
+  std::string scene((std::istreambuf_iterator<char>(in)), {});
+  scene.replace(scene.find("../../out/udon_modes.h5"), 23, dir.file("udon.h5"));
+  scene.replace(scene.find("\"frames\": 60"), 12, "\"frames\": 10");
+  std::ofstream(dir.file("scene.json")) << scene;
+  const std::string ffsim = std::string(FFBUILD_PATH).substr(0, std::string(FFBUILD_PATH).rfind('/')) + "/ffsim";
+  ASSERT_EQ(std::system((ffsim + " " + dir.file("scene.json") + " -o " + dir.file("out") + " -q").c_str()), 0);
+  auto header = [](const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(f)), {});
+    return text.substr(0, text.find("end_header"));
+  };
+  const std::string out = dir.file("out/splats/object_00010.ply");
+  ASSERT_TRUE(std::filesystem::exists(out));
+  EXPECT_EQ(header(out), header(src + "udon_crop_3dgs.ply"));
+  EXPECT_EQ(std::filesystem::file_size(out), std::filesystem::file_size(src + "udon_crop_3dgs.ply"));
+}
+
+TEST(FfbuildCli, BadGeometryFilesFailCleanly) {
+  fft::TempDir dir;
+  std::ofstream(dir.file("empty.ply")).flush();
+  std::ofstream(dir.file("nan.xyz")) << "0 0 0\n1 nan 0\n0 1 0\n0 0 1\n";
+  for (const std::string name : {"empty.ply", "nan.xyz"}) {
+    const auto r = ffbuild(dir.file(name) + " -o " + dir.file("out.h5"));
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find(name), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out.h5")));
+  }
+}
