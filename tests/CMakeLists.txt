@@ -16,6 +16,7 @@ add_executable(freeform_tests
   test_accuracy.cpp
   test_locking.cpp
   test_inputs.cpp
+  test_hard_cases.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -428,3 +428,22 @@ TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
   ASSERT_FALSE(fixed.warnings.empty());
   EXPECT_NE(fixed.warnings.back().find("--quad-spacing"), std::string::npos);
 }
+
+TEST(FuzzFindings, EachIsNowAClearError) {
+  // inputs libFuzzer found crashing FreeForm (tests/fuzz/regressions, docs/robustness.md): a
+  // number overflowing a double in scene and config JSON (nlohmann's out_of_range escaped),
+  // a mode file whose dataset declares 2^45 bytes (allocated before reading), and an OFF file
+  // with a truncated face list (an assertion inside assimp's triangulation)
+  const std::string dir = std::string(FREEFORM_SOURCE_DIR) + "/tests/fuzz/regressions/";
+  auto text = [&](const std::string& name) {
+    std::ifstream in(dir + name, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  EXPECT_NE(error_of([&] { scene::parse_scene(text("fuzz_scene-1"), "/tmp", "s.json"); }), "");
+  EXPECT_NE(error_of([&] { io::parse_build_config(text("fuzz_build_config-1"), {}, "c.json"); }), "");
+  fft::TempDir tmp;
+  std::filesystem::copy_file(dir + "fuzz_mode_file-1", tmp.file("m.h5"));
+  EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m.h5")); }).find("corrupted"), std::string::npos);
+  std::filesystem::copy_file(dir + "fuzz_mesh-1", tmp.file("t.off"));
+  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("t.off")); }), "");
+}

@@ -39,7 +39,7 @@ TriangleMesh read_triangle_mesh(const std::string& path) {
 
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType);
+  const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate | aiProcess_SortByPType);
   require(scene != nullptr, "cannot read mesh '" + path + "': " + importer.GetErrorString());
   require(scene->mNumMeshes > 0, "mesh file '" + path + "' holds no triangle mesh");
 

@@ -16,7 +16,7 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers out of range
     throw Error("config '" + source + "' is not valid JSON: " + e.what());
   }
   modes::BuildSettings s = base;

@@ -82,6 +82,21 @@ void write_attribute(hid_t object, const std::string& name, long value) {
   require(attr.valid() && H5Awrite(attr.get(), H5T_NATIVE_LONG, &value) >= 0, "cannot write attribute '" + name + "'");
 }
 
+namespace {
+/// A dataset's declared size must fit in its file (FreeForm writes uncompressed data): a
+/// corrupted header is refused before anything is allocated.
+void require_fits(hid_t set, double bytes, const std::string& path, const std::string& file_name) {
+  hsize_t file_size = 0;
+  const hid_t file = H5Iget_file_id(set);
+  if (file >= 0) {
+    H5Fget_filesize(file, &file_size);
+    H5Fclose(file);
+  }
+  require(bytes <= double(file_size), "dataset " + path + " in '" + file_name + "' declares " + std::to_string(bytes) +
+                                          " bytes but the file has " + std::to_string(file_size) + " (corrupted?)");
+}
+}  // namespace
+
 RowMatrixX read_doubles(hid_t file, const std::string& path, const std::string& file_name) {
   require(exists(file, path), "'" + file_name + "' has no dataset " + path);
   Handle set(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose);
@@ -91,6 +106,7 @@ RowMatrixX read_doubles(hid_t file, const std::string& path, const std::string& 
   require(rank == 1 || rank == 2, "dataset " + path + " in '" + file_name + "' must be 1-D or 2-D");
   hsize_t dims[2] = {0, 1};
   H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+  require_fits(set.get(), 8.0 * double(dims[0]) * double(rank == 2 ? dims[1] : 1), path, file_name);
   RowMatrixX out(long(dims[0]), long(rank == 2 ? dims[1] : 1));
   if (out.size() > 0)
     require(H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0,
@@ -105,6 +121,7 @@ std::vector<int> read_ints(hid_t file, const std::string& path, const std::strin
   require(set.valid() && H5Sget_simple_extent_ndims(space.get()) == 1, "dataset " + path + " must be 1-D");
   hsize_t n = 0;
   H5Sget_simple_extent_dims(space.get(), &n, nullptr);
+  require_fits(set.get(), 4.0 * double(n), path, file_name);
   std::vector<int> out(n);
   if (n > 0)
     require(H5Dread(set.get(), H5T_NATIVE_INT, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0,

@@ -97,7 +97,7 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and numbers out of range
     throw Error("scene '" + source_name + "' is not valid JSON: " + e.what());
   }
   Scene s;

@@ -35,7 +35,7 @@ struct BoundaryRegions {
   /// s(X) and its gradient.
   double blend(const Eigen::Vector3d& x, Eigen::Vector3d* gradient) const {
     if (empty()) { gradient->setZero(); return 1.0; }
-    Eigen::Vector3d g;
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
     const double d = geometry::distance_to_union(all(), x, &g);
     if (d >= blend_width) { gradient->setZero(); return 1.0; }
     const double t = d / blend_width;

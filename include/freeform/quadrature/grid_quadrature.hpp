@@ -33,6 +33,10 @@ struct GridQuadratureOptions {
   int cross_samples = 4;     ///< s: sub-lines per cell side across x
   /// cells whose material fraction is below this are dropped (they would give near-empty rows)
   double min_fraction = 1e-6;
+  /// at least this many cells across every axis of the bounding box: one point per cell is the
+  /// midpoint rule across a thin plate or rod, which under-integrates bending (int z^2 dz) by
+  /// 1/n^2 with n cells (2 cells: 25% too soft; 6: 3%)
+  int min_cells_across = 6;
 };
 
 namespace detail {
@@ -58,12 +62,14 @@ inline Quadrature build_grid_quadrature(const geometry::Solid& solid, const Grid
   require(options.cross_samples >= 1, "quadrature cross samples must be at least 1");
   const geometry::AABB box = solid.bounds();
   require(!box.empty() && box.longest_side() > 0, "the solid has an empty bounding box");
-  // The grid is fitted to the bounding box: n_d = ceil(extent_d / h) cells per axis of size
-  // extent_d / n_d <= h, so no cell sticks out of the box and a box body has no partial cells.
+  // The grid is fitted to the bounding box: n_d = max(ceil(extent_d / h), n_min) cells per
+  // axis of size extent_d / n_d <= h, so no cell sticks out of the box and a box body has no
+  // partial cells.
   const Eigen::Vector3d ext = box.extent();
-  const long nx = std::max(1L, long(std::ceil(ext.x() / options.spacing - 1e-9)));
-  const long ny = std::max(1L, long(std::ceil(ext.y() / options.spacing - 1e-9)));
-  const long nz = std::max(1L, long(std::ceil(ext.z() / options.spacing - 1e-9)));
+  const long n_min = std::max(1, options.min_cells_across);
+  const long nx = std::max(n_min, long(std::ceil(ext.x() / options.spacing - 1e-9)));
+  const long ny = std::max(n_min, long(std::ceil(ext.y() / options.spacing - 1e-9)));
+  const long nz = std::max(n_min, long(std::ceil(ext.z() / options.spacing - 1e-9)));
   const double hx = ext.x() / double(nx), hy = ext.y() / double(ny), hz = ext.z() / double(nz);
   const double cells = double(nx) * double(ny) * double(nz);
   require(cells < 2.5e8, "quadrature grid of " + std::to_string(nx) + " x " + std::to_string(ny) + " x " +

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The whole test suite again on a build with AddressSanitizer and UndefinedBehaviorSanitizer
+# (GCC; build-asan/). Any report fails the run (-fno-sanitize-recover=all, halt_on_error).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFREEFORM_SANITIZE=address,undefined \
+      -DFREEFORM_NATIVE=OFF >/dev/null
+cmake --build build-asan --parallel "$(nproc)"
+export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+# the sanitized suite runs 2-4x slower; the installed-package consumer is the plain build's job
+ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -E installed_package_consumer --timeout 1200
