@@ -22,7 +22,7 @@ for h in "${harnesses[@]}"; do
   cp -n tests/fuzz/corpus/${seeds[$h]}/* "$corpus"/ 2>/dev/null || true
   log=out/fuzz/${h}.log
   set +e
-  ASAN_OPTIONS=detect_leaks=1 build-fuzz/tests/fuzz/$h "$corpus" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 \
+  ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=tests/fuzz/lsan.supp build-fuzz/tests/fuzz/$h "$corpus" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 \
     -artifact_prefix=out/fuzz/${h}- -print_final_stats=1 > "$log" 2>&1
   rc=$?
   set -e

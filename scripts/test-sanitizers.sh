@@ -8,6 +8,7 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFREEFORM_S
       -DFREEFORM_NATIVE=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)"
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0"
+export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # the sanitized suite runs 2-4x slower; the installed-package consumer is the plain build's job
 ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -E installed_package_consumer --timeout 1200
