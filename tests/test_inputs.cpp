@@ -446,4 +446,7 @@ TEST(FuzzFindings, EachIsNowAClearError) {
   EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m.h5")); }).find("corrupted"), std::string::npos);
   std::filesystem::copy_file(dir + "fuzz_mesh-1", tmp.file("t.off"));
   EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("t.off")); }), "");
+  // an OFF header asking for 66 GB, refused before assimp allocates it
+  std::filesystem::copy_file(dir + "fuzz_mesh-2", tmp.file("huge.off"));
+  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("huge.off")); }).find("more than its"), std::string::npos);
 }

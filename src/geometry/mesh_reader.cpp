@@ -14,6 +14,7 @@
 
 #include "freeform/core/error.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
+#include "freeform/io/ply_file.hpp"
 
 namespace freeform::geometry {
 
@@ -27,6 +28,32 @@ struct PositionHash {
 };
 }  // namespace
 
+namespace {
+/// Counts in a header that the file cannot hold are refused before assimp allocates from them
+/// (fuzz_mesh found an OFF header asking for 66 GB). OFF: "nv nf ne" after the keyword, each
+/// vertex and face needs at least 2 bytes; PLY: the full layout check of io/ply_file.hpp.
+void check_header_counts(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const double size = double(std::filesystem::file_size(path));
+  if (ext == ".ply") {
+    io::read_ply_file(path);
+    return;
+  }
+  if (ext != ".off") return;
+  std::ifstream in(path);
+  std::string word;
+  in >> word;
+  if (word.find("OFF") == std::string::npos) return;  // let assimp say what is wrong
+  if (word.size() > 3 && std::isdigit(static_cast<unsigned char>(word[0]))) return;
+  double nv = 0, nf = 0;
+  if (!(in >> nv >> nf)) return;
+  require(nv >= 0 && nf >= 0 && 2.0 * (nv + nf) <= size,
+          "OFF file '" + path + "' declares " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
+              " faces, more than its " + std::to_string(long(size)) + " bytes can hold (truncated or corrupted)");
+}
+}  // namespace
+
 TriangleMesh read_triangle_mesh(const std::string& path) {
   namespace fs = std::filesystem;
   require(fs::exists(path), "input file '" + path + "' does not exist");
@@ -36,6 +63,7 @@ TriangleMesh read_triangle_mesh(const std::string& path) {
     require(probe.good(), "input file '" + path + "' cannot be opened for reading");
   }
   require(fs::file_size(path) > 0, "input file '" + path + "' is empty");
+  check_header_counts(path);
 
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
