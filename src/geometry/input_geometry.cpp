@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/path.hpp"
 
 namespace freeform::geometry {
 
@@ -28,10 +29,8 @@ const Points& InputGeometry::points() const {
 }
 
 InputKind classify_input(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  if (ext == ".xyz" || ext == ".pts" || ext == ".txt" || ext == ".xyzn") return InputKind::PointCloud;
-  if (ext != ".ply") return InputKind::Mesh;
+  if (is_point_text_file(path)) return InputKind::PointCloud;
+  if (lowercase_extension(path) != ".ply") return InputKind::Mesh;
   const io::PlyFile header = io::read_ply_header(path);
   if (is_splat_layout(header)) return InputKind::Splats;
   const io::PlyElement* faces = header.find("face");

@@ -13,6 +13,7 @@
 #include <unordered_map>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/path.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
 #include "freeform/io/ply_file.hpp"
 
@@ -33,8 +34,7 @@ namespace {
 /// (fuzz_mesh found an OFF header asking for 66 GB). OFF: "nv nf ne" after the keyword, each
 /// vertex and face needs at least 2 bytes; PLY: the full layout check of io/ply_file.hpp.
 void check_header_counts(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lowercase_extension(path);
   const double size = double(std::filesystem::file_size(path));
   if (ext == ".ply") {
     io::read_ply_file(path);

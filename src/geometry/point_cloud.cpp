@@ -8,18 +8,17 @@
 #include <vector>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/path.hpp"
 #include "freeform/io/atomic_file.hpp"
 
 namespace freeform::geometry {
 
-namespace {
-bool has_extension(const std::string& path, std::initializer_list<const char*> exts) {
-  std::string e = std::filesystem::path(path).extension().string();
-  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-  for (const char* x : exts)
-    if (e == x) return true;
-  return false;
+bool is_point_text_file(const std::string& path) {
+  const std::string e = lowercase_extension(path);
+  return e == ".xyz" || e == ".pts" || e == ".txt" || e == ".xyzn";
 }
+
+namespace {
 
 PointCloud read_xyz(const std::string& path) {
   namespace fs = std::filesystem;
@@ -100,8 +99,8 @@ PointCloud point_cloud_from_ply(io::PlyFile ply, const std::string& source) {
 }
 
 PointCloud read_point_cloud(const std::string& path) {
-  if (has_extension(path, {".xyz", ".pts", ".txt", ".xyzn"})) return read_xyz(path);
-  require(has_extension(path, {".ply"}),
+  if (is_point_text_file(path)) return read_xyz(path);
+  require(lowercase_extension(path) == ".ply",
           "'" + path + "' is not a point cloud format FreeForm reads (.ply, .xyz, .pts, .txt)");
   io::PlyFile ply = io::read_ply_file(path);
   const io::PlyElement* faces = ply.find("face");

@@ -426,9 +426,9 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     fr.probes = to_world(*run.spec, run.probes.positions(run.sim->state()));
     run.writer->append(fr);
     const bool last = frame == geometry_frames - 1;
-    char cloud_stem[64];
-    std::snprintf(cloud_stem, sizeof cloud_stem, "%s_%05ld", run.name.c_str(), frame);
-    if (run.has_cloud && (frame % scene.output.every == 0 || last)) write_cloud_frame(run, out_dir, cloud_stem);
+    char stem[64];
+    std::snprintf(stem, sizeof stem, "%s_%05ld", run.name.c_str(), frame);
+    if (run.has_cloud && (frame % scene.output.every == 0 || last)) write_cloud_frame(run, out_dir, stem);
     if (!run.has_surface) return;
     geometry::TriangleMesh m;
     auto deformed = [&]() -> const geometry::TriangleMesh& {
@@ -438,8 +438,6 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       }
       return m;
     };
-    char stem[64];
-    std::snprintf(stem, sizeof stem, "%s_%05ld", run.name.c_str(), frame);
     if (frame % scene.output.every == 0 || last) {
       if (scene.output.mesh_format != "none") {
         fs::create_directories(fs::path(out_dir) / "meshes");

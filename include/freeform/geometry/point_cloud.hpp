@@ -15,6 +15,9 @@ struct PointCloud {
   io::PlyFile layout;               ///< the PLY it came from, for writing back in its layout
 };
 
+/// True for the plain-text point formats (.xyz, .pts, .txt, .xyzn).
+bool is_point_text_file(const std::string& path);
+
 /// Reads a point cloud (.ply without faces, or .xyz / .pts / .txt). Throws freeform::Error for
 /// empty or truncated files, rows with the wrong column count, and NaN or Inf coordinates (the
 /// message gives the row).
