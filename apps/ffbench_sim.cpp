@@ -17,11 +17,19 @@ int main(int argc, char** argv) {
   CLI::App app{"ffbench_sim: reduced simulation speed and cubature error on the beam, as CSV"};
   int repeat = 3, steps = 60;
   std::vector<int> ms = {6, 16, 32};
-  std::vector<long> cubatures = {0, 4000, 20000000};
+  std::vector<std::string> cubatures = {"fitted", "grid", "full"};
   app.add_option("--repeat", repeat, "runs per configuration (median reported)");
   app.add_option("--steps", steps, "time steps per run");
   app.add_option("--modes", ms, "values of m");
-  app.add_option("--cubature", cubatures, "cubature sizes (0: default, huge: full quadrature)");
+  app.add_option("--cubature", cubatures, "cubature rules: fitted[:max points], grid[:points], full");
+  ff::sim::CubatureFitSettings fit;
+  app.add_option("--fit-tolerance", fit.tolerance, "fitted cubature: relative force residual to reach");
+  app.add_option("--fit-amplitude", fit.amplitude, "fitted cubature: largest training displacement / L");
+  app.add_option("--fit-poses", fit.poses, "fitted cubature: training poses (0: automatic)");
+  std::string volumetric = "pointwise";
+  app.add_option("--volumetric", volumetric, "volumetric term for every rule (pointwise, projected): the same energy as the full-quadrature reference");
+  double tolerance = ff::sim::SolverSettings{}.tolerance;
+  app.add_option("--tolerance", tolerance, "Newton tolerance (largest point move / L)");
   CLI11_PARSE(app, argc, argv);
   ff::logger()->set_level(spdlog::level::warn);
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -30,7 +38,7 @@ int main(int argc, char** argv) {
   s.material = {5e6, 0.45, 1000};
   const auto held = ff::geometry::Region::half_space({1, 0, 0}, 0.1);
   s.held_regions = {held};
-  std::printf("m,cubature_points,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m\n");
+  std::printf("m,cubature,cubature_points,fit_seconds,validation_residual,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m\n");
   for (int m : ms) {
     s.modes = m;
     s.complete_clusters = false;
@@ -38,17 +46,24 @@ int main(int argc, char** argv) {
     ff::Points tip(1, 3);
     tip << 5, 0.5, 0.5;
     Eigen::Vector3d full_tip = Eigen::Vector3d::Zero();
-    std::vector<std::tuple<long, double, double, double, Eigen::Vector3d>> results;
-    for (long c : cubatures) {
+    struct Row { std::string rule; long used; double fit_s, residual, rate, newton, facs; Eigen::Vector3d x; };
+    std::vector<Row> results;
+    for (const std::string& rule : cubatures) {
+      const auto colon = rule.find(':');
       std::vector<double> rates;
       double newton = 0, facs = 0;
       Eigen::Vector3d x = Eigen::Vector3d::Zero();
       long used = 0;
+      double fit_s = 0, residual = 0;
       for (int r = 0; r < repeat; ++r) {
         ff::sim::SimulatorOptions o;
         o.time_step = 1.0 / 60;
         o.gravity = {0, -9.81, 0};
-        o.cubature_points = c;
+        o.cubature = rule.substr(0, colon);
+        o.cubature_fit = fit;
+        o.solver.volumetric = volumetric;
+        o.solver.tolerance = tolerance;
+        o.cubature_points = colon == std::string::npos ? 0 : std::stol(rule.substr(colon + 1));
         ff::sim::Simulator sim(modes, o);
         sim.add_held(held);
         const auto sk = sim.skin(tip);
@@ -64,14 +79,16 @@ int main(int argc, char** argv) {
         facs = double(fa) / steps;
         x = sk.positions(sim.state()).row(0).transpose();
         used = sim.cubature().size();
+        fit_s = sim.cubature_report().seconds;
+        residual = sim.cubature_report().validation_residual;
       }
       std::sort(rates.begin(), rates.end());
-      results.emplace_back(used, rates[rates.size() / 2], newton, facs, x);
+      results.push_back({rule, used, fit_s, residual, rates[rates.size() / 2], newton, facs, x});
       if (used == modes.quadrature.size()) full_tip = x;
     }
-    for (const auto& [used, rate, newton, facs, x] : results)
-      std::printf("%d,%ld,%.1f,%.2f,%.2f,%.5f,%.3e\n", m, used, rate, newton, facs, x.y(),
-                  full_tip.isZero() ? 0.0 : (x - full_tip).norm());
+    for (const Row& r : results)
+      std::printf("%d,%s,%ld,%.3f,%.2e,%.1f,%.2f,%.2f,%.5f,%.3e\n", m, r.rule.c_str(), r.used, r.fit_s, r.residual, r.rate,
+                  r.newton, r.facs, r.x.y(), full_tip.isZero() ? 0.0 : (r.x - full_tip).norm());
     std::fflush(stdout);
   }
   return 0;

@@ -181,6 +181,9 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       require(obj.use_modes == -1 || obj.use_modes >= 1, o.where("use_modes") + " must be at least 1");
       obj.cubature_points = o.integer("cubature_points", 0);
       require(obj.cubature_points >= 0, o.where("cubature_points") + " must be >= 0 (0: default)");
+      obj.cubature = o.string("cubature", "auto");
+      require(obj.cubature == "auto" || obj.cubature == "fitted" || obj.cubature == "grid" || obj.cubature == "full",
+              o.where("cubature") + " must be auto, fitted, grid or full (got '" + obj.cubature + "')");
       if (o.has("rest_transform")) {
         io::JsonObject t = o.object("rest_transform");
         obj.rest_translation = t.vec3("translation", Eigen::Vector3d::Zero());
@@ -332,6 +335,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     sim::SimulatorOptions opt;
     opt.use_modes = o.use_modes;
     opt.cubature_points = o.cubature_points;
+    opt.cubature = o.cubature;
     opt.time_step = scene.time_step;
     opt.is_static = scene.is_static;
     opt.gravity = o.rest_rotation.transpose() * scene.gravity;

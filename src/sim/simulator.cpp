@@ -63,6 +63,7 @@ struct Simulator::Impl {
   SimulatorOptions options;
 
   Cubature cubature;
+  CubatureFitReport cubature_report;
   SkinnedPoints cub;  // with B
   std::vector<NeoHookean> material;
   // locking-free volumetric term (pressure_space.hpp), active when `pressure` is not empty:
@@ -393,10 +394,11 @@ struct Simulator::Impl {
     require(mode == "auto" || mode == "projected" || mode == "pointwise",
             "volumetric must be auto, projected or pointwise (got '" + mode + "')");
     if (mode == "pointwise") return;
-    // "auto" projects with the full quadrature only: a coarsened cubature already under-integrates
-    // the energy, and with the projection on top the beam came out too soft at m >= 32
+    // "auto" projects with the full quadrature and with a fitted cubature (which integrates the
+    // full quadrature's forces), not with a coarsened grid: that one already under-integrates the
+    // energy, and with the projection on top the beam came out too soft at m >= 32
     // (docs/locking.md has the measurements)
-    if (mode == "auto" && cubature.coarsening > 1) return;
+    if (mode == "auto" && !cubature.fitted && cubature.coarsening > 1) return;
     double lambda_max = 0;
     for (const NeoHookean& nh : material) lambda_max = std::max(lambda_max, nh.lambda);
     if (lambda_max <= 0) return;  // nu = 0: nothing to project, results identical to pointwise
@@ -462,11 +464,37 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   s.inertia = !options.is_static;
 
   // cubature for the elastic energy
-  const long count = options.cubature_points;
-  // static solves are accuracy runs, not frame-rate bound: the full quadrature by default
-  const long wanted = count == 0 && options.is_static ? s.quad_points.rows() : count;
-  s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
-  for (long q : s.cubature.source) s.material.push_back({s.quad_lame(q, 0), s.quad_lame(q, 1)});
+  const std::string& method = options.cubature;
+  require(method == "auto" || method == "fitted" || method == "grid" || method == "full",
+          "cubature must be auto, fitted, grid or full (got '" + method + "')");
+  require(options.cubature_points >= 0, "cubature_points must be >= 0");
+  // a size covering the quadrature is the quadrature; static solves default to it (accuracy runs)
+  std::string chosen = method != "auto" ? method : options.is_static ? (options.cubature_points > 0 ? "grid" : "full") : "fitted";
+  if (options.cubature_points >= s.quad_points.rows()) chosen = "full";
+  std::vector<NeoHookean> quad_material;
+  for (long q = 0; q < s.quad_points.rows(); ++q) quad_material.push_back({s.quad_lame(q, 0), s.quad_lame(q, 1)});
+  if (chosen == "fitted") {
+    CubatureFitSettings fs = options.cubature_fit;
+    if (options.cubature_points > 0) fs.max_points = options.cubature_points;
+    s.cubature = fit_cubature(s.quad_points, s.quad_volumes, s.quad_density, quad_material, s.basis, s.m, s.length, fs,
+                              &s.cubature_report);
+    logger()->info("fitted cubature: {} points from {} candidates, {} training poses, force residual {:.2e} "
+                   "(validation {:.2e}), {:.2f} s",
+                   s.cubature_report.points, s.cubature_report.candidates, s.cubature_report.poses,
+                   s.cubature_report.training_residual, s.cubature_report.validation_residual, s.cubature_report.seconds);
+    if (s.cubature_report.validation_residual > 10 * fs.tolerance) {
+      const std::string note = "the fitted cubature integrates fresh poses' forces to " +
+                               std::to_string(s.cubature_report.validation_residual) +
+                               " only (trained to " + std::to_string(fs.tolerance) +
+                               "); raise cubature_points or use cubature = grid";
+      s.notes.push_back(note);
+      logger()->warn("{}", note);
+    }
+  } else {
+    const long wanted = chosen == "full" ? s.quad_points.rows() : options.cubature_points;
+    s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
+  }
+  for (long q : s.cubature.source) s.material.push_back(quad_material[size_t(q)]);
   s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);
   s.setup_volumetric();
 
@@ -662,6 +690,7 @@ SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
   return skin_points(rest, w, with_gradients);
 }
 const Cubature& Simulator::cubature() const { return impl_->cubature; }
+const CubatureFitReport& Simulator::cubature_report() const { return impl_->cubature_report; }
 double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z); }
 double Simulator::kinetic_energy() const { return impl_->kinetic(); }
 const MatrixX& Simulator::reduced_mass() const { return impl_->mass; }

@@ -24,6 +24,7 @@ struct SceneObject {
   std::string modes;            ///< mode file (resolved against the scene's folder)
   long use_modes = -1;
   long cubature_points = 0;
+  std::string cubature = "auto";  ///< auto | fitted | grid | full (sim::SimulatorOptions::cubature)
   Eigen::Matrix3d rest_rotation = Eigen::Matrix3d::Identity();  ///< world = R x + t
   Eigen::Vector3d rest_translation = Eigen::Vector3d::Zero();
   Eigen::Vector3d initial_velocity = Eigen::Vector3d::Zero();  ///< world frame

@@ -20,7 +20,8 @@ struct Cubature {
   Points positions;          ///< P x 3 (m)
   VectorX weights;           ///< P volumes (m^3)
   std::vector<long> source;  ///< the quadrature point each takes its material from
-  int coarsening = 1;        ///< k
+  int coarsening = 1;        ///< k (0 for a fitted rule)
+  bool fitted = false;       ///< weights fitted by NNLS (fitted_cubature.hpp), not a coarsened grid
   long size() const { return positions.rows(); }
 };
 

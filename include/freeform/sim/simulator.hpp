@@ -17,6 +17,7 @@
 #include "freeform/geometry/rigid_motion.hpp"
 #include "freeform/modes/build_modes.hpp"
 #include "freeform/sim/cubature.hpp"
+#include "freeform/sim/fitted_cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"
 #include "freeform/sim/reduced_model.hpp"
 
@@ -30,7 +31,7 @@ struct SolverSettings {
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
   /// Volumetric (lambda) term: "projected" onto the pressure space (locking-free, docs/locking.md),
   /// "pointwise" (the plain law at each cubature point), or "auto" (projected when lambda > 0 and
-  /// the cubature is the full quadrature, as in static solves by default).
+  /// the cubature is the full quadrature or fitted -- the defaults -- not with a coarsened grid).
   std::string volumetric = "auto";
   /// Degree of the pressure space (modes/pressure_space.hpp); -1: floor(log4 m), at least 1 --
   /// the space grows with the modes, as a mixed method's pressure must with its displacements
@@ -41,8 +42,12 @@ struct SolverSettings {
 
 struct SimulatorOptions {
   long use_modes = -1;       ///< first m' eigenmodes of the file (-1: all)
-  long cubature_points = 0;  ///< elastic-energy cubature size (0: dynamics the grid coarsened 3x per axis, see
-                             ///< cubature.hpp; static solves the full quadrature)
+  /// Elastic-energy cubature: "fitted" (NNLS, fitted_cubature.hpp), "grid" (the quadrature grid
+  /// coarsened, cubature.hpp), "full" (the quadrature), or "auto": fitted for dynamics, full for
+  /// static solves (accuracy runs, not frame-rate bound).
+  std::string cubature = "auto";
+  long cubature_points = 0;  ///< grid: wanted size (0: coarsened 3x per axis); fitted: at most this many (0: 40 per handle)
+  CubatureFitSettings cubature_fit;
   double time_step = 1.0 / 60;
   bool is_static = false;
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  ///< m/s^2 in the object's rest frame
@@ -97,6 +102,8 @@ public:
   /// The linear maps of arbitrary rest points for this simulator's handles.
   SkinnedPoints skin(const Points& rest, bool with_gradients = false) const;
   const Cubature& cubature() const;
+  /// How the fitted cubature came out (points == 0 when the rule is not fitted).
+  const CubatureFitReport& cubature_report() const;
   /// Energies of the current state (elastic at the cubature, kinetic with the reduced mass).
   double elastic_energy() const;
   double kinetic_energy() const;

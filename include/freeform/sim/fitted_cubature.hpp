@@ -1,0 +1,53 @@
+#pragma once
+// Optimised cubature for the reduced elastic energy (An, Kim and James 2008, "Optimizing
+// cubature for efficient integration of subspace deformations"): a few quadrature points and
+// non-negative weights, fitted so that the reduced forces (and energies) they integrate match
+// the full quadrature's on a set of training poses.
+//
+// Training poses: the reduced rest stiffness K and mass M (over the candidate points) give
+// generalised eigenpairs K v = lambda M v; a pose is either one low eigenvector or a Gaussian
+// draw z = sum_k xi_k v_k / sqrt(lambda_k) (the natural spread of the subspace's motion: soft
+// directions large, stiff ones small), scaled so the largest displacement is between 1% and
+// `amplitude` x L (log-spaced over the poses, so small and large deformations both count).
+// Rigid null directions are skipped: Neo-Hookean forces are equivariant under rotation, so the
+// fit holds for rotated poses as well.
+//
+// Fit: one column per candidate quadrature point (a deterministic spread subset of at most
+// `candidates`), rows = the 12n reduced force components vec(P(F_q) B_q^T) of every pose (each
+// pose's block scaled to unit norm), its energy Psi(F_q) (scaled) and the volume; the target is
+// the same rows summed with the full quadrature's volumes. greedy_nnls (nnls.hpp) picks
+// points until the relative residual is below `tolerance`.
+#include <string>
+#include <vector>
+
+#include "freeform/modes/skinning_basis.hpp"
+#include "freeform/sim/cubature.hpp"
+#include "freeform/sim/neo_hookean.hpp"
+
+namespace freeform::sim {
+
+struct CubatureFitSettings {
+  double tolerance = 2e-3;  ///< relative residual of the training forces
+  long max_points = 0;      ///< cap on the points (0: 40 per handle)
+  long candidates = 3000;   ///< candidate quadrature points
+  int poses = 0;            ///< training poses (0: enough for about 6000 force rows, 8 to 32)
+  double amplitude = 0.3;   ///< largest training displacement, fraction of the object's size L
+  unsigned seed = 1;
+};
+
+struct CubatureFitReport {
+  long points = 0;
+  int poses = 0;
+  long candidates = 0;
+  double training_residual = 1;    ///< relative, on the fitted poses
+  double validation_residual = 1;  ///< relative, on as many fresh poses (another seed)
+  double seconds = 0;
+};
+
+/// The quadrature (points, volumes, density, per-point material) and the basis with m modes
+/// (plus the file's driven handles). `length` is L. Throws on empty input.
+Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& density,
+                      const std::vector<NeoHookean>& material, const modes::SkinningBasis& basis, long m,
+                      double length, const CubatureFitSettings& settings, CubatureFitReport* report = nullptr);
+
+}  // namespace freeform::sim

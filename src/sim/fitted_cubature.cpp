@@ -1,0 +1,223 @@
+#include "freeform/sim/fitted_cubature.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "freeform/core/error.hpp"
+#include "freeform/core/timer.hpp"
+#include "freeform/sim/nnls.hpp"
+#include "freeform/sim/reduced_model.hpp"
+
+namespace freeform::sim {
+
+namespace {
+
+/// Reduced forces vec(P(F) B^T) (rows r * N4 + c) and energies of `pts` at pose Z.
+struct PoseSamples {
+  MatrixX forces;    // 12n x P
+  VectorX energies;  // P
+};
+
+PoseSamples sample_pose(const HandleMatrix& Z, const SkinnedPoints& pts, const std::vector<NeoHookean>& material,
+                        const std::vector<long>& material_index) {
+  const long P = pts.size(), N4 = Z.cols();
+  const MatrixX ZB = Z * pts.B;
+  PoseSamples out;
+  out.forces.resize(3 * N4, P);
+  out.energies.resize(P);
+  for (long p = 0; p < P; ++p) {
+    const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+    const NeoHookean& nh = material[size_t(material_index[size_t(p)])];
+    out.energies(p) = nh.energy(F);
+    const Eigen::Matrix<double, 3, Eigen::Dynamic> g = nh.stress(F) * pts.B.middleCols<3>(3 * p).transpose();
+    for (long r = 0; r < 3; ++r) out.forces.col(p).segment(r * N4, N4) = g.row(r).transpose();
+  }
+  return out;
+}
+
+}  // namespace
+
+Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& density, const std::vector<NeoHookean>& material,
+                      const modes::SkinningBasis& basis, long m, double length, const CubatureFitSettings& settings,
+                      CubatureFitReport* report) {
+  Stopwatch clock;
+  const long Q = X.rows();
+  require(Q > 0 && volumes.size() == Q && density.size() == Q && long(material.size()) == Q,
+          "fit_cubature: the quadrature, its densities and its materials must have one entry per point");
+  require(settings.tolerance > 0 && settings.candidates > 0 && settings.amplitude > 0,
+          "cubature fit: tolerance, candidates and amplitude must be positive");
+  const long n = m + basis.driven_handles(), N4 = 4 * n, D = 3 * N4;
+
+  // candidates: a seeded shuffle of the quadrature points, so they spread over the body
+  std::vector<long> order(static_cast<size_t>(Q));
+  std::iota(order.begin(), order.end(), 0L);
+  std::mt19937 rng(settings.seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  const long C = std::min(Q, settings.candidates);
+  order.resize(size_t(C));
+  std::sort(order.begin(), order.end());
+  Points Xc(C, 3);
+  for (long c = 0; c < C; ++c) Xc.row(c) = X.row(order[size_t(c)]);
+  const SkinnedPoints cand = skin_points(Xc, basis.evaluate(Xc, m, true), true);
+  const double volume_scale = volumes.sum() / std::max(1e-300, [&] {
+    double v = 0;
+    for (long q : order) v += volumes(q);
+    return v;
+  }());
+
+  // rest stiffness and mass over the candidates (only to shape the training poses)
+  MatrixX K = MatrixX::Zero(D, D), MA = MatrixX::Zero(N4, N4);
+  {
+    MatrixX T(N4, 3 * C);
+    for (int r = 0; r < 3; ++r)
+      for (int rr = 0; rr < 3; ++rr) {
+        for (long c = 0; c < C; ++c) {
+          const long q = order[size_t(c)];
+          const Mat9 H = volume_scale * volumes(q) * material[size_t(q)].hessian(Mat3::Identity());
+          Mat3 Hs;
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) Hs(a, b) = H(r + 3 * a, rr + 3 * b);
+          T.middleCols<3>(3 * c).noalias() = cand.B.middleCols<3>(3 * c) * Hs;
+        }
+        K.block(r * N4, rr * N4, N4, N4).noalias() = T * cand.B.transpose();
+      }
+    VectorX rv(C);
+    for (long c = 0; c < C; ++c) rv(c) = volume_scale * volumes(order[size_t(c)]) * density(order[size_t(c)]);
+    MA.noalias() = cand.a * rv.asDiagonal() * cand.a.transpose();
+  }
+  K = 0.5 * (K + K.transpose());
+  MatrixX M = MatrixX::Zero(D, D);
+  const double mass_floor = 1e-12 * MA.diagonal().maxCoeff();
+  for (int r = 0; r < 3; ++r) {
+    M.block(r * N4, r * N4, N4, N4) = MA;
+    M.block(r * N4, r * N4, N4, N4).diagonal().array() += mass_floor;
+  }
+  const Eigen::GeneralizedSelfAdjointEigenSolver<MatrixX> eig(K, M);
+  require(eig.info() == Eigen::Success, "cubature fit: the reduced rest stiffness could not be diagonalised");
+  const VectorX lam = eig.eigenvalues();
+  const double lam_max = lam.cwiseAbs().maxCoeff();
+  std::vector<long> elastic;  // non-rigid directions, softest first
+  for (long k = 0; k < D; ++k)
+    if (lam(k) > 1e-8 * lam_max) elastic.push_back(k);
+  require(!elastic.empty(), "cubature fit: the reduced space has no elastic deformation");
+
+  const int poses = settings.poses > 0 ? settings.poses : int(std::clamp<long>((6000 + D - 1) / D, 8, 32));
+  auto make_poses = [&](unsigned seed) {
+    std::mt19937 g(seed);
+    std::normal_distribution<double> normal;
+    std::vector<HandleMatrix> out;
+    for (int s = 0; s < poses; ++s) {
+      VectorX z = VectorX::Zero(D);
+      if (s % 2 == 0) {  // one of the softest modes
+        z = eig.eigenvectors().col(elastic[size_t((s / 2) % std::min<long>(6, long(elastic.size())))]);
+      } else {
+        for (long k : elastic) z += normal(g) / std::sqrt(lam(k)) * eig.eigenvectors().col(k);
+      }
+      HandleMatrix Z(3, N4);
+      for (long r = 0; r < 3; ++r) Z.row(r) = z.segment(r * N4, N4).transpose();
+      const double umax = (Z * cand.a).colwise().norm().maxCoeff();
+      // log-spaced amplitudes from 1% of L to settings.amplitude
+      const double t = poses > 1 ? double(s) / double(poses - 1) : 1.0;
+      const double amp = length * 0.01 * std::pow(settings.amplitude / 0.01, t);
+      if (umax > 0) Z *= amp / umax;
+      out.push_back(Z);
+    }
+    return out;
+  };
+  const std::vector<HandleMatrix> train = make_poses(settings.seed), check = make_poses(settings.seed + 7919);
+
+  // rows: per pose a 12n force block and an energy row, then one volume row
+  const long rows_per_pose = D + 1, R = poses * rows_per_pose + 1;
+  std::vector<long> cand_material(order.begin(), order.end());
+  MatrixX A(R, C);
+  MatrixX A_check(R, C);
+  VectorX b = VectorX::Zero(R), b_check = VectorX::Zero(R);
+  for (int s = 0; s < poses; ++s)
+    for (int which = 0; which < 2; ++which) {
+      const PoseSamples ps = sample_pose(which == 0 ? train[size_t(s)] : check[size_t(s)], cand, material, cand_material);
+      MatrixX& AA = which == 0 ? A : A_check;
+      AA.middleRows(s * rows_per_pose, D) = ps.forces;
+      AA.row(s * rows_per_pose + D) = ps.energies.transpose();
+    }
+  A.row(R - 1).setOnes();
+  A_check.row(R - 1).setOnes();
+  // targets: the full quadrature, in chunks (the basis with gradients at every point)
+  const long chunk = 4096;
+  for (long start = 0; start < Q; start += chunk) {
+    const long len = std::min(chunk, Q - start);
+    const Points Xq = X.middleRows(start, len);
+    const SkinnedPoints sp = skin_points(Xq, basis.evaluate(Xq, m, true), true);
+    const VectorX v = volumes.segment(start, len);
+    // summed forces sum_q V_q P_q B_q^T as one product per pose (no per-point 3 x 4n matrices)
+    MatrixX VP(3, 3 * len);
+    for (int s = 0; s < poses; ++s)
+      for (int which = 0; which < 2; ++which) {
+        const HandleMatrix& Z = which == 0 ? train[size_t(s)] : check[size_t(s)];
+        const MatrixX ZB = Z * sp.B;
+        double energy = 0;
+        for (long i = 0; i < len; ++i) {
+          const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * i);
+          const NeoHookean& nh = material[size_t(start + i)];
+          energy += v(i) * nh.energy(F);
+          VP.middleCols<3>(3 * i) = v(i) * nh.stress(F);
+        }
+        const MatrixX f = VP * sp.B.transpose();  // 3 x N4
+        VectorX& bb = which == 0 ? b : b_check;
+        for (long r = 0; r < 3; ++r) bb.segment(s * rows_per_pose + r * N4, N4) += f.row(r).transpose();
+        bb(s * rows_per_pose + D) += energy;
+      }
+  }
+  b(R - 1) = b_check(R - 1) = volumes.sum();
+  // every pose's force block and energy, and the volume, weigh the same
+  for (int which = 0; which < 2; ++which) {
+    MatrixX& AA = which == 0 ? A : A_check;
+    VectorX& bb = which == 0 ? b : b_check;
+    for (int s = 0; s < poses; ++s) {
+      const double fs = bb.segment(s * rows_per_pose, D).norm(), es = std::abs(bb(s * rows_per_pose + D));
+      if (fs > 0) {
+        AA.middleRows(s * rows_per_pose, D) /= fs;
+        bb.segment(s * rows_per_pose, D) /= fs;
+      }
+      if (es > 0) {
+        AA.row(s * rows_per_pose + D) /= es;
+        bb(s * rows_per_pose + D) /= es;
+      }
+    }
+    AA.row(R - 1) /= bb(R - 1);
+    bb(R - 1) = 1;
+  }
+
+  const long max_points = settings.max_points > 0 ? settings.max_points : 40 * n;
+  const GreedyNnlsResult fit = greedy_nnls(A.cast<float>(), b, settings.tolerance, max_points);
+  require(!fit.columns.empty(), "cubature fit selected no points (the training forces are all zero?)");
+
+  Cubature cub;
+  const long P = long(fit.columns.size());
+  cub.positions.resize(P, 3);
+  cub.weights.resize(P);
+  cub.coarsening = 0;
+  cub.fitted = true;
+  VectorX check_sum = VectorX::Zero(R);
+  for (long i = 0; i < P; ++i) {
+    const long c = fit.columns[size_t(i)];
+    cub.positions.row(i) = Xc.row(c);
+    cub.weights(i) = fit.weights(i);
+    cub.source.push_back(order[size_t(c)]);
+    check_sum.noalias() += fit.weights(i) * A_check.col(c);
+  }
+  if (report) {
+    report->points = P;
+    report->poses = poses;
+    report->candidates = C;
+    report->training_residual = fit.relative_residual;
+    report->validation_residual = (check_sum - b_check).norm() / b_check.norm();
+    report->seconds = clock.seconds();
+  }
+  return cub;
+}
+
+}  // namespace freeform::sim
