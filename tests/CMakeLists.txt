@@ -11,6 +11,7 @@ add_executable(freeform_tests
   test_mode_file.cpp
   test_ffbuild_cli.cpp
   test_simulation.cpp
+  test_cubature.cpp
   test_mesh_formats.cpp
   test_fem.cpp
   test_accuracy.cpp

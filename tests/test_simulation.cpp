@@ -212,6 +212,8 @@ TEST(Scene, ErrorsNameTheField) {
   EXPECT_NE(message(R"({"integrator": "rk4", "objects": [{"modes": "m.h5"}]})").find("integrator"), std::string::npos);
   EXPECT_NE(message(R"({"objects": [{"modes": "m.h5"}], "gravty": [0, 0, 0]})").find("unknown field gravty"), std::string::npos);
   EXPECT_NE(message("{oops").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(message(R"({"objects": [{"modes": "m.h5", "cubature": "nnls"}]})").find("objects[0].cubature must be auto, fitted, grid or full"),
+            std::string::npos);
 }
 
 // a run killed mid-way leaves a trajectory whose finished frames read back

@@ -27,7 +27,7 @@
 namespace freeform::sim {
 
 struct CubatureFitSettings {
-  double tolerance = 2e-3;  ///< relative residual of the training forces
+  double tolerance = 5e-3;  ///< relative residual of the training forces (docs/simulation.md: the beam tip within 1e-3 L of the full quadrature)
   long max_points = 0;      ///< cap on the points (0: 40 per handle)
   long candidates = 3000;   ///< candidate quadrature points
   int poses = 0;            ///< training poses (0: enough for about 6000 force rows, 8 to 32)

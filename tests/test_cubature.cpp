@@ -1,0 +1,127 @@
+// Fitted cubature (sim/nnls.hpp, sim/fitted_cubature.hpp): the NNLS against a brute-force
+// enumeration, and the fitted rule against the full quadrature on states it was not fitted to.
+#include "test_support.hpp"
+
+#include <random>
+
+#include "freeform/sim/nnls.hpp"
+#include "freeform/sim/simulator.hpp"
+
+using namespace freeform;
+
+// Lawson-Hanson against the exact answer: the best of all 2^n unconstrained solves on a
+// support whose solution is non-negative (the NNLS optimum is one of them)
+TEST(Nnls, LawsonHansonMatchesBruteForceEnumeration) {
+  std::mt19937 gen(3);
+  std::normal_distribution<double> normal;
+  for (int trial = 0; trial < 20; ++trial) {
+    const long rows = 14, n = 8;
+    Eigen::MatrixXd A(rows, n);
+    Eigen::VectorXd b(rows);
+    for (long i = 0; i < rows; ++i) {
+      b(i) = normal(gen);
+      for (long j = 0; j < n; ++j) A(i, j) = normal(gen);
+    }
+    double best = b.squaredNorm();
+    for (int mask = 1; mask < (1 << n); ++mask) {
+      std::vector<long> idx;
+      for (long j = 0; j < n; ++j)
+        if (mask & (1 << j)) idx.push_back(j);
+      Eigen::MatrixXd As(rows, long(idx.size()));
+      for (size_t k = 0; k < idx.size(); ++k) As.col(long(k)) = A.col(idx[k]);
+      const Eigen::VectorXd xs = As.colPivHouseholderQr().solve(b);
+      if (xs.minCoeff() < 0) continue;
+      best = std::min(best, (As * xs - b).squaredNorm());
+    }
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+    sim::nnls_gram(A.transpose() * A, A.transpose() * b, x);
+    EXPECT_GE(x.minCoeff(), 0.0);
+    EXPECT_NEAR((A * x - b).squaredNorm(), best, 1e-9 * b.squaredNorm()) << "trial " << trial;
+    // KKT: the gradient vanishes on the support and points outward elsewhere
+    const Eigen::VectorXd g = A.transpose() * (A * x - b);
+    for (long j = 0; j < n; ++j) {
+      if (x(j) > 0) EXPECT_NEAR(g(j), 0.0, 1e-8 * b.norm());
+      else EXPECT_GE(g(j), -1e-8 * b.norm());
+    }
+  }
+}
+
+// a target that is an exact sparse non-negative combination is reached, with positive weights
+TEST(Nnls, GreedySelectionReachesTheToleranceWithPositiveWeights) {
+  std::mt19937 gen(5);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  const long rows = 60, cols = 500;
+  Eigen::MatrixXf A(rows, cols);
+  for (long i = 0; i < rows; ++i)
+    for (long j = 0; j < cols; ++j) A(i, j) = u(gen);
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(cols);
+  for (long j : {3L, 77L, 150L, 222L, 301L, 499L}) w(j) = 0.5 + j / 500.0;
+  const Eigen::VectorXd b = A.cast<double>() * w;
+  const auto fit = sim::greedy_nnls(A, b, 1e-5, 200);
+  EXPECT_LE(fit.relative_residual, 1e-5);
+  EXPECT_GT(fit.weights.minCoeff(), 0.0);
+  EXPECT_LT(long(fit.columns.size()), rows);
+  Eigen::VectorXd r = b;
+  for (size_t k = 0; k < fit.columns.size(); ++k) r -= fit.weights(long(k)) * A.col(fit.columns[k]).cast<double>();
+  EXPECT_NEAR(r.norm() / b.norm(), fit.relative_residual, 1e-9);
+}
+
+namespace {
+modes::ModeSet held_beam(int m) {
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = m;
+  s.kernel_spacing = 0.125;
+  s.material = {1e5, 0.4, 1000};
+  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  return modes::build_modes(s);
+}
+}  // namespace
+
+// The fitted rule against the full quadrature on a load it was not fitted to: the static sag
+// under gravity, solved with each. The sag converges to the full quadrature's as the fit tolerance
+// tightens, the energy there is close, and the rule sums nearly the body's volume with a
+// fraction of the points.
+TEST(FittedCubature, StaticSagConvergesToTheFullQuadratures) {
+  const auto ms = held_beam(12);
+  const auto held = geometry::Region::half_space({1, 0, 0}, 0.05);
+  const Points probes = fft::random_points(200, {0, 0, 0}, {2, 0.5, 0.5}, 11);
+  auto solve = [&](sim::SimulatorOptions o) {
+    o.is_static = true;
+    o.gravity = {0, -9.81, 0};
+    auto S = std::make_unique<sim::Simulator>(ms, o);
+    EXPECT_TRUE(S->add_held(held));
+    for (int k = 1; k <= 4; ++k) EXPECT_TRUE(S->solve_static(k / 4.0).converged);
+    const Points x = S->skin(probes).positions(S->state());
+    const double e = S->elastic_energy();
+    return std::tuple{x, e, std::move(S)};
+  };
+  sim::SimulatorOptions full;
+  full.cubature = "full";
+  const auto [x_ref, e_ref, S_ref] = solve(full);
+  const double umax = (x_ref - probes).rowwise().norm().maxCoeff();
+  ASSERT_GT(umax, 0.05);
+
+  std::vector<double> sag_error, energy_error;
+  std::vector<long> points;
+  for (double tol : {3e-2, 1e-2, 2e-3}) {
+    sim::SimulatorOptions o;
+    o.cubature = "fitted";
+    o.cubature_fit.tolerance = tol;
+    const auto [x, e, S] = solve(o);
+    ASSERT_TRUE(S->cubature().fitted);
+    EXPECT_GT(S->cubature().weights.minCoeff(), 0.0);
+    EXPECT_NEAR(S->cubature().weights.sum(), ms.quadrature.volumes.sum(), 0.02 * ms.quadrature.volumes.sum());
+    EXPECT_LE(S->cubature_report().training_residual, tol);
+    points.push_back(S->cubature().size());
+    sag_error.push_back((x - x_ref).rowwise().norm().maxCoeff() / umax);
+    energy_error.push_back(std::abs(e - e_ref) / e_ref);
+  }
+  for (size_t i = 0; i < points.size(); ++i)
+    std::printf("fitted cubature: %ld points, sag error %.2e of the largest displacement, energy error %.2e\n", points[i],
+                sag_error[i], energy_error[i]);
+  EXPECT_LT(points.back(), ms.quadrature.size() / 4);
+  EXPECT_LT(sag_error.back(), 1e-2);
+  EXPECT_LT(sag_error.back(), sag_error.front());
+  EXPECT_LT(energy_error.back(), 1e-2);
+}
