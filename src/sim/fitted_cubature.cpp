@@ -3,9 +3,12 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <random>
+
+#include <tbb/parallel_for.h>
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/timer.hpp"
@@ -16,25 +19,24 @@ namespace freeform::sim {
 
 namespace {
 
-/// Reduced forces vec(P(F) B^T) (rows r * N4 + c) and energies of `pts` at pose Z.
+/// Volume-free stresses P(F_q) (3 x 3P, block q) and energies of `pts` at pose Z.
 struct PoseSamples {
-  MatrixX forces;    // 12n x P
-  VectorX energies;  // P
+  MatrixX stress;
+  VectorX energies;
 };
 
 PoseSamples sample_pose(const HandleMatrix& Z, const SkinnedPoints& pts, const std::vector<NeoHookean>& material,
                         const std::vector<long>& material_index) {
-  const long P = pts.size(), N4 = Z.cols();
+  const long P = pts.size();
   const MatrixX ZB = Z * pts.B;
   PoseSamples out;
-  out.forces.resize(3 * N4, P);
+  out.stress.resize(3, 3 * P);
   out.energies.resize(P);
   for (long p = 0; p < P; ++p) {
     const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
     const NeoHookean& nh = material[size_t(material_index[size_t(p)])];
     out.energies(p) = nh.energy(F);
-    const Eigen::Matrix<double, 3, Eigen::Dynamic> g = nh.stress(F) * pts.B.middleCols<3>(3 * p).transpose();
-    for (long r = 0; r < 3; ++r) out.forces.col(p).segment(r * N4, N4) = g.row(r).transpose();
+    out.stress.middleCols<3>(3 * p) = nh.stress(F);
   }
   return out;
 }
@@ -105,7 +107,14 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     if (lam(k) > 1e-8 * lam_max) elastic.push_back(k);
   require(!elastic.empty(), "cubature fit: the reduced space has no elastic deformation");
 
-  const int poses = settings.poses > 0 ? settings.poses : int(std::clamp<long>((6000 + D - 1) / D, 8, 32));
+  // Forces are compared in the metric of the displacement error they cause, df^T K^+ df =
+  // sum_k (v_k . df)^2 / lambda_k, truncated to the softest directions: rows are
+  // v_k . f / sqrt(lambda_k) for the `directions` softest k, so many poses fit in few rows.
+  const long directions = std::min<long>(long(elastic.size()), 96);
+  MatrixX Wp(D, directions);
+  for (long k = 0; k < directions; ++k)
+    Wp.col(k) = eig.eigenvectors().col(elastic[size_t(k)]) / std::sqrt(lam(elastic[size_t(k)]));
+  const int poses = settings.poses > 0 ? settings.poses : int(std::clamp<long>(6000 / (directions + 1), 16, 64));
   auto make_poses = [&](unsigned seed) {
     std::mt19937 g(seed);
     std::normal_distribution<double> normal;
@@ -130,30 +139,49 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   };
   const std::vector<HandleMatrix> train = make_poses(settings.seed), check = make_poses(settings.seed + 7919);
 
-  // rows: per pose a 12n force block and an energy row, then one volume row
-  const long rows_per_pose = D + 1, R = poses * rows_per_pose + 1;
+  // rows: per pose its projected force and its energy, then one volume row
+  const long rows_per_pose = directions + 1, R = poses * rows_per_pose + 1;
+  // projected force of candidate p: sum_{r,s} P_p(r, s) Qr(3p + s, :), Qr = B^T Wp_r
+  std::array<MatrixX, 3> Qr;
+  for (long r = 0; r < 3; ++r) Qr[size_t(r)].noalias() = cand.B.transpose() * Wp.middleRows(r * N4, N4);
   std::vector<long> cand_material(order.begin(), order.end());
   MatrixX A(R, C);
   MatrixX A_check(R, C);
   VectorX b = VectorX::Zero(R), b_check = VectorX::Zero(R);
-  for (int s = 0; s < poses; ++s)
-    for (int which = 0; which < 2; ++which) {
+  // poses in parallel: each writes its own rows
+  tbb::parallel_for(0, 2 * poses, [&](int task) {
+    const int s = task / 2, which = task % 2;
+    {
       const PoseSamples ps = sample_pose(which == 0 ? train[size_t(s)] : check[size_t(s)], cand, material, cand_material);
       MatrixX& AA = which == 0 ? A : A_check;
-      AA.middleRows(s * rows_per_pose, D) = ps.forces;
-      AA.row(s * rows_per_pose + D) = ps.energies.transpose();
+      for (long p = 0; p < C; ++p) {
+        auto col = AA.col(p).segment(s * rows_per_pose, directions);
+        col.setZero();
+        for (long r = 0; r < 3; ++r)
+          for (long c = 0; c < 3; ++c) col.noalias() += ps.stress(r, 3 * p + c) * Qr[size_t(r)].row(3 * p + c).transpose();
+      }
+      AA.row(s * rows_per_pose + directions) = ps.energies.transpose();
     }
+  });
   A.row(R - 1).setOnes();
   A_check.row(R - 1).setOnes();
-  // targets: the full quadrature, in chunks (the basis with gradients at every point)
-  const long chunk = 4096;
-  for (long start = 0; start < Q; start += chunk) {
+  // targets: the full quadrature (the basis with gradients at every point);   // chunks in parallel, each summing into its own targets, added in chunk order afterwards (so
+  // the fit does not depend on the thread timing)
+  const long chunk = 2048, chunks = (Q + chunk - 1) / chunk;
+  std::vector<VectorX> parts(static_cast<size_t>(2 * chunks));
+  tbb::parallel_for(0L, chunks, [&](long ci) {
+    const long start = ci * chunk;
+    VectorX& b_part = parts[size_t(2 * ci)];
+    VectorX& b_check_part = parts[size_t(2 * ci + 1)];
+    b_part.setZero(R);
+    b_check_part.setZero(R);
     const long len = std::min(chunk, Q - start);
     const Points Xq = X.middleRows(start, len);
     const SkinnedPoints sp = skin_points(Xq, basis.evaluate(Xq, m, true), true);
     const VectorX v = volumes.segment(start, len);
     // summed forces sum_q V_q P_q B_q^T as one product per pose (no per-point 3 x 4n matrices)
     MatrixX VP(3, 3 * len);
+    VectorX f(D);
     for (int s = 0; s < poses; ++s)
       for (int which = 0; which < 2; ++which) {
         const HandleMatrix& Z = which == 0 ? train[size_t(s)] : check[size_t(s)];
@@ -165,11 +193,16 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
           energy += v(i) * nh.energy(F);
           VP.middleCols<3>(3 * i) = v(i) * nh.stress(F);
         }
-        const MatrixX f = VP * sp.B.transpose();  // 3 x N4
-        VectorX& bb = which == 0 ? b : b_check;
-        for (long r = 0; r < 3; ++r) bb.segment(s * rows_per_pose + r * N4, N4) += f.row(r).transpose();
-        bb(s * rows_per_pose + D) += energy;
+        const MatrixX fz = VP * sp.B.transpose();  // 3 x N4
+        for (long r = 0; r < 3; ++r) f.segment(r * N4, N4) = fz.row(r).transpose();
+        VectorX& bb = which == 0 ? b_part : b_check_part;
+        bb.segment(s * rows_per_pose, directions).noalias() += Wp.transpose() * f;
+        bb(s * rows_per_pose + directions) += energy;
       }
+  });
+  for (long ci = 0; ci < chunks; ++ci) {
+    b += parts[size_t(2 * ci)];
+    b_check += parts[size_t(2 * ci + 1)];
   }
   b(R - 1) = b_check(R - 1) = volumes.sum();
   // every pose's force block and energy, and the volume, weigh the same
@@ -177,14 +210,14 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     MatrixX& AA = which == 0 ? A : A_check;
     VectorX& bb = which == 0 ? b : b_check;
     for (int s = 0; s < poses; ++s) {
-      const double fs = bb.segment(s * rows_per_pose, D).norm(), es = std::abs(bb(s * rows_per_pose + D));
+      const double fs = bb.segment(s * rows_per_pose, directions).norm(), es = std::abs(bb(s * rows_per_pose + directions));
       if (fs > 0) {
-        AA.middleRows(s * rows_per_pose, D) /= fs;
-        bb.segment(s * rows_per_pose, D) /= fs;
+        AA.middleRows(s * rows_per_pose, directions) /= fs;
+        bb.segment(s * rows_per_pose, directions) /= fs;
       }
       if (es > 0) {
-        AA.row(s * rows_per_pose + D) /= es;
-        bb(s * rows_per_pose + D) /= es;
+        AA.row(s * rows_per_pose + directions) /= es;
+        bb(s * rows_per_pose + directions) /= es;
       }
     }
     AA.row(R - 1) /= bb(R - 1);

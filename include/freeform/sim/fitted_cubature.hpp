@@ -30,7 +30,7 @@ struct CubatureFitSettings {
   double tolerance = 5e-3;  ///< relative residual of the training forces (docs/simulation.md: the beam tip within 1e-3 L of the full quadrature)
   long max_points = 0;      ///< cap on the points (0: 40 per handle)
   long candidates = 3000;   ///< candidate quadrature points
-  int poses = 0;            ///< training poses (0: enough for about 6000 force rows, 8 to 32)
+  int poses = 0;            ///< training poses (0: about 6000 rows of projected forces, 16 to 32)
   double amplitude = 0.3;   ///< largest training displacement, fraction of the object's size L
   unsigned seed = 1;
 };
