@@ -42,10 +42,10 @@ for m in sorted({r["m"] for r in sim}, key=int):
     sel = [r for r in sim if r["m"] == m and float(r["tip_error_vs_full_m"]) > 0]
     ax.loglog([float(r["tip_error_vs_full_m"]) for r in sel], [float(r["steps_per_s"]) for r in sel], "o-", label=f"m = {m}")
     for r in sel:
-        ax.annotate(r["cubature_points"], (float(r["tip_error_vs_full_m"]), float(r["steps_per_s"])), fontsize=7)
+        ax.annotate(f"{r['cubature']} {r['cubature_points']}", (float(r["tip_error_vs_full_m"]), float(r["steps_per_s"])), fontsize=7)
 ax.set_xlabel("tip error after 1 s vs full quadrature (m)")
 ax.set_ylabel("implicit Euler steps / s (1 thread)")
-ax.set_title("beam, h = 1/60 s: cubature size (labels) buys speed for error", fontsize=9)
+ax.set_title("beam, h = 1/60 s: fitted against grid cubature (labels: rule, points)", fontsize=9)
 ax.grid(True, which="both", alpha=0.3)
 ax.legend()
 fig.tight_layout()
