@@ -151,17 +151,15 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   // poses in parallel: each writes its own rows
   tbb::parallel_for(0, 2 * poses, [&](int task) {
     const int s = task / 2, which = task % 2;
-    {
-      const PoseSamples ps = sample_pose(which == 0 ? train[size_t(s)] : check[size_t(s)], cand, material, cand_material);
-      MatrixX& AA = which == 0 ? A : A_check;
-      for (long p = 0; p < C; ++p) {
-        auto col = AA.col(p).segment(s * rows_per_pose, directions);
-        col.setZero();
-        for (long r = 0; r < 3; ++r)
-          for (long c = 0; c < 3; ++c) col.noalias() += ps.stress(r, 3 * p + c) * Qr[size_t(r)].row(3 * p + c).transpose();
-      }
-      AA.row(s * rows_per_pose + directions) = ps.energies.transpose();
+    const PoseSamples ps = sample_pose(which == 0 ? train[size_t(s)] : check[size_t(s)], cand, material, cand_material);
+    MatrixX& AA = which == 0 ? A : A_check;
+    for (long p = 0; p < C; ++p) {
+      auto col = AA.col(p).segment(s * rows_per_pose, directions);
+      col.setZero();
+      for (long r = 0; r < 3; ++r)
+        for (long c = 0; c < 3; ++c) col.noalias() += ps.stress(r, 3 * p + c) * Qr[size_t(r)].row(3 * p + c).transpose();
     }
+    AA.row(s * rows_per_pose + directions) = ps.energies.transpose();
   });
   A.row(R - 1).setOnes();
   A_check.row(R - 1).setOnes();
