@@ -12,11 +12,13 @@
 // Rigid null directions are skipped: Neo-Hookean forces are equivariant under rotation, so the
 // fit holds for rotated poses as well.
 //
-// Fit: one column per candidate quadrature point (a deterministic spread subset of at most
-// `candidates`), rows = the 12n reduced force components vec(P(F_q) B_q^T) of every pose (each
-// pose's block scaled to unit norm), its energy Psi(F_q) (scaled) and the volume; the target is
-// the same rows summed with the full quadrature's volumes. greedy_nnls (nnls.hpp) picks
-// points until the relative residual is below `tolerance`.
+// Fit: one column per candidate quadrature point (a seeded spread subset of at most
+// `candidates`). Forces are compared in the metric of the displacement error they cause,
+// df^T K^+ df: per pose, rows v_k . f / sqrt(lambda_k) of the reduced force f = sum vec(P B^T)
+// for the 96 softest elastic directions k (the block scaled to unit norm), then its energy
+// (scaled); one last row is the volume. The target is the same rows summed with the full
+// quadrature's volumes. greedy_nnls (nnls.hpp) picks points until the relative residual is
+// below `tolerance`.
 #include <string>
 #include <vector>
 

@@ -81,7 +81,7 @@ struct GreedyNnlsResult {
   std::vector<long> columns;  ///< selected columns of A
   Eigen::VectorXd weights;    ///< their weights, all > 0
   double relative_residual = 1;  ///< |A w - b| / |b|
-  std::vector<double> residual_history;  ///< after each added column
+  std::vector<double> residual_history;  ///< after each round of added columns
 };
 
 /// An et al.'s greedy NNLS: selects at most max_columns columns of A until
@@ -102,8 +102,7 @@ inline GreedyNnlsResult greedy_nnls(const Eigen::MatrixXf& A, const Eigen::Vecto
   const double bb = b.squaredNorm();
   Eigen::VectorXd corr(C);
   while (long(sel.size()) < std::min(max_columns, C)) {
-    // the candidate most aligned with the residual (normalised columns), in parallel: this
-    // product is the cost of the fit
+    // alignment of every candidate with the residual (normalised columns), in parallel
     rf = r.cast<float>();
     tbb::parallel_for(tbb::blocked_range<long>(0, C, 256), [&](const tbb::blocked_range<long>& rg) {
       for (long c = rg.begin(); c < rg.end(); ++c)
