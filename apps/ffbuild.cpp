@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "freeform/freeform.hpp"
+#include "freeform/sim/fitted_cubature.hpp"
 
 namespace ff = freeform;
 
@@ -40,6 +41,8 @@ int main(int argc, char** argv) {
   app.add_option("--blend-width", cli.blend_width, "width of the blend to held/driven regions in m (0: h_k)");
   app.add_option("--eigensolver", cli.eigensolver, "auto, arpack or dense")->check(CLI::IsMember({"auto", "arpack", "dense"}));
   app.add_flag("--complete-clusters", cli.complete_clusters, "extend m to the end of a cluster of equal eigenvalues");
+  bool no_cubature = false;
+  app.add_flag("--no-cubature", no_cubature, "do not fit and store the dynamics cubature (ffsim then fits it at load)");
   app.add_option("--xdmf", xdmf, "XDMF sidecar path (default: the output with .xdmf)");
   app.add_flag("--no-xdmf", no_xdmf, "do not write the XDMF sidecar");
   ff::cli::CommonFlags common;
@@ -69,6 +72,7 @@ int main(int argc, char** argv) {
     if (app.count("--blend-width")) settings.blend_width = cli.blend_width;
     if (app.count("--eigensolver")) settings.eigensolver = cli.eigensolver;
     if (cli.complete_clusters) settings.complete_clusters = true;
+    if (no_cubature) settings.fit_cubature = false;
     if (!held.empty()) settings.held_regions.clear();
     for (const auto& h : held) settings.held_regions.push_back(ff::io::parse_region_spec(h, "--held"));
     if (!driven.empty()) settings.driven_regions.clear();
@@ -86,6 +90,13 @@ int main(int argc, char** argv) {
   return ff::cli::guarded([&] {
     ff::Stopwatch total;
     ff::modes::ModeSet ms = ff::modes::build_modes(settings);
+    if (settings.fit_cubature) {
+      // the dynamics cubature for these modes, once here instead of at every ffsim start
+      const auto report = ff::sim::store_fitted_cubature(ms);
+      ms.timings.emplace_back("cubature", report.seconds);
+      log->info("cubature: {} points fitted for the {} modes (force residual {:.2e}, validation {:.2e}) in {:.2f} s",
+                report.points, ms.basis.modes(), report.training_residual, report.validation_residual, report.seconds);
+    }
     ff::Stopwatch write_clock;
     if (!no_xdmf && xdmf.empty()) xdmf = std::filesystem::path(output).replace_extension(".xdmf").string();
     ms.timings.emplace_back("write", 0.0);

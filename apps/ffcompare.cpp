@@ -74,8 +74,9 @@ int main(int argc, char** argv) {
       double worst_max = 0;
       for (size_t f = 0; f < a.probes.size(); ++f)
         worst_max = std::max(worst_max, ff::scene::compare_positions(a.probes[f], b.probes[f], ms.bounding_length).normalized_max);
-      double build_seconds = 0;
-      for (const auto& stage : ms.timings) build_seconds += stage.second;
+      // the modes' build; the dynamics cubature's fit (a stage of its own) is reported beside it
+      double build_seconds = 0, cubature_seconds = 0;
+      for (const auto& [stage, t] : ms.timings) (stage == "cubature" ? cubature_seconds : build_seconds) += t;
       std::printf("object %zu (%s, m = %ld): normalized MSE %.3e, normalized max %.3e at the last frame (N = %ld, L = %.4g m); "
                   "worst normalized max over frames %.3e\n",
                   i, ms.settings.input.c_str(), used, last.normalized_mse, last.normalized_max, last.points,
@@ -83,7 +84,7 @@ int main(int argc, char** argv) {
       out.push_back({{"object", i}, {"input", ms.settings.input}, {"modes", used},
                      {"normalized_mse", last.normalized_mse}, {"normalized_max", last.normalized_max},
                      {"worst_normalized_max", worst_max}, {"points", last.points}, {"length", last.length},
-                     {"build_seconds", build_seconds}});
+                     {"build_seconds", build_seconds}, {"cubature_seconds", cubature_seconds}});
     }
     std::printf("reduced: %ld steps in %.3f s (%.3g ms per step); FEM: %.3f s%s\n", red.steps, red.seconds,
                 red.steps ? 1e3 * red.seconds / double(red.steps) : 0.0, fem_seconds,

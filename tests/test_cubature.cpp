@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "freeform/io/mode_file.hpp"
 #include "freeform/sim/nnls.hpp"
 #include "freeform/sim/simulator.hpp"
 
@@ -124,4 +125,35 @@ TEST(FittedCubature, StaticSagConvergesToTheFullQuadratures) {
   EXPECT_LT(sag_error.back(), 1e-2);
   EXPECT_LT(sag_error.back(), sag_error.front());
   EXPECT_LT(energy_error.back(), 1e-2);
+}
+
+// ffbuild stores the rule; ffsim takes it from the file exactly when it would fit the same one
+TEST(FittedCubature, StoredRuleIsReusedOnlyForTheModesAndSettingsItWasFittedFor) {
+  auto ms = held_beam(8);
+  const sim::CubatureFitReport fitted = sim::store_fitted_cubature(ms);
+  ASSERT_FALSE(ms.cubature.empty());
+  fft::TempDir dir;
+  io::write_mode_file(ms, dir.file("m.h5"), "");
+  const modes::ModeSet back = io::read_mode_file(dir.file("m.h5"));
+  ASSERT_EQ(back.cubature.source, ms.cubature.source);
+  ASSERT_EQ(back.cubature.weights, ms.cubature.weights);
+
+  sim::SimulatorOptions o;  // dynamics, default cubature
+  const sim::Simulator from_file(back, o);
+  EXPECT_TRUE(from_file.cubature_report().from_mode_file);
+  EXPECT_EQ(from_file.cubature().size(), fitted.points);
+  // fitting afresh gives the same rule (the fit is deterministic), so reuse changes nothing
+  modes::ModeSet without = back;
+  without.cubature = {};
+  const sim::Simulator refit(without, o);
+  EXPECT_FALSE(refit.cubature_report().from_mode_file);
+  EXPECT_EQ(refit.cubature().source, from_file.cubature().source);
+  EXPECT_EQ(refit.cubature().weights, from_file.cubature().weights);
+  // other modes or other fit settings: fitted at load
+  sim::SimulatorOptions fewer = o;
+  fewer.use_modes = 6;
+  EXPECT_FALSE(sim::Simulator(back, fewer).cubature_report().from_mode_file);
+  sim::SimulatorOptions tighter = o;
+  tighter.cubature_fit.tolerance = 1e-3;
+  EXPECT_FALSE(sim::Simulator(back, tighter).cubature_report().from_mode_file);
 }

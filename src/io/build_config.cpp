@@ -25,6 +25,7 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
     s.input = root.string("input", s.input);
     s.modes = root.integer("modes", s.modes);
     s.input_scale = root.number("input_scale", s.input_scale);
+    s.fit_cubature = root.boolean("fit_cubature", s.fit_cubature);
     if (root.has("volume")) {
       JsonObject v = root.object("volume");
       s.volume.method = v.string("method", s.volume.method);
@@ -160,6 +161,7 @@ std::string build_config_to_json(const modes::BuildSettings& s) {
   j["input"] = s.input;
   j["modes"] = s.modes;
   j["input_scale"] = s.input_scale;
+  j["fit_cubature"] = s.fit_cubature;
   j["volume"] = {{"method", s.volume.method}, {"alpha", s.volume.alpha}, {"offset", s.volume.offset},
                  {"min_component_fraction", s.volume.min_component_fraction},
                  {"splat_min_opacity", s.volume.splat_min_opacity}, {"splat_extent", s.volume.splat_extent}};

@@ -124,6 +124,16 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       h5::write_ints(g.get(), "boundary_faces", std::vector<int>(F.data(), F.data() + F.size()));
       h5::write_attribute(g.get(), "volume_method", ms.volume_method);
     }
+    if (!ms.cubature.empty()) {
+      // the fitted dynamics cubature: points of /quadrature and their weights
+      h5::Handle g = h5::create_group(f, "cubature");
+      h5::write_ints(g.get(), "source", std::vector<int>(ms.cubature.source.begin(), ms.cubature.source.end()));
+      write_matrix(g.get(), "weights", ms.cubature.weights.transpose(), true);
+      h5::write_attribute(g.get(), "modes", ms.cubature.modes);
+      h5::write_attribute(g.get(), "tolerance", ms.cubature.tolerance);
+      h5::write_attribute(g.get(), "training_residual", ms.cubature.training_residual);
+      h5::write_attribute(g.get(), "validation_residual", ms.cubature.validation_residual);
+    }
     {
       h5::Handle g = h5::create_group(f, "meta");
       h5::write_attribute(g.get(), "format_version", long(mode_file_format_version));
@@ -229,6 +239,24 @@ modes::ModeSet read_mode_file(const std::string& path) {
     for (size_t k = 0; k < faces.size(); ++k) {
       require(faces[k] >= 0 && faces[k] < nv, path + ": /geometry/boundary_faces has an index out of range");
       ms.volume_boundary.F(long(k / 3), int(k % 3)) = faces[k];
+    }
+  }
+  if (h5::exists(f, "/cubature")) {
+    h5::Handle g(H5Gopen2(f, "/cubature", H5P_DEFAULT), H5Gclose);
+    const std::string where = path + ":/cubature";
+    const std::vector<int> source = h5::read_ints(f, "/cubature/source", path);
+    const RowMatrixX w = h5::read_doubles(f, "/cubature/weights", path);
+    ms.cubature.modes = h5::read_long_attribute(g.get(), "modes", where);
+    ms.cubature.tolerance = h5::read_double_attribute(g.get(), "tolerance", where);
+    ms.cubature.training_residual = h5::read_double_attribute(g.get(), "training_residual", where);
+    ms.cubature.validation_residual = h5::read_double_attribute(g.get(), "validation_residual", where);
+    require(long(source.size()) == w.size() && !source.empty() && ms.cubature.modes == m,
+            where + " must hold as many weights as point indices, for the file's " + std::to_string(m) + " modes");
+    ms.cubature.weights = Eigen::Map<const VectorX>(w.data(), w.size());
+    require(ms.cubature.weights.allFinite() && ms.cubature.weights.minCoeff() > 0, where + "/weights must be finite and positive");
+    for (int q : source) {
+      require(q >= 0 && q < ms.quadrature.size(), where + "/source has an index outside the quadrature");
+      ms.cubature.source.push_back(q);
     }
   }
   require(ms.weights.allFinite() && ms.basis.coefficients.allFinite() && ms.quadrature.points.allFinite(),

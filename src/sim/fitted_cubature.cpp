@@ -251,4 +251,26 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   return cub;
 }
 
+std::vector<NeoHookean> quadrature_materials(const modes::ModeSet& ms) {
+  std::vector<NeoHookean> out;
+  out.reserve(size_t(ms.quadrature.size()));
+  for (long q = 0; q < ms.quadrature.size(); ++q) out.push_back({ms.materials.lame(q, 0), ms.materials.lame(q, 1)});
+  return out;
+}
+
+CubatureFitReport store_fitted_cubature(modes::ModeSet& ms) {
+  const CubatureFitSettings settings;
+  CubatureFitReport report;
+  const double length = ms.bounding_length > 0 ? ms.bounding_length : 1.0;
+  const Cubature c = fit_cubature(ms.quadrature.points, ms.quadrature.volumes, ms.materials.density, quadrature_materials(ms),
+                                  ms.basis, ms.basis.modes(), length, settings, &report);
+  ms.cubature.source = c.source;
+  ms.cubature.weights = c.weights;
+  ms.cubature.modes = ms.basis.modes();
+  ms.cubature.tolerance = settings.tolerance;
+  ms.cubature.training_residual = report.training_residual;
+  ms.cubature.validation_residual = report.validation_residual;
+  return report;
+}
+
 }  // namespace freeform::sim

@@ -471,11 +471,26 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   // a size covering the quadrature is the quadrature; static solves default to it (accuracy runs)
   std::string chosen = method != "auto" ? method : options.is_static ? (options.cubature_points > 0 ? "grid" : "full") : "fitted";
   if (options.cubature_points >= s.quad_points.rows()) chosen = "full";
-  std::vector<NeoHookean> quad_material;
-  for (long q = 0; q < s.quad_points.rows(); ++q) quad_material.push_back({s.quad_lame(q, 0), s.quad_lame(q, 1)});
-  if (chosen == "fitted") {
-    CubatureFitSettings fs = options.cubature_fit;
-    if (options.cubature_points > 0) fs.max_points = options.cubature_points;
+  const std::vector<NeoHookean> quad_material = quadrature_materials(ms);
+  CubatureFitSettings fs = options.cubature_fit;
+  if (options.cubature_points > 0) fs.max_points = options.cubature_points;
+  CubatureFitSettings stored_settings;
+  stored_settings.tolerance = ms.cubature.tolerance;
+  if (chosen == "fitted" && !ms.cubature.empty() && ms.cubature.modes == s.m && fs == stored_settings) {
+    // the rule ffbuild fitted for exactly these modes and settings
+    s.cubature.coarsening = 0;
+    s.cubature.fitted = true;
+    s.cubature.source = ms.cubature.source;
+    s.cubature.weights = ms.cubature.weights;
+    s.cubature.positions.resize(long(ms.cubature.source.size()), 3);
+    for (size_t i = 0; i < ms.cubature.source.size(); ++i) s.cubature.positions.row(long(i)) = s.quad_points.row(ms.cubature.source[i]);
+    s.cubature_report.points = s.cubature.size();
+    s.cubature_report.training_residual = ms.cubature.training_residual;
+    s.cubature_report.validation_residual = ms.cubature.validation_residual;
+    s.cubature_report.from_mode_file = true;
+    logger()->info("fitted cubature from the mode file: {} points, force residual {:.2e} (validation {:.2e})",
+                   s.cubature.size(), ms.cubature.training_residual, ms.cubature.validation_residual);
+  } else if (chosen == "fitted") {
     s.cubature = fit_cubature(s.quad_points, s.quad_volumes, s.quad_density, quad_material, s.basis, s.m, s.length, fs,
                               &s.cubature_report);
     logger()->info("fitted cubature: {} points from {} candidates, {} training poses, force residual {:.2e} "

@@ -37,9 +37,21 @@ struct BuildSettings {
   std::string eigensolver = "auto";   ///< auto (dense below 400 kernels), arpack, dense
   double eigen_tolerance = 1e-12;
   bool complete_clusters = false;     ///< extend m to the end of a degenerate eigenvalue cluster
+  bool fit_cubature = true;           ///< ffbuild: fit the dynamics cubature for m and store it (sim/fitted_cubature.hpp)
 };
 
 /// Everything a build produces (what the mode file stores).
+/// A fitted elastic-energy cubature stored with the modes (sim/fitted_cubature.hpp), for the
+/// file's m modes and driven handles: quadrature point indices and weights (m^3).
+struct StoredCubature {
+  std::vector<long> source;
+  VectorX weights;
+  long modes = 0;
+  double tolerance = 0;  ///< the fit tolerance it was made with
+  double training_residual = 0, validation_residual = 0;
+  bool empty() const { return source.empty(); }
+};
+
 struct ModeSet {
   BuildSettings settings;             ///< with every automatic value resolved
   quadrature::Quadrature quadrature;
@@ -58,6 +70,7 @@ struct ModeSet {
   geometry::TriangleMesh volume_boundary;  ///< the closed surface integrated over (empty for the box)
   double bounding_length = 0;         ///< longest side of the bounding box
   std::string input_hash;             ///< xxh64 of the input file ("" for primitives)
+  StoredCubature cubature;            ///< empty unless fitted (ffbuild does by default)
   std::vector<std::pair<std::string, double>> timings;  ///< stage name -> seconds
   std::vector<std::string> warnings;
 };

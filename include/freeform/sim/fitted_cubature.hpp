@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "freeform/modes/build_modes.hpp"
 #include "freeform/modes/skinning_basis.hpp"
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"
@@ -35,6 +36,11 @@ struct CubatureFitSettings {
   int poses = 0;            ///< training poses (0: about 6000 rows of projected forces, 16 to 32)
   double amplitude = 0.3;   ///< largest training displacement, fraction of the object's size L
   unsigned seed = 1;
+
+  bool operator==(const CubatureFitSettings& o) const {
+    return tolerance == o.tolerance && max_points == o.max_points && candidates == o.candidates && poses == o.poses &&
+           amplitude == o.amplitude && seed == o.seed;
+  }
 };
 
 struct CubatureFitReport {
@@ -44,6 +50,7 @@ struct CubatureFitReport {
   double training_residual = 1;    ///< relative, on the fitted poses
   double validation_residual = 1;  ///< relative, on as many fresh poses (another seed)
   double seconds = 0;
+  bool from_mode_file = false;     ///< taken from the mode file's /cubature, not fitted at load
 };
 
 /// The quadrature (points, volumes, density, per-point material) and the basis with m modes
@@ -51,5 +58,12 @@ struct CubatureFitReport {
 Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& density,
                       const std::vector<NeoHookean>& material, const modes::SkinningBasis& basis, long m,
                       double length, const CubatureFitSettings& settings, CubatureFitReport* report = nullptr);
+
+/// The per-point materials of a mode set's quadrature.
+std::vector<NeoHookean> quadrature_materials(const modes::ModeSet& ms);
+
+/// Fits the cubature for all of the mode set's modes and driven handles with the default
+/// settings and stores it in ms.cubature (ffbuild does, so ffsim need not fit at every start).
+CubatureFitReport store_fitted_cubature(modes::ModeSet& ms);
 
 }  // namespace freeform::sim
