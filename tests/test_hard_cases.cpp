@@ -110,6 +110,28 @@ TEST(HardCases, ThinRodMatchesBeamTheory) {
   EXPECT_NEAR(w / w_theory, 1.0, 0.05) << "reduced " << w << " m, beam theory " << w_theory << " m";
 }
 
+TEST(HardCases, RandomKernelPlacementsKeepTheRodOnBeamTheory) {
+  // the rod above with every kernel node moved randomly by up to 25% and 50% of h_k per axis:
+  // the moment matrices stay invertible, the modes healthy, and the deflection on beam theory
+  const double L = 10, a = 0.1, E = 1.5e11, rho = 1000, g = 9.81;
+  const Eigen::Vector3d size(L, a, a);
+  const double w_theory = rho * g * a * a * std::pow(L - 0.05, 4) / (8 * E * std::pow(a, 4) / 12);
+  for (double jitter : {0.25, 0.5})
+    for (int seed : {1, 2}) {
+      modes::BuildSettings b = box_settings(size, 12, E, 0.0);
+      b.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+      b.kernel_jitter = jitter;
+      b.kernel_seed = seed;
+      const Outcome o = run(b, tip(size), 2);
+      const std::string name = "jitter " + std::to_string(jitter) + " seed " + std::to_string(seed);
+      expect_healthy(o, name);
+      EXPECT_LT(o.modes.moment.max_condition, b.max_moment_condition) << name;
+      const double w = 0.5 * a - o.probe(0, 1);
+      std::printf("%s: deflection / beam theory %.4f, worst moment condition %.3g\n", name.c_str(), w / w_theory, o.modes.moment.max_condition);
+      EXPECT_NEAR(w / w_theory, 1.0, 0.05) << name << ": reduced " << w << " m, beam theory " << w_theory << " m";
+    }
+}
+
 TEST(HardCases, ThinPlateMatchesPlateStripTheory) {
   // a 10 x 10 x 0.1 cantilever plate (aspect 1:100) under its weight, nu = 0: the same
   // Euler-Bernoulli deflection per unit width

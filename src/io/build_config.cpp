@@ -63,6 +63,8 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
       s.kernel_spacing = k.number("spacing", s.kernel_spacing);
       s.kernel_radius = k.number("radius", s.kernel_radius);
       s.kernel_outer_layers = k.integer("outer_layers", s.kernel_outer_layers);
+      s.kernel_jitter = k.number("jitter", s.kernel_jitter);
+      s.kernel_seed = int(k.integer("seed", s.kernel_seed));
       s.window_sigma = k.number("window_sigma", s.window_sigma);
       s.max_moment_condition = k.number("max_moment_condition", s.max_moment_condition);
       k.finish();
@@ -176,6 +178,7 @@ std::string build_config_to_json(const modes::BuildSettings& s) {
   }
   j["material_overrides"] = overrides;
   j["kernel"] = {{"spacing", s.kernel_spacing}, {"radius", s.kernel_radius}, {"outer_layers", s.kernel_outer_layers},
+                 {"jitter", s.kernel_jitter}, {"seed", s.kernel_seed},
                  {"window_sigma", s.window_sigma}, {"max_moment_condition", s.max_moment_condition}};
   j["quadrature"] = {{"spacing", s.quad_spacing}, {"cross_samples", s.quad_cross_samples}};
   json held = json::array(), driven = json::array();

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <random>
 #include <regex>
 #include <sstream>
 
@@ -82,6 +83,8 @@ BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
   require(s.window_sigma > 0, "window sigma must be positive");
   require(s.max_moment_condition > 1, "max moment condition must exceed 1");
   require(s.kernel_outer_layers >= 0 && s.kernel_outer_layers <= 4, "kernel outer layers must be in 0..4");
+  require(std::isfinite(s.kernel_jitter) && s.kernel_jitter >= 0 && s.kernel_jitter <= 0.5,
+          "kernel.jitter must be in 0..0.5 (a fraction of the kernel spacing)");
   if (s.blend_width == 0) s.blend_width = s.kernel_spacing;
   require(std::isfinite(s.blend_width) && s.blend_width > 0, "blend width must be positive");
   require(s.eigensolver == "auto" || s.eigensolver == "arpack" || s.eigensolver == "dense",
@@ -178,6 +181,16 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
 
   // 2. kernels: a grid over the body, keeping the nodes whose support reaches a quadrature point
   rkpm::KernelSet grid = rkpm::grid_kernels(box, s.kernel_spacing, s.kernel_radius, s.kernel_outer_layers);
+  if (s.kernel_jitter > 0) {
+    // irregular node placements (the "random kernel placements" hard case, docs/robustness.md):
+    // RKPM reproduces linear fields for any placement whose moment matrices stay invertible
+    std::mt19937 rng(static_cast<unsigned>(s.kernel_seed));
+    std::uniform_real_distribution<double> u(-s.kernel_jitter * s.kernel_spacing, s.kernel_jitter * s.kernel_spacing);
+    Points moved = grid.centres();
+    for (long k = 0; k < moved.rows(); ++k)
+      for (int d = 0; d < 3; ++d) moved(k, d) += u(rng);
+    grid = rkpm::KernelSet(moved, grid.radii(), grid.basis_scale());
+  }
   {
     // nearest quadrature point of each node, from a k-d tree over the points
     using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Points, 3, nanoflann::metric_L2_Simple>;

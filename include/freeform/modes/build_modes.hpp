@@ -28,6 +28,8 @@ struct BuildSettings {
   double kernel_spacing = 0;          ///< h_k (m); 0: (bounding-box volume / 320)^(1/3)
   double kernel_radius = 2.5;         ///< support radius as a multiple of h_k
   int kernel_outer_layers = 1;        ///< node layers outside the bounding box
+  double kernel_jitter = 0;           ///< each node moved by a uniform random offset of up to this x h_k per axis (0..0.5)
+  int kernel_seed = 1;                ///< seed of the jitter (the build stays deterministic)
   double quad_spacing = 0;            ///< h_q (m); 0: h_k / 4
   int quad_cross_samples = 4;         ///< sub-lines per cell side for partial cells
   double window_sigma = 0.5;          ///< Gaussian width of the window, relative to the radius
