@@ -6,6 +6,7 @@
 #include "test_support.hpp"
 
 #include <cmath>
+#include <fstream>
 #include <functional>
 
 #include "freeform/sim/simulator.hpp"
@@ -130,6 +131,51 @@ TEST(HardCases, RandomKernelPlacementsKeepTheRodOnBeamTheory) {
       std::printf("%s: deflection / beam theory %.4f, worst moment condition %.3g\n", name.c_str(), w / w_theory, o.modes.moment.max_condition);
       EXPECT_NEAR(w / w_theory, 1.0, 0.05) << name << ": reduced " << w << " m, beam theory " << w_theory << " m";
     }
+}
+
+TEST(HardCases, SparsePointCloudWithAHoleSagsLikeTheDenseCloud) {
+  // a ball of radius 0.5 m given only as points on its surface: 6000 (dense) and 300 with a
+  // polar cap of 30 degrees cut away (sparse, with a hole). The alpha wrap must close both into
+  // the ball; held at the bottom, each sags under its weight, and the sparse one like the dense
+  const double R = 0.5;
+  auto cloud = [&](int n, double hole_deg) {
+    std::string text;
+    const double golden = kPi * (3.0 - std::sqrt(5.0));
+    for (int i = 0; i < n; ++i) {
+      const double y = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - y * y);
+      if (std::acos(y) < hole_deg * kPi / 180.0) continue;  // the cap around +y is missing
+      char line[96];
+      std::snprintf(line, sizeof line, "%.9f %.9f %.9f\n", R * r * std::cos(golden * i), R * y, R * r * std::sin(golden * i));
+      text += line;
+    }
+    return text;
+  };
+  fft::TempDir dir;
+  double sag[2], volume[2];
+  const char* names[2] = {"dense.xyz", "sparse_holed.xyz"};
+  for (int c = 0; c < 2; ++c) {
+    std::ofstream(dir.file(names[c])) << (c == 0 ? cloud(6000, 0) : cloud(300, 30));
+    modes::BuildSettings b;
+    b.input = dir.file(names[c]);
+    b.modes = 6;
+    b.material.youngs = 1e5;
+    b.material.poisson = 0.3;
+    b.held_regions = {geometry::Region::half_space({0, 1, 0}, -0.4)};  // y <= -0.4
+    b.complete_clusters = true;
+    Points top(1, 3);
+    top << 0, 0.6 * R, 0;  // inside both: the wrap closes the hole flat, about 0.87 R up
+    const Outcome o = run(b, top, 2);
+    expect_healthy(o, names[c]);
+    EXPECT_EQ(o.modes.volume_method, "alpha_wrap");
+    volume[c] = o.modes.enclosed_volume;
+    sag[c] = 0.6 * R - o.probe(0, 1);
+    std::printf("%s: volume %.4f m^3 (ball %.4f), top sag %.4e m\n", names[c], volume[c], 4.0 / 3.0 * kPi * R * R * R, sag[c]);
+  }
+  const double ball = 4.0 / 3.0 * kPi * R * R * R;
+  EXPECT_NEAR(volume[0] / ball, 1.0, 0.05);
+  EXPECT_NEAR(volume[1] / ball, 1.0, 0.15);
+  EXPECT_GT(sag[0], 0);
+  EXPECT_NEAR(sag[1] / sag[0], 1.0, 0.15);
 }
 
 TEST(HardCases, ThinPlateMatchesPlateStripTheory) {
