@@ -216,18 +216,20 @@ TEST(HardCases, TwistTo720Degrees) {
   EXPECT_NEAR((o.probe.row(0) - corner.row(0)).norm(), 0.0, 1e-6);  // a full turn (x2) brings it back
 }
 
-TEST(HardCases, CompressionToHalfLength) {
-  // the driven end pushed half the free length towards the held end. (To 20% the last load
-  // steps stall just short of the step criterion: docs/robustness.md; left open in issue 6.)
+TEST(HardCases, CompressionToHalfAndToAFifthOfTheLength) {
+  // the driven end pushed towards the held end by half and by 80% of the free length (16 load
+  // steps for the latter); each step converges and the end lands where prescribed
   const Eigen::Vector3d size(5, 1, 1);
-  modes::BuildSettings b = box_settings(size, 8, 5e6, 0.45);
-  const geometry::Region end = geometry::Region::half_space({-1, 0, 0}, -4.9);
-  b.driven_regions = {end};
-  sim::RigidMotion push;
-  push.offset = Eigen::Vector3d(-0.5 * 4.8, 0, 0);
-  const Outcome o = run(b, tip(size), 8, 0, [&](sim::Simulator& s) { s.add_driven(end, push); });
-  expect_healthy(o, "compression");
-  EXPECT_NEAR(o.probe(0, 0), 5.0 - 0.5 * 4.8, 1e-6);
+  for (const auto& [fraction, steps] : {std::pair{0.5, 8}, std::pair{0.8, 16}}) {
+    modes::BuildSettings b = box_settings(size, 8, 5e6, 0.45);
+    const geometry::Region end = geometry::Region::half_space({-1, 0, 0}, -4.9);
+    b.driven_regions = {end};
+    sim::RigidMotion push;
+    push.offset = Eigen::Vector3d(-fraction * 4.8, 0, 0);
+    const Outcome o = run(b, tip(size), steps, 0, [&](sim::Simulator& s) { s.add_driven(end, push); });
+    expect_healthy(o, "compression by " + std::to_string(fraction));
+    EXPECT_NEAR(o.probe(0, 0), 5.0 - fraction * 4.8, 1e-6);
+  }
 }
 
 TEST(HardCases, LargeTimeStep) {
@@ -251,3 +253,4 @@ TEST(HardCases, MillimetreAndKilometreScaleAgreeWithMetre) {
   EXPECT_NEAR(ratio[1] / ratio[0], 1.0, 1e-6);
   EXPECT_NEAR(ratio[2] / ratio[0], 1.0, 1e-6);
 }
+
