@@ -94,8 +94,12 @@ int main(int argc, char** argv) {
       // the dynamics cubature for these modes, once here instead of at every ffsim start
       const auto report = ff::sim::store_fitted_cubature(ms);
       ms.timings.emplace_back("cubature", report.seconds);
-      log->info("cubature: {} points fitted for the {} modes (force residual {:.2e}, validation {:.2e}) in {:.2f} s",
-                report.points, ms.basis.modes(), report.training_residual, report.validation_residual, report.seconds);
+      if (report.full_quadrature)
+        log->info("cubature: a fitted rule would keep over a quarter of the quadrature; stored the quadrature itself ({:.2f} s)",
+                  report.seconds);
+      else
+        log->info("cubature: {} points fitted for the {} modes (force residual {:.2e}, validation {:.2e}) in {:.2f} s",
+                  report.points, ms.basis.modes(), report.training_residual, report.validation_residual, report.seconds);
     }
     ff::Stopwatch write_clock;
     if (!no_xdmf && xdmf.empty()) xdmf = std::filesystem::path(output).replace_extension(".xdmf").string();

@@ -157,3 +157,18 @@ TEST(FittedCubature, StoredRuleIsReusedOnlyForTheModesAndSettingsItWasFittedFor)
   tighter.cubature_fit.tolerance = 1e-3;
   EXPECT_FALSE(sim::Simulator(back, tighter).cubature_report().from_mode_file);
 }
+
+// a small body, where a fitted rule would keep a large share of the points, uses the quadrature
+TEST(FittedCubature, SmallBodiesUseTheQuadratureItself) {
+  modes::BuildSettings b;
+  b.input = "box:1x1x1";
+  b.modes = 4;
+  b.kernel_spacing = 0.5;
+  b.quad_spacing = 0.25;
+  const auto ms = modes::build_modes(b);
+  sim::SimulatorOptions o;
+  const sim::Simulator S(ms, o);
+  EXPECT_TRUE(S.cubature_report().full_quadrature);
+  EXPECT_EQ(S.cubature().size(), ms.quadrature.size());
+  EXPECT_EQ(S.cubature().weights, ms.quadrature.volumes);
+}

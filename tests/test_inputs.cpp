@@ -446,6 +446,11 @@ TEST(FuzzFindings, EachIsNowAClearError) {
   EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m.h5")); }).find("corrupted"), std::string::npos);
   std::filesystem::copy_file(dir + "fuzz_mesh-1", tmp.file("t.off"));
   EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("t.off")); }), "");
+  // a mode file whose corrupted object header makes libhdf5 itself ask malloc for 6e18 bytes:
+  // the allocation fails inside HDF5 (an ASan abort only in the fuzzing build, which does not
+  // let malloc return null), HDF5 reports an error, and the reader refuses the file
+  std::filesystem::copy_file(dir + "fuzz_mode_file-2", tmp.file("m2.h5"));
+  EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m2.h5")); }), "");
   // an OFF header asking for 66 GB, refused before assimp allocates it
   std::filesystem::copy_file(dir + "fuzz_mesh-2", tmp.file("huge.off"));
   EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("huge.off")); }).find("more than its"), std::string::npos);

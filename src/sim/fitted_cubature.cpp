@@ -248,6 +248,22 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     report->validation_residual = (check_sum - b_check).norm() / b_check.norm();
     report->seconds = clock.seconds();
   }
+  if (4 * P > Q) {
+    // a small body: the rule would keep more than a quarter of the quadrature, so the
+    // quadrature itself costs about as much per step and is exact
+    Cubature full;
+    full.positions = X;
+    full.weights = volumes;
+    full.source.resize(static_cast<size_t>(Q));
+    std::iota(full.source.begin(), full.source.end(), 0L);
+    full.coarsening = 1;
+    if (report) {
+      report->points = Q;
+      report->full_quadrature = true;
+      report->training_residual = report->validation_residual = 0;
+    }
+    return full;
+  }
   return cub;
 }
 

@@ -493,10 +493,14 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   } else if (chosen == "fitted") {
     s.cubature = fit_cubature(s.quad_points, s.quad_volumes, s.quad_density, quad_material, s.basis, s.m, s.length, fs,
                               &s.cubature_report);
-    logger()->info("fitted cubature: {} points from {} candidates, {} training poses, force residual {:.2e} "
-                   "(validation {:.2e}), {:.2f} s",
-                   s.cubature_report.points, s.cubature_report.candidates, s.cubature_report.poses,
-                   s.cubature_report.training_residual, s.cubature_report.validation_residual, s.cubature_report.seconds);
+    if (s.cubature_report.full_quadrature)
+      logger()->info("cubature: a fitted rule would keep over a quarter of the {} quadrature points; the quadrature is used",
+                     s.cubature.size());
+    else
+      logger()->info("fitted cubature: {} points from {} candidates, {} training poses, force residual {:.2e} "
+                     "(validation {:.2e}), {:.2f} s",
+                     s.cubature_report.points, s.cubature_report.candidates, s.cubature_report.poses,
+                     s.cubature_report.training_residual, s.cubature_report.validation_residual, s.cubature_report.seconds);
     if (s.cubature_report.validation_residual > 10 * fs.tolerance) {
       const std::string note = "the fitted cubature integrates fresh poses' forces to " +
                                std::to_string(s.cubature_report.validation_residual) +

@@ -51,10 +51,13 @@ struct CubatureFitReport {
   double validation_residual = 1;  ///< relative, on as many fresh poses (another seed)
   double seconds = 0;
   bool from_mode_file = false;     ///< taken from the mode file's /cubature, not fitted at load
+  bool full_quadrature = false;    ///< the fit wanted over a quarter of the points: the quadrature is used instead
 };
 
 /// The quadrature (points, volumes, density, per-point material) and the basis with m modes
-/// (plus the file's driven handles). `length` is L. Throws on empty input.
+/// (plus the file's driven handles). `length` is L. Throws on empty input. When the fitted rule
+/// would keep more than a quarter of the quadrature points (small bodies), returns the
+/// quadrature itself (report->full_quadrature): about as fast per step, and exact.
 Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& density,
                       const std::vector<NeoHookean>& material, const modes::SkinningBasis& basis, long m,
                       double length, const CubatureFitSettings& settings, CubatureFitReport* report = nullptr);
