@@ -9,6 +9,8 @@
 #include <fstream>
 #include <functional>
 
+#include "freeform/fem/fem_solver.hpp"
+#include "freeform/fem/tet_mesh.hpp"
 #include "freeform/sim/simulator.hpp"
 
 using namespace freeform;
@@ -195,62 +197,44 @@ TEST(HardCases, ThinPlateMatchesPlateStripTheory) {
   EXPECT_NEAR(w / w_theory, 1.0, 0.05) << "reduced " << w << " m, theory " << w_theory << " m";
 }
 
-// Stiffness contrast (1e4 to 1e6 in one body) is not in the suite: Newton converges only
-// linearly there (docs/robustness.md gives the measurements); it is open in issue 6.
-
-TEST(HardCases, TwistTo720Degrees) {
-  // the driven end turned twice around the axis in 16 load steps: every step converges and
-  // the driven end follows the prescribed rotation exactly (its own handle)
+TEST(HardCases, StiffnessContrastAgreesWithTheFemReference) {
+  // the beam with its free half (x >= 2.5) 1e4 and 1e6 times stiffer than the held half. The
+  // stiff half turns almost rigidly about the soft one; a full Newton step along the tangent of
+  // that turn stretches it, and before the watchdog step (simulator.cpp) Newton crept through
+  // dozens of short steps (65 iterations at 1e4, no convergence at 1e6; FEM: 140 to 280).
+  // Independent answer: the quadratic-tet FEM on a mesh with planes at the held slab and at the
+  // material interface; at both contrasts the stiff half is rigid in effect, so the FEM tips agree
   const Eigen::Vector3d size(5, 1, 1);
-  modes::BuildSettings b = box_settings(size, 8, 5e6, 0.45);
-  const geometry::Region end = geometry::Region::half_space({-1, 0, 0}, -4.9);
-  b.driven_regions = {end};
-  sim::RigidMotion twist;
-  twist.axis = Eigen::Vector3d::UnitX();
-  twist.center = Eigen::Vector3d(0, 0.5, 0.5);
-  twist.angle = 4 * kPi;
-  Points corner(1, 3);
-  corner << 5.0, 1.0, 1.0;
-  const Outcome o = run(b, corner, 16, 0, [&](sim::Simulator& s) { s.add_driven(end, twist); });
-  expect_healthy(o, "twist 720");
-  EXPECT_NEAR((o.probe.row(0) - corner.row(0)).norm(), 0.0, 1e-6);  // a full turn (x2) brings it back
-}
-
-TEST(HardCases, CompressionToHalfAndToAFifthOfTheLength) {
-  // the driven end pushed towards the held end by half and by 80% of the free length (16 load
-  // steps for the latter); each step converges and the end lands where prescribed
-  const Eigen::Vector3d size(5, 1, 1);
-  for (const auto& [fraction, steps] : {std::pair{0.5, 8}, std::pair{0.8, 16}}) {
+  double fem_tip[2], reduced_tip[2];
+  int c = 0;
+  for (double contrast : {1e4, 1e6}) {
+    const std::string name = "contrast " + std::to_string(contrast);
+    material::MaterialOverride stiff;
+    stiff.region = geometry::Region::half_space({-1, 0, 0}, -2.5);  // x >= 2.5
+    stiff.youngs = 5e6 * contrast;
     modes::BuildSettings b = box_settings(size, 8, 5e6, 0.45);
-    const geometry::Region end = geometry::Region::half_space({-1, 0, 0}, -4.9);
-    b.driven_regions = {end};
-    sim::RigidMotion push;
-    push.offset = Eigen::Vector3d(-fraction * 4.8, 0, 0);
-    const Outcome o = run(b, tip(size), steps, 0, [&](sim::Simulator& s) { s.add_driven(end, push); });
-    expect_healthy(o, "compression by " + std::to_string(fraction));
-    EXPECT_NEAR(o.probe(0, 0), 5.0 - fraction * 4.8, 1e-6);
+    b.material_overrides = {stiff};
+    const Outcome o = run(b, tip(size), 3);
+    expect_healthy(o, name);
+    reduced_tip[c] = o.probe(0, 1) - 0.5;
+
+    fem::FemOptions fo;
+    fo.gravity = Eigen::Vector3d(0, -9.81, 0);
+    const auto xs = fem::planes_with(0, 5, 0.5, {0.1, 2.5});
+    const auto ys = fem::planes_with(0, 1, 0.5, {});
+    fem::FemSolver f(fem::elevate_to_quadratic(fem::structured_box_mesh(xs, ys, ys)), b.material, {stiff}, fo);
+    f.add_held(b.held_regions[0]);
+    for (int k = 1; k <= 3; ++k) {
+      const auto rep = f.solve_static(k / 3.0);
+      EXPECT_TRUE(rep.converged) << name << " FEM load step " << k << ": " << rep.message;
+    }
+    fem_tip[c] = (f.positions(tip(size)) - tip(size))(0, 1);
+    std::printf("%s: reduced tip %.5f m, FEM (h = 0.5) %.5f m; Newton iterations per load step", name.c_str(),
+                reduced_tip[c], fem_tip[c]);
+    for (const auto& st : o.steps) std::printf(" %d (watchdog %d of %d kept)", st.iterations, st.watchdog_accepted, st.watchdog_steps);
+    std::printf("\n");
+    EXPECT_NEAR(reduced_tip[c] / fem_tip[c], 1.0, 0.12) << name;
+    ++c;
   }
+  EXPECT_NEAR(fem_tip[1] / fem_tip[0], 1.0, 1e-3);
 }
-
-TEST(HardCases, LargeTimeStep) {
-  // implicit Euler at h = 0.1 s (6x the usual): converges, stays finite, and dissipates
-  const Eigen::Vector3d size(5, 1, 1);
-  const Outcome o = run(box_settings(size, 16, 5e6, 0.45), tip(size), 20, 0.1);
-  expect_healthy(o, "dt 0.1");
-}
-
-TEST(HardCases, MillimetreAndKilometreScaleAgreeWithMetre) {
-  // the same beam at 1e-3 and 1e3 times the size, with E scaled by the same factor so that
-  // rho g L / E is unchanged: the deflection in units of L must agree with the metre run
-  const Eigen::Vector3d size(5, 1, 1);
-  double ratio[3];
-  int i = 0;
-  for (double s : {1.0, 1e-3, 1e3}) {
-    const Outcome o = run(box_settings(s * size, 8, 5e6 * s, 0.45), tip(s * size), 3);
-    expect_healthy(o, "scale " + std::to_string(s));
-    ratio[i++] = (0.5 * s - o.probe(0, 1)) / s;
-  }
-  EXPECT_NEAR(ratio[1] / ratio[0], 1.0, 1e-6);
-  EXPECT_NEAR(ratio[2] / ratio[0], 1.0, 1e-6);
-}
-

@@ -319,6 +319,43 @@ struct FemSolver::Impl {
     }
   }
 
+  /// The Newton step at `at` (nodes x 3, zero rows on held and driven nodes) and the gradient
+  /// there; the PSD-projected Hessian when the exact one is indefinite. False (and `rep.message`)
+  /// when even that cannot be factored.
+  bool newton_step(const Points& at, VectorX& g, Points& dx, bool& project, FemStepReport& rep, int it) {
+    project = false;
+    Stopwatch clock;
+    g = assemble(at, true, false);
+    const double t_assemble = clock.seconds();
+    ++rep.factorizations;
+    bool ok = factorize();
+    logger()->debug("FEM Newton {}: assembly {:.3f} s, factorisation {:.3f} s ({} nonzeros in the Hessian)", it + 1,
+                    t_assemble, clock.seconds() - t_assemble, K.nonZeros());
+    VectorX step;
+    if (ok) {
+      step = -chol.solve(g);
+      ok = chol.info() == Eigen::Success && step.allFinite() && step.dot(g) < 0;
+    }
+    if (!ok) {  // indefinite exact Hessian: Newton with the per-point PSD projection
+      project = true;
+      ++rep.projected;
+      assemble(at, true, true);
+      ++rep.factorizations;
+      if (!factorize()) {
+        rep.message = "the projected Hessian is singular (a free part of the mesh with no support?); hold or drive "
+                      "some material, or use a dynamic scene";
+        return false;
+      }
+      step = -chol.solve(g);
+    }
+    dx = Points::Zero(nodes, 3);
+    for (long a = 0; a < nodes; ++a) {
+      const long A = free_index[size_t(a)];
+      if (A >= 0) dx.row(a) = step.segment<3>(3 * A).transpose();
+    }
+    return true;
+  }
+
   /// Newton on the total energy from the current x (driven nodes already placed).
   FemStepReport newton() {
     FemStepReport rep;
@@ -327,40 +364,49 @@ struct FemSolver::Impl {
     for (int it = 0; it < opt.max_iterations; ++it) {
       ++rep.iterations;
       bool project = false;
-      Stopwatch clock;
-      VectorX g = assemble(x, true, false);
-      const double t_assemble = clock.seconds();
-      ++rep.factorizations;
-      bool ok = factorize();
-      logger()->debug("FEM Newton {}: assembly {:.3f} s, factorisation {:.3f} s ({} nonzeros in the Hessian)", it + 1,
-                      t_assemble, clock.seconds() - t_assemble, K.nonZeros());
-      VectorX step;
-      if (ok) {
-        step = -chol.solve(g);
-        ok = chol.info() == Eigen::Success && step.allFinite() && step.dot(g) < 0;
-      }
-      if (!ok) {  // indefinite exact Hessian: Newton with the per-point PSD projection
-        project = true;
-        ++rep.projected;
-        assemble(x, true, true);
-        ++rep.factorizations;
-        if (!factorize()) {
-          rep.message = "the projected Hessian is singular (a free part of the mesh with no support?); hold or drive "
-                        "some material, or use a dynamic scene";
-          return rep;
-        }
-        step = -chol.solve(g);
-      }
-      Points dx = Points::Zero(nodes, 3);
+      VectorX g;
+      Points dx;
+      if (!newton_step(x, g, dx, project, rep, it)) return rep;
+      VectorX step(g.size());
       for (long a = 0; a < nodes; ++a) {
         const long A = free_index[size_t(a)];
-        if (A >= 0) dx.row(a) = step.segment<3>(3 * A).transpose();
+        if (A >= 0) step.segment<3>(3 * A) = dx.row(a).transpose();
       }
       const double slope = step.dot(g);
       double alpha = 1, E_new = total(x + dx);
       // once the predicted decrease is below the round-off of the energy, the line search can
       // only see noise: take the full Newton step
       const bool at_roundoff = std::abs(slope) < 1e-13 * (std::abs(E) + 1.0);
+      if (!at_roundoff && !(E_new <= E + 1e-4 * slope) && std::isfinite(E_new) && it + 1 < opt.max_iterations) {
+        // watchdog (Chamberlain et al. 1982; the reduced solver does the same, sim/simulator.cpp):
+        // the full step raised the energy, as it does when a much stiffer part of the body turns
+        // along its tangent and stretches; one Newton step from there, kept if it lands below
+        // E + Armijo, takes the turn in two steps instead of a long backtracking creep
+        const Points x_trial = x + dx;
+        VectorX g_trial;
+        Points dx_trial;
+        bool project_trial = false;
+        FemStepReport extra;
+        if (newton_step(x_trial, g_trial, dx_trial, project_trial, extra, it)) {
+          rep.factorizations += extra.factorizations;
+          rep.projected += extra.projected;
+          bool kept = false;
+          for (double beta : {1.0, 0.5, 0.25}) {
+            const double E_watch = total(x_trial + beta * dx_trial);
+            if (E_watch <= E + 1e-4 * slope) {
+              x = x_trial + beta * dx_trial;
+              rep.last_move = (dx + beta * dx_trial).cwiseAbs().maxCoeff();
+              logger()->debug("FEM Newton {}: watchdog step kept, energy {:.12g} -> {:.12g}", it + 1, E, E_watch);
+              E = E_watch;
+              ++rep.iterations;
+              ++it;
+              kept = true;
+              break;
+            }
+          }
+          if (kept) continue;
+        }
+      }
       while (!at_roundoff && !(E_new <= E + 1e-4 * alpha * slope) && alpha > 1e-10) {
         alpha *= 0.5;
         E_new = total(x + alpha * dx);

@@ -138,6 +138,7 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       s.solver.tolerance = o.number("tolerance", s.solver.tolerance);
       s.solver.max_iterations = o.integer("max_iterations", s.solver.max_iterations);
       s.solver.reuse_hessian = o.boolean("reuse_hessian", s.solver.reuse_hessian);
+      s.solver.watchdog = o.boolean("watchdog", s.solver.watchdog);
       s.solver.penalty_factor = o.number("penalty_factor", s.solver.penalty_factor);
       s.solver.volumetric = o.string("volumetric", s.solver.volumetric);
       require(s.solver.volumetric == "auto" || s.solver.volumetric == "projected" || s.solver.volumetric == "pointwise",

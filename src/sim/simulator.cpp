@@ -284,6 +284,50 @@ struct Simulator::Impl {
     return false;
   }
 
+  // Watchdog step (Chamberlain, Powell, Lemarechal and Pedersen 1982; Nocedal and Wright
+  // section 15.6), tried when the full Newton step D from Z raised the energy. Where part of the
+  // body is orders of magnitude stiffer than the rest, D turns that part along the tangent of
+  // its rotation and so stretches it by the square of the angle; the energy rises, and plain
+  // backtracking then creeps (dozens of short steps, linear convergence). Instead Z + D is
+  // taken provisionally and one Newton step is made from there, with the Hessian of the stretched
+  // state; if that lands below E(Z) + Armijo (`bound`), both steps are kept, else nothing
+  // changes (the factorisation at Z is restored) and the caller backtracks as usual.
+  HandleMatrix G_watch;
+  bool watchdog(const std::vector<char>& fixed, const HandleMatrix& D, HandleMatrix G_trial, double bound,
+                StepReport& report, HandleMatrix& Z_out, double& E_out) {
+    if (!options.solver.watchdog) return false;
+    const HandleMatrix Z0 = Z;
+    const Eigen::LLT<MatrixX> factor0 = factor;
+    Z = Z0 + D;
+    bool ok = false;
+    if (refactor(fixed, report)) {
+      for (size_t i = 0; i < fixed.size(); ++i)
+        if (fixed[i]) G_trial(long(i) / N4, long(i) % N4) = 0;
+      HandleMatrix Dw = as_matrix(-factor.solve(as_vector(G_trial)), N4);
+      for (size_t i = 0; i < fixed.size(); ++i)
+        if (fixed[i]) Dw(long(i) / N4, long(i) % N4) = 0;
+      G_watch.resize(3, N4);
+      for (double beta : {1.0, 0.5, 0.25}) {
+        const HandleMatrix Zw = Z + beta * Dw;
+        const double Ew = evaluate(Zw, &G_watch, nullptr, false);
+        if (std::isfinite(Ew) && Ew <= bound) {
+          Z_out = Zw;
+          E_out = Ew;
+          ok = true;
+          break;
+        }
+      }
+    }
+    Z = Z0;
+    if (!ok) {
+      factor = factor0;
+      have_factor = true;
+    }
+    ++report.watchdog_steps;
+    if (ok) ++report.watchdog_accepted;
+    return ok;
+  }
+
   StepReport newton() {
     StepReport report;
     const std::vector<char> fixed = fixed_mask();
@@ -302,6 +346,7 @@ struct Simulator::Impl {
     const double tol = options.solver.tolerance * length;
     bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
     for (int it = 0; it < options.solver.max_iterations; ++it) {
+      bool fresh = !have_factor;  // the factorisation is of the Hessian at this Z
       if (!have_factor && !refactor(fixed, report)) {
         report.message = "the Hessian could not be factored (not positive definite even after projection)";
         break;
@@ -321,6 +366,7 @@ struct Simulator::Impl {
       double slope = G.cwiseProduct(D).sum();
       if (stale || (slope >= 0 && reuse)) {  // slow or no descent with a kept Hessian: refactor
         if (!refactor(fixed, report)) break;
+        fresh = true;
         D = direction();
         move = (D * cub.a).colwise().norm().maxCoeff();
         slope = G.cwiseProduct(D).sum();
@@ -328,12 +374,18 @@ struct Simulator::Impl {
       }
       double alpha = 1.0, E_new = E;
       HandleMatrix Z_new, G_new(3, N4);
-      bool accepted = false;
+      bool accepted = false, gradient_at_new = false, watched = false;
       for (int ls = 0; ls < 40; ++ls) {
         Z_new = Z + alpha * D;
         // the full step is accepted almost always: get its gradient in the same pass
         E_new = evaluate(Z_new, ls == 0 ? &G_new : nullptr, nullptr, false);
-        if (std::isfinite(E_new) && E_new <= E + 1e-4 * alpha * slope) { accepted = true; break; }
+        if (std::isfinite(E_new) && E_new <= E + 1e-4 * alpha * slope) { accepted = true; gradient_at_new = ls == 0; break; }
+        if (ls == 0 && fresh && std::isfinite(E_new) && G_new.allFinite() &&
+            watchdog(fixed, D, G_new, E + 1e-4 * slope, report, Z_new, E_new)) {
+          accepted = gradient_at_new = watched = true;
+          G_new = G_watch;
+          break;
+        }
         alpha *= 0.5;
       }
       if (!accepted) {
@@ -351,7 +403,8 @@ struct Simulator::Impl {
         report.iterations = it + 1;
         break;
       }
-      const bool have_gradient = alpha == 1.0;
+      const bool have_gradient = gradient_at_new;
+      const double step_move = ((Z_new - Z) * cub.a).colwise().norm().maxCoeff();
       Z = Z_new;
       E = E_new;
       report.energy_history.push_back(E);
@@ -361,10 +414,10 @@ struct Simulator::Impl {
       const double gnorm = G.norm();
       // keep a reused factorisation only while Newton contracts fast
       if (!reuse) have_factor = false;
-      else if (alpha < 1.0 || gnorm > 0.5 * previous_gnorm) stale = true;
+      else if (!gradient_at_new || watched || gnorm > 0.5 * previous_gnorm) stale = true;
       previous_gnorm = gnorm;
       report.iterations = it + 1;
-      if (alpha * move <= tol) { report.converged = true; break; }
+      if (step_move <= tol) { report.converged = true; break; }
     }
     if (!report.converged && report.message.empty()) {
       std::ostringstream msg;

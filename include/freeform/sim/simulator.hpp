@@ -29,6 +29,7 @@ struct SolverSettings {
   double tolerance = 1e-9;   ///< converged when the largest point move of a Newton step < tolerance * L
   int max_iterations = 60;   ///< Newton iterations per time step or load step
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
+  bool watchdog = true;      ///< when a full Newton step raises the energy, try one more step from it before backtracking
   /// Volumetric (lambda) term: "projected" onto the pressure space (locking-free, docs/locking.md),
   /// "pointwise" (the plain law at each cubature point), or "auto" (projected when lambda > 0 and
   /// the cubature is the full quadrature or fitted -- the defaults -- not with a coarsened grid).
@@ -59,6 +60,7 @@ struct SimulatorOptions {
 struct StepReport {
   int iterations = 0;
   int factorizations = 0;
+  int watchdog_steps = 0, watchdog_accepted = 0;  ///< watchdog steps tried and kept (simulator.cpp)
   bool converged = false;
   double gradient_norm = 0, initial_gradient_norm = 0;
   double energy = 0;          ///< total incremental potential at the end
