@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <map>
 
 #include "freeform/freeform.hpp"
 #include "freeform/sim/simulator.hpp"
@@ -30,6 +31,12 @@ int main(int argc, char** argv) {
   app.add_option("--volumetric", volumetric, "volumetric term for every rule (pointwise, projected): the same energy as the full-quadrature reference");
   double tolerance = ff::sim::SolverSettings{}.tolerance;
   app.add_option("--tolerance", tolerance, "Newton tolerance (largest point move / L)");
+  std::vector<int> qn_pairs = {ff::sim::SolverSettings{}.quasi_newton_pairs};
+  app.add_option("--qn-pairs", qn_pairs, "L-BFGS pairs on the kept factorisation (0: plain reuse); several values compare in one run");
+  bool no_watchdog = false;
+  app.add_flag("--no-watchdog", no_watchdog, "plain backtracking when a full Newton step raises the energy");
+  bool stored = false;
+  app.add_flag("--stored-cubature", stored, "fit the default rule once per m, as ffbuild stores it, instead of at every run (fit_seconds is then the one fit)");
   CLI11_PARSE(app, argc, argv);
   ff::logger()->set_level(spdlog::level::warn);
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -38,17 +45,20 @@ int main(int argc, char** argv) {
   s.material = {5e6, 0.45, 1000};
   const auto held = ff::geometry::Region::half_space({1, 0, 0}, 0.1);
   s.held_regions = {held};
-  std::printf("m,cubature,cubature_points,fit_seconds,validation_residual,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m\n");
+  std::printf("m,cubature,cubature_points,fit_seconds,validation_residual,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m,qn_pairs\n");
   for (int m : ms) {
     s.modes = m;
     s.complete_clusters = false;
-    const ff::modes::ModeSet modes = ff::modes::build_modes(s);
+    ff::modes::ModeSet modes = ff::modes::build_modes(s);
+    double stored_fit_s = 0;
+    if (stored) stored_fit_s = ff::sim::store_fitted_cubature(modes).seconds;
     ff::Points tip(1, 3);
     tip << 5, 0.5, 0.5;
-    Eigen::Vector3d full_tip = Eigen::Vector3d::Zero();
-    struct Row { std::string rule; long used; double fit_s, residual, rate, newton, facs; Eigen::Vector3d x; };
+    std::map<int, Eigen::Vector3d> full_tip;  // per solver variant: each row is compared with its own
+    struct Row { std::string rule; long used; double fit_s, residual, rate, newton, facs; Eigen::Vector3d x; int pairs; };
     std::vector<Row> results;
-    for (const std::string& rule : cubatures) {
+    for (const std::string& rule : cubatures)
+    for (const int pairs : qn_pairs) {
       const auto colon = rule.find(':');
       std::vector<double> rates;
       double newton = 0, facs = 0;
@@ -63,6 +73,8 @@ int main(int argc, char** argv) {
         o.cubature_fit = fit;
         o.solver.volumetric = volumetric;
         o.solver.tolerance = tolerance;
+        o.solver.quasi_newton_pairs = pairs;
+        o.solver.watchdog = !no_watchdog;
         o.cubature_points = colon == std::string::npos ? 0 : std::stol(rule.substr(colon + 1));
         ff::sim::Simulator sim(modes, o);
         sim.add_held(held);
@@ -79,16 +91,16 @@ int main(int argc, char** argv) {
         facs = double(fa) / steps;
         x = sk.positions(sim.state()).row(0).transpose();
         used = sim.cubature().size();
-        fit_s = sim.cubature_report().seconds;
+        fit_s = sim.cubature_report().from_mode_file ? stored_fit_s : sim.cubature_report().seconds;
         residual = sim.cubature_report().validation_residual;
       }
       std::sort(rates.begin(), rates.end());
-      results.push_back({rule, used, fit_s, residual, rates[rates.size() / 2], newton, facs, x});
-      if (used == modes.quadrature.size()) full_tip = x;
+      results.push_back({rule, used, fit_s, residual, rates[rates.size() / 2], newton, facs, x, pairs});
+      if (used == modes.quadrature.size()) full_tip[pairs] = x;
     }
     for (const Row& r : results)
-      std::printf("%d,%s,%ld,%.3f,%.2e,%.1f,%.2f,%.2f,%.5f,%.3e\n", m, r.rule.c_str(), r.used, r.fit_s, r.residual, r.rate,
-                  r.newton, r.facs, r.x.y(), full_tip.isZero() ? 0.0 : (r.x - full_tip).norm());
+      std::printf("%d,%s,%ld,%.3f,%.2e,%.1f,%.2f,%.2f,%.5f,%.3e,%d\n", m, r.rule.c_str(), r.used, r.fit_s, r.residual, r.rate,
+                  r.newton, r.facs, r.x.y(), full_tip.count(r.pairs) ? (r.x - full_tip[r.pairs]).norm() : 0.0, r.pairs);
     std::fflush(stdout);
   }
   return 0;

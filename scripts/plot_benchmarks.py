@@ -39,10 +39,16 @@ fig.savefig(results / "build_scale.png", dpi=110)
 sim = rows("sim_beam.csv")
 fig, ax = plt.subplots(figsize=(6, 4))
 for m in sorted({r["m"] for r in sim}, key=int):
-    sel = [r for r in sim if r["m"] == m and float(r["tip_error_vs_full_m"]) > 0]
-    ax.loglog([float(r["tip_error_vs_full_m"]) for r in sel], [float(r["steps_per_s"]) for r in sel], "o-", label=f"m = {m}")
-    for r in sel:
-        ax.annotate(f"{r['cubature']} {r['cubature_points']}", (float(r["tip_error_vs_full_m"]), float(r["steps_per_s"])), fontsize=7)
+    # one curve per m and solver variant (qn_pairs: L-BFGS pairs on the kept factorisation)
+    for pairs in sorted({r.get("qn_pairs", "0") for r in sim}, key=int):
+        sel = [r for r in sim if r["m"] == m and r.get("qn_pairs", "0") == pairs and float(r["tip_error_vs_full_m"]) > 0
+               and r["cubature"] != "full"]
+        if not sel:
+            continue
+        ax.loglog([float(r["tip_error_vs_full_m"]) for r in sel], [float(r["steps_per_s"]) for r in sel],
+                  "o-" if pairs != "0" else "s--", label=f"m = {m}, L-BFGS pairs {pairs}")
+        for r in sel:
+            ax.annotate(f"{r['cubature']} {r['cubature_points']}", (float(r["tip_error_vs_full_m"]), float(r["steps_per_s"])), fontsize=7)
 ax.set_xlabel("tip error after 1 s vs full quadrature (m)")
 ax.set_ylabel("implicit Euler steps / s (1 thread)")
 ax.set_title("beam, h = 1/60 s: fitted against grid cubature (labels: rule, points)", fontsize=9)

@@ -138,6 +138,41 @@ TEST(Simulator, FreeFallMatchesImplicitEulerExactly) {
   EXPECT_NEAR((discrete - exact).norm(), 0.5 * 9.81 * h * t, 1e-12);
 }
 
+// dynamics keeps a factorisation over steps and corrects it with L-BFGS pairs, from a predicted
+// warm start: the trajectory must be the one of fresh Newton at every iteration (to the solver
+// tolerance), with far fewer factorisations than steps
+TEST(Simulator, QuasiNewtonReuseFollowsFreshNewton) {
+  Points tip(1, 3);
+  tip << 2, 0.25, 0.25;
+  Eigen::Vector3d x[3];
+  int factorizations[3] = {0, 0, 0}, iterations[3] = {0, 0, 0};
+  const int steps = 40;
+  for (int variant = 0; variant < 3; ++variant) {
+    sim::SimulatorOptions o;
+    o.gravity = {0, -9.81, 0};
+    o.solver.reuse_hessian = variant > 0;              // 0: fresh Newton, exact Hessian each iteration
+    o.solver.quasi_newton_pairs = variant == 2 ? 8 : 0;  // 1: plain reuse, 2: reuse + L-BFGS
+    sim::Simulator S(held_modes(), o);
+    S.add_held(geometry::Region::half_space({1, 0, 0}, 0.05));
+    const auto sk = S.skin(tip);
+    for (int k = 0; k < steps; ++k) {
+      const auto r = S.step();
+      ASSERT_TRUE(r.converged) << "variant " << variant << " step " << k << ": " << r.message;
+      factorizations[variant] += r.factorizations;
+      iterations[variant] += r.iterations;
+    }
+    x[variant] = sk.positions(S.state()).row(0).transpose();
+  }
+  const double sag = 0.25 - x[0].y();
+  ASSERT_GT(sag, 1e-3);
+  std::printf("tip sag %.6e m; factorisations fresh / reuse / reuse + L-BFGS: %d / %d / %d; iterations %d / %d / %d\n",
+              sag, factorizations[0], factorizations[1], factorizations[2], iterations[0], iterations[1], iterations[2]);
+  EXPECT_LT((x[1] - x[0]).norm(), 1e-6 * sag);
+  EXPECT_LT((x[2] - x[0]).norm(), 1e-6 * sag);
+  EXPECT_LT(factorizations[2], factorizations[1]);
+  EXPECT_LT(factorizations[2], steps / 2);
+}
+
 // static bend: converges in few Newton iterations per load step, energy decreasing monotonically
 TEST(Simulator, StaticBendConvergesWithMonotoneEnergy) {
   sim::SimulatorOptions o;

@@ -139,6 +139,9 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       s.solver.max_iterations = o.integer("max_iterations", s.solver.max_iterations);
       s.solver.reuse_hessian = o.boolean("reuse_hessian", s.solver.reuse_hessian);
       s.solver.watchdog = o.boolean("watchdog", s.solver.watchdog);
+      s.solver.quasi_newton_pairs = int(o.integer("quasi_newton_pairs", s.solver.quasi_newton_pairs));
+      require(s.solver.quasi_newton_pairs >= 0 && s.solver.quasi_newton_pairs <= 100,
+              o.where("quasi_newton_pairs") + " must be in 0..100 (0: reuse the kept factorisation as it is)");
       s.solver.penalty_factor = o.number("penalty_factor", s.solver.penalty_factor);
       s.solver.volumetric = o.string("volumetric", s.solver.volumetric);
       require(s.solver.volumetric == "auto" || s.solver.volumetric == "projected" || s.solver.volumetric == "pointwise",

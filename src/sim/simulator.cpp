@@ -85,12 +85,18 @@ struct Simulator::Impl {
   std::vector<std::string> notes;
 
   HandleMatrix Z, V, Z_tilde;
+  HandleMatrix V_previous;  // the velocity a step before, for the warm start's acceleration
   double time = 0;
   double load = 1;       // current load fraction (static) or 1
   bool inertia = true;
 
   Eigen::LLT<MatrixX> factor;
   bool have_factor = false;
+  // L-BFGS corrections to a kept factorisation (dynamics): the (s, y) pairs of the Newton steps
+  // taken since it was computed, oldest first (Nocedal and Wright, algorithm 7.4, with H0 the
+  // kept Hessian instead of a scaled identity)
+  std::vector<VectorX> qn_s, qn_y;
+  std::vector<double> qn_rho;
 
   // ----- objective -----
   double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr) const {
@@ -278,10 +284,43 @@ struct Simulator::Impl {
       if (attempt == 2) H.diagonal().array() += 1e-8 * H.diagonal().cwiseAbs().maxCoeff();
       factor.compute(H);
       ++report.factorizations;
+      qn_s.clear();
+      qn_y.clear();
+      qn_rho.clear();
       if (factor.info() == Eigen::Success) { have_factor = true; return true; }
     }
     have_factor = false;
     return false;
+  }
+
+  /// H^-1 g for the kept factorisation H0 with the L-BFGS pairs on top (two-loop recursion).
+  VectorX inverse_hessian_times(VectorX q) const {
+    const size_t k = qn_s.size();
+    std::vector<double> a(k);
+    for (size_t i = k; i-- > 0;) {
+      a[i] = qn_rho[i] * qn_s[i].dot(q);
+      q -= a[i] * qn_y[i];
+    }
+    VectorX r = factor.solve(q);
+    for (size_t i = 0; i < k; ++i) r += (a[i] - qn_rho[i] * qn_y[i].dot(r)) * qn_s[i];
+    return r;
+  }
+
+  /// Adds the pair of a step s with gradient change y when it has positive curvature.
+  void remember_step(const HandleMatrix& step, const HandleMatrix& gradient_change) {
+    const int keep = options.solver.quasi_newton_pairs;
+    if (keep <= 0) return;
+    VectorX sv = as_vector(step), yv = as_vector(gradient_change);
+    const double sy = sv.dot(yv);
+    if (!(sy > 1e-12 * sv.norm() * yv.norm())) return;  // no curvature information (or NaN)
+    if (int(qn_s.size()) == keep) {
+      qn_s.erase(qn_s.begin());
+      qn_y.erase(qn_y.begin());
+      qn_rho.erase(qn_rho.begin());
+    }
+    qn_s.push_back(std::move(sv));
+    qn_y.push_back(std::move(yv));
+    qn_rho.push_back(1.0 / sy);
   }
 
   // Watchdog step (Chamberlain, Powell, Lemarechal and Pedersen 1982; Nocedal and Wright
@@ -298,6 +337,8 @@ struct Simulator::Impl {
     if (!options.solver.watchdog) return false;
     const HandleMatrix Z0 = Z;
     const Eigen::LLT<MatrixX> factor0 = factor;
+    const auto s0 = qn_s, y0 = qn_y;
+    const auto rho0 = qn_rho;
     Z = Z0 + D;
     bool ok = false;
     if (refactor(fixed, report)) {
@@ -321,6 +362,9 @@ struct Simulator::Impl {
     Z = Z0;
     if (!ok) {
       factor = factor0;
+      qn_s = s0;
+      qn_y = y0;
+      qn_rho = rho0;
       have_factor = true;
     }
     ++report.watchdog_steps;
@@ -352,13 +396,16 @@ struct Simulator::Impl {
         break;
       }
       auto direction = [&] {
-        HandleMatrix d = as_matrix(-factor.solve(as_vector(G)), N4);
+        HandleMatrix d = as_matrix(-inverse_hessian_times(as_vector(G)), N4);
         clear_fixed(d);
         return d;
       };
       HandleMatrix D = direction();
       double move = (D * cub.a).colwise().norm().maxCoeff();
       if (move <= tol) {  // converged, whatever the age of the factorisation
+        // the last correction is still taken (one solve, no evaluation): a warm start that is
+        // already within tolerance (the predictor in step()) would otherwise carry its error on
+        Z += D;
         report.converged = true;
         report.iterations = it;
         break;
@@ -404,13 +451,16 @@ struct Simulator::Impl {
         break;
       }
       const bool have_gradient = gradient_at_new;
-      const double step_move = ((Z_new - Z) * cub.a).colwise().norm().maxCoeff();
+      const HandleMatrix step = Z_new - Z;
+      const double step_move = (step * cub.a).colwise().norm().maxCoeff();
+      const HandleMatrix G_old = G;
       Z = Z_new;
       E = E_new;
       report.energy_history.push_back(E);
       if (have_gradient) G = G_new;
       else evaluate(Z, &G, nullptr, false);
       clear_fixed(G);
+      if (reuse && !watched) remember_step(step, G - G_old);
       const double gnorm = G.norm();
       // keep a reused factorisation only while Newton contracts fast
       if (!reuse) have_factor = false;
@@ -702,8 +752,12 @@ StepReport Simulator::step() {
   const HandleMatrix Z0 = s.Z;
   s.Z_tilde = s.Z + s.options.time_step * s.V;
   s.time += s.options.time_step;
-  s.Z = s.Z_tilde;  // warm start
+  // warm start: the inertial prediction plus the last step's change of velocity (constant
+  // acceleration), which saves about one Newton iteration per step on smooth motion
+  s.Z = s.Z_tilde;
+  if (s.V_previous.cols() == s.V.cols()) s.Z += s.options.time_step * (s.V - s.V_previous);
   StepReport r = s.newton();
+  s.V_previous = s.V;
   s.V = (s.Z - Z0) / s.options.time_step;
   r.kinetic_energy = s.kinetic();
   return r;
@@ -726,6 +780,7 @@ void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
   require(Z.cols() == impl_->N4 && velocity.cols() == impl_->N4, "state has the wrong number of handles");
   impl_->Z = Z;
   impl_->V = velocity;
+  impl_->V_previous.resize(3, 0);  // no acceleration to extrapolate from a state set by hand
   impl_->have_factor = false;
 }
 SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {

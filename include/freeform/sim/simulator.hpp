@@ -29,6 +29,7 @@ struct SolverSettings {
   double tolerance = 1e-9;   ///< converged when the largest point move of a Newton step < tolerance * L
   int max_iterations = 60;   ///< Newton iterations per time step or load step
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
+  int quasi_newton_pairs = 8; ///< dynamics: L-BFGS pairs that correct a kept factorisation (0: plain reuse)
   bool watchdog = true;      ///< when a full Newton step raises the energy, try one more step from it before backtracking
   /// Volumetric (lambda) term: "projected" onto the pressure space (locking-free, docs/locking.md),
   /// "pointwise" (the plain law at each cubature point), or "auto" (projected when lambda > 0 and
