@@ -22,7 +22,13 @@ for h in "${harnesses[@]}"; do
   cp -n tests/fuzz/corpus/${seeds[$h]}/* "$corpus"/ 2>/dev/null || true
   log=out/fuzz/${h}.log
   set +e
-  ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=tests/fuzz/lsan.supp build-fuzz/tests/fuzz/$h "$corpus" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 \
+  # libhdf5 itself asks malloc for absurd sizes on corrupted headers and handles the failure;
+  # for the mode-file loader malloc may fail, as in any normal build (ASan returns null, and
+  # -rss_limit_mb=0 turns off libFuzzer's malloc limit, which would trap it first)
+  asan=detect_leaks=1
+  limit=-rss_limit_mb=4096
+  if [ "$h" = fuzz_mode_file ]; then asan=detect_leaks=1:allocator_may_return_null=1; limit=-rss_limit_mb=0; fi
+  ASAN_OPTIONS=$asan LSAN_OPTIONS=suppressions=tests/fuzz/lsan.supp build-fuzz/tests/fuzz/$h "$corpus" -max_total_time="$seconds" -timeout=10 "$limit" \
     -artifact_prefix=out/fuzz/${h}- -print_final_stats=1 > "$log" 2>&1
   rc=$?
   set -e

@@ -451,7 +451,14 @@ TEST(FuzzFindings, EachIsNowAClearError) {
   // let malloc return null), HDF5 reports an error, and the reader refuses the file
   std::filesystem::copy_file(dir + "fuzz_mode_file-2", tmp.file("m2.h5"));
   EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m2.h5")); }), "");
+  // a mode file whose damaged object header made libhdf5 read freed memory (heap-use-after-free
+  // in H5O__msg_iterate_real, from H5Aexists): the checksum block refuses it before HDF5 parses it
+  std::filesystem::copy_file(dir + "fuzz_mode_file-3", tmp.file("m3.h5"));
+  EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m3.h5")); }).find("checksum"), std::string::npos);
   // an OFF header asking for 66 GB, refused before assimp allocates it
   std::filesystem::copy_file(dir + "fuzz_mesh-2", tmp.file("huge.off"));
   EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("huge.off")); }).find("more than its"), std::string::npos);
+  // the same without the OFF keyword (assimp then takes the first line as the counts): 26 GB
+  std::filesystem::copy_file(dir + "fuzz_mesh-3", tmp.file("headless.off"));
+  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("headless.off")); }).find("more than its"), std::string::npos);
 }

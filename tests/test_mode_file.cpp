@@ -59,6 +59,15 @@ TEST(ModeFile, OtherVersionIsRefused) {
     H5Gclose(g);
     H5Fclose(f);
   }
+  // edited after ffbuild wrote it: the checksum block refuses it before HDF5 reads anything
+  try {
+    io::read_mode_file(dir.file("m.h5"));
+    FAIL() << "expected freeform::Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+  }
+  // resealed, as a file written by another FreeForm would be: the version check refuses it
+  io::reseal_mode_file(dir.file("m.h5"));
   try {
     io::read_mode_file(dir.file("m.h5"));
     FAIL() << "expected freeform::Error";
@@ -77,6 +86,25 @@ TEST(ModeFile, CorruptedOrForeignFilesAreRefused) {
   std::ofstream(dir.file("text.h5")) << "not hdf5";
   EXPECT_THROW(io::read_mode_file(dir.file("text.h5")), Error);
   EXPECT_THROW(io::read_mode_file(dir.file("missing.h5")), Error);
+  // one flipped byte anywhere after the checksum block (here: in the middle of the data)
+  std::filesystem::copy_file(dir.file("m.h5"), dir.file("flip.h5"));
+  {
+    std::fstream io(dir.file("flip.h5"), std::ios::binary | std::ios::in | std::ios::out);
+    io.seekg(std::streamoff(size / 2));
+    char c = 0;
+    io.read(&c, 1);
+    c = char(c ^ 0x10);
+    io.seekp(std::streamoff(size / 2));
+    io.write(&c, 1);
+  }
+  try {
+    io::read_mode_file(dir.file("flip.h5"));
+    FAIL() << "expected freeform::Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+  }
+  // and the intact file still reads (h5py and ParaView skip the user block as HDF5 does)
+  EXPECT_NO_THROW(io::read_mode_file(dir.file("m.h5")));
 }
 
 TEST(ModeFile, UnwritableTargetLeavesNothing) {

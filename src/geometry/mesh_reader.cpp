@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -44,10 +45,18 @@ void check_header_counts(const std::string& path) {
   std::ifstream in(path);
   std::string word;
   in >> word;
-  if (word.find("OFF") == std::string::npos) return;  // let assimp say what is wrong
-  if (word.size() > 3 && std::isdigit(static_cast<unsigned char>(word[0]))) return;
   double nv = 0, nf = 0;
-  if (!(in >> nv >> nf)) return;
+  if (word.find("OFF") == std::string::npos) {
+    // assimp also reads an OFF file without the keyword, taking the first line as the counts
+    // (fuzz_mesh: "1 1e24 1" made it allocate 26 GB)
+    char* end = nullptr;
+    nv = std::strtod(word.c_str(), &end);
+    if (end == word.c_str() || *end != '\0') return;  // not a count: let assimp say what is wrong
+    if (!(in >> nf)) return;
+  } else {
+    if (word.size() > 3 && std::isdigit(static_cast<unsigned char>(word[0]))) return;
+    if (!(in >> nv >> nf)) return;
+  }
   require(nv >= 0 && nf >= 0 && 2.0 * (nv + nf) <= size,
           "OFF file '" + path + "' declares " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
               " faces, more than its " + std::to_string(long(size)) + " bytes can hold (truncated or corrupted)");

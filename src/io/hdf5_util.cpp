@@ -4,9 +4,15 @@ namespace freeform::io::h5 {
 
 void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
-Handle create_file(const std::string& path) {
+Handle create_file(const std::string& path, unsigned long userblock) {
   quiet();
-  hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  hid_t fcpl = H5P_DEFAULT;
+  if (userblock > 0) {
+    fcpl = H5Pcreate(H5P_FILE_CREATE);
+    require(fcpl >= 0 && H5Pset_userblock(fcpl, hsize_t(userblock)) >= 0, "cannot reserve an HDF5 user block");
+  }
+  hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, H5P_DEFAULT);
+  if (fcpl != H5P_DEFAULT) H5Pclose(fcpl);
   require(f >= 0, "cannot create HDF5 file '" + path + "' (is the directory writable?)");
   return Handle(f, H5Fclose);
 }

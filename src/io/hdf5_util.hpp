@@ -33,7 +33,8 @@ private:
 
 /// Silences HDF5's own error printing (errors become freeform::Error messages instead).
 void quiet();
-Handle create_file(const std::string& path);
+/// `userblock` bytes (0 or a power of two >= 512) are reserved at the start for the caller.
+Handle create_file(const std::string& path, unsigned long userblock = 0);
 Handle open_file(const std::string& path, bool writable = false);
 Handle create_group(hid_t parent, const std::string& name);
 bool exists(hid_t parent, const std::string& path);

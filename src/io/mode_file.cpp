@@ -1,8 +1,13 @@
 #include "freeform/io/mode_file.hpp"
 
+#include <xxhash.h>
+
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <vector>
 
 #include "freeform/io/atomic_file.hpp"
 #include "freeform/io/build_config.hpp"
@@ -74,12 +79,82 @@ void write_xdmf(const modes::ModeSet& ms, const std::string& h5_path, const std:
   out.commit();
 }
 
+// The checksum block: HDF5's user block (bytes HDF5 itself skips; h5py and ParaView open the
+// file as usual) holds a line with the xxHash64 of everything after it. read_mode_file checks it
+// before libhdf5 parses a byte: a corrupted file is refused cleanly instead of reaching HDF5's
+// own parser, which fuzz_mode_file found reading freed memory on a damaged object header
+// (libhdf5 1.10, H5O__msg_iterate_real from H5Aexists).
+constexpr unsigned long kChecksumBlock = 512;
+constexpr char kChecksumMagic[] = "FreeForm mode file\n";
+
+std::string checksum_after_block(const std::string& path, unsigned long long& bytes) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(std::streamoff(kChecksumBlock));
+  XXH64_state_t* state = XXH64_createState();
+  XXH64_reset(state, 0);
+  std::vector<char> buffer(1 << 16);
+  bytes = 0;
+  while (in) {
+    in.read(buffer.data(), std::streamsize(buffer.size()));
+    XXH64_update(state, buffer.data(), size_t(in.gcount()));
+    bytes += static_cast<unsigned long long>(in.gcount());
+  }
+  const XXH64_hash_t h = XXH64_digest(state);
+  XXH64_freeState(state);
+  char text[32];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
+  return text;
+}
+
+void write_checksum_block_to(const std::string& path) {
+  unsigned long long bytes = 0;
+  const std::string hash = checksum_after_block(path, bytes);
+  std::string block = std::string(kChecksumMagic) + "xxh64 " + hash + " bytes " + std::to_string(bytes) + "\n";
+  block.resize(kChecksumBlock, '\0');
+  std::fstream out(path, std::ios::binary | std::ios::in | std::ios::out);
+  out.seekp(0);
+  out.write(block.data(), std::streamsize(block.size()));
+  out.flush();
+  require(out.good(), "cannot write the checksum block of '" + path + "' (disk full?)");
+}
+
+/// The block is there and well formed (not yet whether the checksum matches); returns its line.
+std::string verify_checksum_block_format(const std::string& path) {
+  namespace fs = std::filesystem;
+  require(fs::is_regular_file(path), "mode file '" + path + "' does not exist or is not a regular file");
+  const std::string rebuild = "; rebuild it with ffbuild";
+  std::string block(kChecksumBlock, '\0');
+  {
+    std::ifstream in(path, std::ios::binary);
+    in.read(block.data(), std::streamsize(block.size()));
+    require(in.gcount() == std::streamsize(kChecksumBlock) && block.rfind(kChecksumMagic, 0) == 0,
+            "'" + path + "' is not a FreeForm mode file of format version " + std::to_string(mode_file_format_version) +
+                " (no checksum block: corrupted, not a mode file, or written by an older FreeForm)" + rebuild);
+  }
+  return block.substr(sizeof kChecksumMagic - 1);
+}
+
+void verify_checksum_block(const std::string& path) {
+  const std::string rebuild = "; rebuild it with ffbuild";
+  std::istringstream line(verify_checksum_block_format(path));
+  std::string tag, hash, bytes_tag;
+  unsigned long long bytes = 0;
+  line >> tag >> hash >> bytes_tag >> bytes;
+  require(line && tag == "xxh64" && bytes_tag == "bytes", "'" + path + "' has a corrupted checksum block" + rebuild);
+  unsigned long long actual_bytes = 0;
+  const std::string actual = checksum_after_block(path, actual_bytes);
+  require(actual_bytes == bytes, "'" + path + "' is corrupted: " + std::to_string(actual_bytes) + " bytes after the checksum block, " +
+                                     std::to_string(bytes) + " when written (truncated or appended to)" + rebuild);
+  require(actual == hash, "'" + path + "' is corrupted: its checksum (xxh64 " + actual + ") differs from the one written (" + hash +
+                              ")" + rebuild);
+}
+
 }  // namespace
 
 void write_mode_file(const modes::ModeSet& ms, const std::string& path, const std::string& xdmf_path) {
   AtomicOutput out(path);
   {
-    h5::Handle file = h5::create_file(out.temp_path());
+    h5::Handle file = h5::create_file(out.temp_path(), kChecksumBlock);
     const hid_t f = file.get();
     {
       h5::Handle g = h5::create_group(f, "modes");
@@ -158,11 +233,18 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
     }
     require(H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0, "cannot flush '" + out.temp_path() + "' (disk full?)");
   }
+  write_checksum_block_to(out.temp_path());  // the file is closed and complete: seal it
   out.commit();
   if (!xdmf_path.empty()) write_xdmf(ms, path, xdmf_path);
 }
 
+void reseal_mode_file(const std::string& path) {
+  verify_checksum_block_format(path);
+  write_checksum_block_to(path);
+}
+
 modes::ModeSet read_mode_file(const std::string& path) {
+  verify_checksum_block(path);
   h5::Handle file = h5::open_file(path);
   const hid_t f = file.get();
   modes::ModeSet ms;

@@ -101,19 +101,22 @@ struct Simulator::Impl {
   // ----- objective -----
   double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr) const {
     const long P = cub.size();
-    const Eigen::MatrixXd ZB = Zc * cub.B;  // 3 x 3P
+    // F_p - I = Z B_p for every point, computed as B^T Z^T: Eigen repacks the right-hand side
+    // of a GEMM at every call, and repacking the wide B (N4 x 3P) of Z B cost as much as the
+    // product (about 1.5x slower at m = 32, 2x at m = 16, measured on this machine)
+    const Eigen::Matrix<double, Eigen::Dynamic, 3> ZBt = cub.B.transpose() * Zc.transpose();  // 3P x 3
     double elastic = 0;
-    Eigen::MatrixXd stress(3, 3 * P);
+    Eigen::Matrix<double, Eigen::Dynamic, 3> stress_t(grad ? 3 * P : 0, 3);  // w_p P_p^T, stacked
     std::vector<Mat9> hessians;
     if (hess) hessians.resize(size_t(P));
     const bool mixed = !pressure.empty();
     MatrixX Ytilde;  // K x 3 N4: G^-1 Y of the mixed volumetric term
     if (!mixed) {
       for (long p = 0; p < P; ++p) {
-        const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+        const Mat3 F = Mat3::Identity() + ZBt.middleRows<3>(3 * p).transpose();
         const double w = cubature.weights(p);
         elastic += w * material[size_t(p)].energy(F);
-        if (grad) stress.middleCols<3>(3 * p) = w * material[size_t(p)].stress(F);
+        if (grad) stress_t.middleRows<3>(3 * p) = (w * material[size_t(p)].stress(F)).transpose();
         if (hess) hessians[size_t(p)] = w * (project ? material[size_t(p)].projected_hessian(F) : material[size_t(p)].hessian(F));
       }
     } else {
@@ -122,7 +125,7 @@ struct Simulator::Impl {
       VectorX J(P);
       std::vector<Mat3> cof(static_cast<size_t>(P));
       for (long p = 0; p < P; ++p) {
-        const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+        const Mat3 F = Mat3::Identity() + ZBt.middleRows<3>(3 * p).transpose();
         J(p) = F.determinant();
         cof[size_t(p)] = NeoHookean::cofactor(F);
         elastic += cubature.weights(p) * deviatoric[size_t(p)].energy(F);
@@ -133,9 +136,9 @@ struct Simulator::Impl {
       const VectorX ptil = phi * (GinvPhiT * r);
       for (long p = 0; p < P; ++p) {
         if (!grad && !hess) break;
-        const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
+        const Mat3 F = Mat3::Identity() + ZBt.middleRows<3>(3 * p).transpose();
         const double w = cubature.weights(p);
-        if (grad) stress.middleCols<3>(3 * p) = w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cof[size_t(p)]);
+        if (grad) stress_t.middleRows<3>(3 * p) = (w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cof[size_t(p)])).transpose();
         if (hess) {
           // d^2 Psi_dev + ptil d^2 J in one pass (Psi_dev: lambda_bar = mu, gamma = 2)
           const double mu = deviatoric[size_t(p)].mu;
@@ -171,7 +174,10 @@ struct Simulator::Impl {
     }
     if (elastic_out) *elastic_out = elastic;
     double E = elastic;
-    if (grad) grad->noalias() = stress * cub.B.transpose();
+    if (grad) {  // row r of the gradient: B times column r of the stacked stresses (GEMVs, no repacking)
+      grad->resize(3, N4);
+      for (int r = 0; r < 3; ++r) grad->row(r).noalias() = (cub.B * stress_t.col(r)).transpose();
+    }
     if (hess) {
       // block (r, r') = sum_p B_p Hs_p B_p^T with Hs_p(s, s') = H_p(r + 3s, r' + 3s'): one
       // large product per block, [B_p Hs_p]_p times [B_p]_p^T, instead of P small ones
