@@ -461,4 +461,10 @@ TEST(FuzzFindings, EachIsNowAClearError) {
   // the same without the OFF keyword (assimp then takes the first line as the counts): 26 GB
   std::filesystem::copy_file(dir + "fuzz_mesh-3", tmp.file("headless.off"));
   EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("headless.off")); }).find("more than its"), std::string::npos);
+  // and with the vertex count glued to the keyword ("OFF2222..."): 28 GB
+  std::filesystem::copy_file(dir + "fuzz_mesh-4", tmp.file("glued.off"));
+  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("glued.off")); }).find("more than its"), std::string::npos);
+  // and with garbage inside the face count ("1 1111...1e\0\0\01111..."), which assimp reads as digits up to the garbage
+  std::filesystem::copy_file(dir + "fuzz_mesh-5", tmp.file("garbled.off"));
+  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("garbled.off")); }).find("more than its"), std::string::npos);
 }

@@ -5,7 +5,9 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -42,23 +44,40 @@ void check_header_counts(const std::string& path) {
     return;
   }
   if (ext != ".off") return;
-  std::ifstream in(path);
-  std::string word;
-  in >> word;
-  double nv = 0, nf = 0;
-  if (word.find("OFF") == std::string::npos) {
-    // assimp also reads an OFF file without the keyword, taking the first line as the counts
-    // (fuzz_mesh: "1 1e24 1" made it allocate 26 GB)
-    char* end = nullptr;
-    nv = std::strtod(word.c_str(), &end);
-    if (end == word.c_str() || *end != '\0') return;  // not a count: let assimp say what is wrong
-    if (!(in >> nf)) return;
-  } else {
-    if (word.size() > 3 && std::isdigit(static_cast<unsigned char>(word[0]))) return;
-    if (!(in >> nv >> nf)) return;
+  // The counts as assimp's OFF reader finds them: the first two runs of digits after the
+  // keyword (if any), whatever separates them, since it parses with strtoul10 and wraps around
+  // in 32 bits. fuzz_mesh found three spellings that made it allocate 26-28 GB: no keyword
+  // ("1 1e24 1"), the count glued to it ("OFF2222..."), and garbage inside a count
+  // ("1 1111...1e\0\0\01111..."). Lines starting with '#' are comments.
+  std::ifstream in(path, std::ios::binary);
+  std::string head(4096, '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  head.resize(size_t(in.gcount()));
+  size_t pos = 0;
+  auto skip_comments_and_space = [&] {
+    while (pos < head.size()) {
+      if (std::isspace(static_cast<unsigned char>(head[pos]))) ++pos;
+      else if (head[pos] == '#') pos = std::min(head.find('\n', pos), head.size());
+      else break;
+    }
+  };
+  skip_comments_and_space();
+  const size_t keyword = head.find("OFF", pos);
+  if (keyword != std::string::npos && keyword < head.find_first_of(" \t\r\n", pos)) pos = keyword + 3;
+  std::string runs[2];
+  for (auto& run : runs) {
+    skip_comments_and_space();
+    while (pos < head.size() && !std::isdigit(static_cast<unsigned char>(head[pos]))) {
+      if (head[pos] == '\n') skip_comments_and_space();
+      else ++pos;
+    }
+    while (pos < head.size() && std::isdigit(static_cast<unsigned char>(head[pos]))) run += head[pos++];
   }
-  require(nv >= 0 && nf >= 0 && 2.0 * (nv + nf) <= size,
-          "OFF file '" + path + "' declares " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
+  if (runs[1].empty()) return;  // no counts: let assimp say what is wrong
+  const double nv = runs[0].size() > 12 ? 1e300 : std::stod(runs[0]);
+  const double nf = runs[1].size() > 12 ? 1e300 : std::stod(runs[1]);
+  require(2.0 * (nv + nf) <= size,
+          "OFF file '" + path + "' declares " + runs[0].substr(0, 20) + " vertices and " + runs[1].substr(0, 20) +
               " faces, more than its " + std::to_string(long(size)) + " bytes can hold (truncated or corrupted)");
 }
 }  // namespace
