@@ -299,6 +299,13 @@ struct Simulator::Impl {
     return false;
   }
 
+  /// Zeroes the entries of held and driven handle coefficients (`fixed`, as from fixed_mask()).
+  static void zero_fixed(HandleMatrix& M, const std::vector<char>& fixed) {
+    const long cols = M.cols();
+    for (size_t i = 0; i < fixed.size(); ++i)
+      if (fixed[i]) M(long(i) / cols, long(i) % cols) = 0;
+  }
+
   /// H^-1 g for the kept factorisation H0 with the L-BFGS pairs on top (two-loop recursion).
   VectorX inverse_hessian_times(VectorX q) const {
     const size_t k = qn_s.size();
@@ -348,11 +355,9 @@ struct Simulator::Impl {
     Z = Z0 + D;
     bool ok = false;
     if (refactor(fixed, report)) {
-      for (size_t i = 0; i < fixed.size(); ++i)
-        if (fixed[i]) G_trial(long(i) / N4, long(i) % N4) = 0;
+      zero_fixed(G_trial, fixed);
       HandleMatrix Dw = as_matrix(-factor.solve(as_vector(G_trial)), N4);
-      for (size_t i = 0; i < fixed.size(); ++i)
-        if (fixed[i]) Dw(long(i) / N4, long(i) % N4) = 0;
+      zero_fixed(Dw, fixed);
       G_watch.resize(3, N4);
       for (double beta : {1.0, 0.5, 0.25}) {
         const HandleMatrix Zw = Z + beta * Dw;
@@ -386,10 +391,7 @@ struct Simulator::Impl {
     if (!reuse) have_factor = false;
     HandleMatrix G(3, N4);
     double E = evaluate(Z, &G, nullptr, false);
-    auto clear_fixed = [&](HandleMatrix& M) {
-      for (size_t i = 0; i < fixed.size(); ++i)
-        if (fixed[i]) M(long(i) / N4, long(i) % N4) = 0;
-    };
+    auto clear_fixed = [&](HandleMatrix& M) { zero_fixed(M, fixed); };
     clear_fixed(G);
     report.initial_gradient_norm = G.norm();
     double previous_gnorm = report.initial_gradient_norm;
