@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   app.add_option("-E,--youngs", youngs, "Young's modulus E in Pa (default 1e6)");
   app.add_option("--poisson", poisson, "Poisson's ratio nu in (-1, 0.5) (default 0.45)");
   app.add_option("--density", density, "density rho in kg/m^3 (default 1000)");
-  app.add_option("--kernel-spacing", cli.kernel_spacing, "kernel grid spacing h_k in m (0: (bbox volume/320)^(1/3))");
+  app.add_option("--kernel-spacing", cli.kernel_spacing, "kernel grid spacing h_k in m (0: (enclosed volume/320)^(1/3))");
   app.add_option("--kernel-radius", cli.kernel_radius, "kernel support radius as a multiple of h_k (default 2.5)");
   app.add_option("--quad-spacing", cli.quad_spacing, "quadrature grid spacing h_q in m (0: h_k/4)");
   app.add_option("--held", held, "held region for boundary-aware modes: box:X0,Y0,Z0,X1,Y1,Z1 | sphere:CX,CY,CZ,R | halfspace:NX,NY,NZ,D");

@@ -417,6 +417,9 @@ TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
   b.input = armadillo;
   b.input_scale = 1.0 / 151.3094;
   b.modes = 16;
+  // the kernel spacing of the earlier default ((bounding-box volume / 320)^(1/3)), at which
+  // this case has its spurious mode; the enclosed-volume default no longer meets it here
+  b.kernel_spacing = 0.126;
   b.held_regions = {geometry::Region::half_space({1, 0, 0}, -0.33572666594126493)};
   const modes::ModeSet automatic = modes::build_modes(b);
   EXPECT_EQ(automatic.spurious_modes, 0);

@@ -97,6 +97,7 @@ FemRunSummary run_scene_fem(const scene::Scene& scene, const std::string& out_di
     opt.initial_velocity = o.rest_rotation.transpose() * o.initial_velocity;
     opt.tolerance = settings.tolerance;
     opt.max_iterations = std::max(50, scene.solver.max_iterations);
+    opt.watchdog = scene.solver.watchdog;
     summary.nodes += mesh.nodes.rows();
     summary.elements += mesh.elements.rows();
     Run& run = runs[i];

@@ -319,10 +319,10 @@ struct FemSolver::Impl {
     }
   }
 
-  /// The Newton step at `at` (nodes x 3, zero rows on held and driven nodes) and the gradient
-  /// there; the PSD-projected Hessian when the exact one is indefinite. False (and `rep.message`)
-  /// when even that cannot be factored.
-  bool newton_step(const Points& at, VectorX& g, Points& dx, bool& project, FemStepReport& rep, int it) {
+  /// The Newton step at `at` and the gradient there, both over the free dofs (`step`) and the
+  /// step also as node rows (`dx`, zero on held and driven nodes); the PSD-projected Hessian when
+  /// the exact one is indefinite. False (and `rep.message`) when even that cannot be factored.
+  bool newton_step(const Points& at, VectorX& g, VectorX& step, Points& dx, bool& project, FemStepReport& rep, int it) {
     project = false;
     Stopwatch clock;
     g = assemble(at, true, false);
@@ -331,7 +331,6 @@ struct FemSolver::Impl {
     bool ok = factorize();
     logger()->debug("FEM Newton {}: assembly {:.3f} s, factorisation {:.3f} s ({} nonzeros in the Hessian)", it + 1,
                     t_assemble, clock.seconds() - t_assemble, K.nonZeros());
-    VectorX step;
     if (ok) {
       step = -chol.solve(g);
       ok = chol.info() == Eigen::Success && step.allFinite() && step.dot(g) < 0;
@@ -364,30 +363,26 @@ struct FemSolver::Impl {
     for (int it = 0; it < opt.max_iterations; ++it) {
       ++rep.iterations;
       bool project = false;
-      VectorX g;
+      VectorX g, step;
       Points dx;
-      if (!newton_step(x, g, dx, project, rep, it)) return rep;
-      VectorX step(g.size());
-      for (long a = 0; a < nodes; ++a) {
-        const long A = free_index[size_t(a)];
-        if (A >= 0) step.segment<3>(3 * A) = dx.row(a).transpose();
-      }
+      if (!newton_step(x, g, step, dx, project, rep, it)) return rep;
       const double slope = step.dot(g);
       double alpha = 1, E_new = total(x + dx);
       // once the predicted decrease is below the round-off of the energy, the line search can
       // only see noise: take the full Newton step
       const bool at_roundoff = std::abs(slope) < 1e-13 * (std::abs(E) + 1.0);
-      if (!at_roundoff && !(E_new <= E + 1e-4 * slope) && std::isfinite(E_new) && it + 1 < opt.max_iterations) {
+      if (opt.watchdog && !at_roundoff && !(E_new <= E + 1e-4 * slope) && std::isfinite(E_new) &&
+          it + 1 < opt.max_iterations) {
         // watchdog (Chamberlain et al. 1982; the reduced solver does the same, sim/simulator.cpp):
         // the full step raised the energy, as it does when a much stiffer part of the body turns
         // along its tangent and stretches; one Newton step from there, kept if it lands below
         // E + Armijo, takes the turn in two steps instead of a long backtracking creep
         const Points x_trial = x + dx;
-        VectorX g_trial;
+        VectorX g_trial, step_trial;
         Points dx_trial;
         bool project_trial = false;
         FemStepReport extra;
-        if (newton_step(x_trial, g_trial, dx_trial, project_trial, extra, it)) {
+        if (newton_step(x_trial, g_trial, step_trial, dx_trial, project_trial, extra, it)) {
           rep.factorizations += extra.factorizations;
           rep.projected += extra.projected;
           bool kept = false;

@@ -70,7 +70,15 @@ BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
   BuildSettings s = in;
   const geometry::AABB box = solid.bounds();
   require(box.extent().allFinite() && box.longest_side() > 0, "the input's bounding box is empty or not finite");
-  if (s.kernel_spacing == 0) s.kernel_spacing = std::cbrt(box.extent().cwiseMax(1e-3 * box.longest_side()).prod() / 320.0);
+  if (s.kernel_spacing == 0) {
+    // 320 kernels per enclosed volume, not per bounding box: a shape that fills a quarter of
+    // its box (the bunny, the cow) otherwise gets a quarter of the kernels where its strain is,
+    // and was 2-5x less accurate on the real-shape protocol (docs/accuracy.md). A box is
+    // unchanged (0.25 m for the 5 x 1 x 1 beam).
+    const double box_volume = box.extent().cwiseMax(1e-3 * box.longest_side()).prod();
+    const double volume = solid.enclosed_volume();
+    s.kernel_spacing = std::cbrt((std::isfinite(volume) && volume > 0 ? std::min(volume, box_volume) : box_volume) / 320.0);
+  }
   require(std::isfinite(s.kernel_spacing) && s.kernel_spacing > 0, "--kernel-spacing must be positive");
   require(std::isfinite(s.kernel_radius) && s.kernel_radius >= 1.0,
           "--kernel-radius (a multiple of the kernel spacing) must be at least 1; 2 to 3 is usual");

@@ -25,6 +25,7 @@ struct FemOptions {
   double tolerance = 1e-10;   ///< converged when the largest node move of a full Newton step < tolerance * L
   int max_iterations = 50;    ///< per (sub)step
   int max_subdivisions = 6;   ///< static: a load step that fails is split in halves up to this depth
+  bool watchdog = true;       ///< a full step that raises the energy gets one more Newton step before backtracking (scene solver.watchdog)
 };
 
 struct FemStepReport {

@@ -25,7 +25,7 @@ struct BuildSettings {
   int modes = 16;                     ///< m, including the constant mode of a free-boundary basis
   material::Material material;
   std::vector<material::MaterialOverride> material_overrides;
-  double kernel_spacing = 0;          ///< h_k (m); 0: (bounding-box volume / 320)^(1/3)
+  double kernel_spacing = 0;          ///< h_k (m); 0: (enclosed volume / 320)^(1/3)
   double kernel_radius = 2.5;         ///< support radius as a multiple of h_k
   int kernel_outer_layers = 1;        ///< node layers outside the bounding box
   double kernel_jitter = 0;           ///< each node moved by a uniform random offset of up to this x h_k per axis (0..0.5)
