@@ -76,10 +76,11 @@ def main():
             json.dump(s, f, indent=1)
         return w(name)
 
-    # FEM references (the modes file only names the surface: any build of the box serves)
+    # FEM references (from a mode file the FEM takes the surface and the material)
     seed = w("seed.h5")
     if not os.path.exists(seed):
-        run([b("ffbuild"), "box:5x1x1", "-m", "6", "-o", seed, "--no-cubature", "--no-xdmf", "-q"], w("seed.log"))
+        run([b("ffbuild"), "-c", os.path.join(BEAM, "beam_bend_modes.json"), "-m", "6", "-o", seed, "--no-cubature",
+             "--no-xdmf", "-q"], w("seed.log"))  # the FEM takes the material from it
     refs = {}
     for name, dt in (("static", None), ("dyn60", 1 / 60), ("dyn240", 1 / 240)):
         ref_dir = w(f"fem_{name}_h{args.fem_size:g}")
@@ -102,7 +103,7 @@ def main():
             params = json.loads(meta["parameters"])
             kernels = int(f["basis"].attrs["active_kernels"])
             Q = f["quadrature/points"].shape[0]
-            P = f["cubature/points"].shape[0] if "cubature" in f else 0
+            P = f["cubature/weights"].shape[0] if "cubature" in f else 0
         return modes, {"build_s": sum(v for k, v in timings.items() if k != "cubature"),
                        "cubature_fit_s": timings.get("cubature", 0.0), "kernels": kernels, "quadrature": Q,
                        "stored_cubature_points": P, "kernel_spacing": params["kernel"]["spacing"],
