@@ -471,3 +471,22 @@ TEST(FuzzFindings, EachIsNowAClearError) {
   std::filesystem::copy_file(dir + "fuzz_mesh-5", tmp.file("garbled.off"));
   EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("garbled.off")); }).find("more than its"), std::string::npos);
 }
+
+TEST(Inputs, DefaultKernelSpacingCountsTheEnclosedVolume) {
+  // 320 kernels per enclosed volume (docs/accuracy.md, real shapes): a regular octahedron of
+  // half-diagonal a fills 1/6 of its bounding box, volume 4/3 a^3 (analytic), so its default
+  // spacing is (4/3 a^3 / 320)^(1/3), 6^(1/3) = 1.82x finer than the bounding-box rule
+  const double a = 0.7;
+  geometry::TriangleMesh octahedron;
+  octahedron.V.resize(6, 3);
+  octahedron.V << a, 0, 0, -a, 0, 0, 0, a, 0, 0, -a, 0, 0, 0, a, 0, 0, -a;
+  octahedron.F.resize(8, 3);
+  octahedron.F << 0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5;
+  const auto solid = geometry::make_mesh_solid(octahedron, "octahedron");
+  EXPECT_NEAR(solid->enclosed_volume(), 4.0 / 3.0 * a * a * a, 1e-12);
+  const modes::BuildSettings resolved = modes::resolve(modes::BuildSettings{}, *solid);
+  EXPECT_NEAR(resolved.kernel_spacing, std::cbrt(4.0 / 3.0 * a * a * a / 320.0), 1e-12);
+  EXPECT_NEAR(resolved.quad_spacing, resolved.kernel_spacing / 4, 1e-15);
+  // a box fills its bounding box: the beam keeps 0.25 m
+  EXPECT_NEAR(modes::resolve(modes::BuildSettings{}, *modes::make_solid("box:5x1x1")).kernel_spacing, 0.25, 1e-12);
+}
