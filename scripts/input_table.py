@@ -10,23 +10,16 @@ low-x 10% of the recovered volume is held, and a short implicit-Euler scene runs
 Writes docs/results/input_table.csv, docs/results/input_previews.png, and prints a markdown
 table. Needs numpy, h5py and matplotlib (scripts/requirements-docs.txt).
 """
-import argparse, csv, json, os, re, subprocess, time
+import argparse, csv, json, os, re
 
 import h5py
 import numpy as np
 
+from tool_run import run
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(ROOT), "shared", "data")
 
-
-def run(cmd, log):
-    t = time.perf_counter()
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    with open(log, "w") as f:
-        f.write(" ".join(cmd) + "\n" + p.stdout)
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}), see {log}")
-    return p.stdout, time.perf_counter() - t
 
 
 def mode_stats(path):

@@ -17,24 +17,17 @@ to show how far the reference itself is from its limit.
 
 Writes docs/results/real_shapes.csv and prints a markdown table. Needs numpy and h5py.
 """
-import argparse, csv, hashlib, json, os, re, subprocess, time
+import argparse, csv, hashlib, json, os, re
 
 import h5py
 import numpy as np
+
+from tool_run import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(ROOT), "shared", "data")
 E, NU, RHO, G = 1e6, 0.45, 1000.0, 9.81
 
-
-def run(cmd, log):
-    t = time.perf_counter()
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    with open(log, "w") as f:
-        f.write(" ".join(cmd) + "\n" + p.stdout)
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}), see {log}")
-    return time.perf_counter() - t
 
 
 def halfspace_arg(normal, offset):
@@ -135,7 +128,7 @@ def main():
                 ref_dir = os.path.join(work, f"fem_{load}_h{h:g}_{key}")
                 refs[level] = os.path.join(ref_dir, f"{load}.h5")
                 if not os.path.exists(os.path.join(ref_dir, "seconds")):  # written once the run completed
-                    t = run([b("ffref"), scene_path, "--fem-size", repr(h), "-o", ref_dir, "--threads",
+                    _, t = run([b("ffref"), scene_path, "--fem-size", repr(h), "-o", ref_dir, "--threads",
                              args.threads], os.path.join(ref_dir + ".log"))
                     with open(os.path.join(ref_dir, "seconds"), "w") as f:
                         f.write(f"{t}\n")

@@ -16,23 +16,18 @@ own damping is then part of the error).
 Writes docs/results/sweep.csv and docs/results/sweep.png and prints a markdown table.
 Needs numpy, h5py and matplotlib (scripts/requirements-docs.txt).
 """
-import argparse, csv, json, os, subprocess, time
+import argparse, csv, json, os, time
 
 import h5py
 import numpy as np
+
+from tool_run import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BEAM = os.path.join(ROOT, "data", "beam")
 HELD = {"type": "half_space", "normal": [1, 0, 0], "offset": 0.1}
 L = 5.0
 
-
-def run(cmd, log):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    with open(log, "w") as f:
-        f.write(" ".join(cmd) + "\n" + p.stdout)
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}), see {log}")
 
 
 def scene(modes, dt=None, cubature_points=None):
