@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """The real-shape protocol of ../shared/EVALUATION.md (issue 4, docs/accuracy.md).
 
-Every closed mesh of ../shared/data/meshes is scaled so that its longest side is 1 m; the
-material within 5% of the extent at the low end of the longest axis is held (boundary-aware
-modes, m = 32 by default); three static loads:
+Every closed mesh of ../shared/data/meshes is scaled so that its longest side is 1 m
+(E = 5e6 Pa by default, nu = 0.45, rho = 1000); the material within 5% of the extent at the
+low end of the longest axis is held (boundary-aware modes, m = 32 by default); three static
+loads:
   gravity  9.81 m/s^2 across the longest axis (-y, or -x when y is the longest axis);
   point    the (quadrature) point farthest from the held region pulled across the axis by 3/8 of the
            weight (the tip load that bends a uniform cantilever as far as its own weight);
@@ -26,7 +27,7 @@ from tool_run import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(ROOT), "shared", "data")
-E, NU, RHO, G = 1e6, 0.45, 1000.0, 9.81
+NU, RHO, G = 0.45, 1000.0, 9.81
 
 
 
@@ -44,6 +45,8 @@ def main():
     ap.add_argument("--modes", type=int, default=32)
     ap.add_argument("--fem-size", type=float, default=0.06, help="FEM tet edge (m, object scaled to 1 m)")
     ap.add_argument("--kernel-spacing", type=float, default=0, help="ffbuild --kernel-spacing (0: its default)")
+    ap.add_argument("--youngs", type=float, default=5e6,
+                    help="E (Pa); the beam's 5e6 by default (1e6 folds the armadillo over by its own height)")
     ap.add_argument("--probes", type=int, default=2000)
     ap.add_argument("--shapes", nargs="*", help="file stems to run (default: every closed mesh)")
     ap.add_argument("--threads", default="2")
@@ -91,7 +94,7 @@ def main():
         tag = f"m{args.modes}" + (f"_hk{args.kernel_spacing:g}" if args.kernel_spacing > 0 else "")
         modes = os.path.join(work, f"modes_{tag}.h5")
         cmd = [b("ffbuild"), src, "-o", modes, "--scale", repr(scale), "-m", str(args.modes), "--no-xdmf",
-               "--no-cubature", "-E", repr(E), "--poisson", repr(NU), "--density", repr(RHO),
+               "--no-cubature", "-E", repr(args.youngs), "--poisson", repr(NU), "--density", repr(RHO),
                "--held", halfspace_arg(*held), "--threads", args.threads, "-q"]
         if args.kernel_spacing > 0:
             cmd += ["--kernel-spacing", repr(args.kernel_spacing)]
@@ -108,7 +111,7 @@ def main():
         loads = {
             "gravity": {"gravity": list(G * down)},
             "point": {"pull": {"type": "pull", "force": list(0.375 * weight * down), "points": [tip.tolist()]}},
-            "side": {"pull": {"type": "pull", "force": list(0.02 * E * volume / ext * e), "region": region(*opposite)}},
+            "side": {"pull": {"type": "pull", "force": list(0.02 * args.youngs * volume / ext * e), "region": region(*opposite)}},
         }
         for load, spec in loads.items():
             boundary = [{"type": "held", "region": region(*held)}]
@@ -123,8 +126,8 @@ def main():
             refs = {}
             fem_size = min(args.fem_size, 0.5 * float(np.min(hi - lo)))  # two elements across a thin plate
             for level, h in (("ref", fem_size), ("coarse", 1.5 * fem_size)):
-                # cached per probe set and load: a change of either computes a new reference
-                key = hashlib.sha1(probes.tobytes() + json.dumps([spec, held[1]]).encode()).hexdigest()[:8]
+                # cached per probe set, load and E: a change of any computes a new reference
+                key = hashlib.sha1(probes.tobytes() + json.dumps([spec, held[1], args.youngs]).encode()).hexdigest()[:8]
                 ref_dir = os.path.join(work, f"fem_{load}_h{h:g}_{key}")
                 refs[level] = os.path.join(ref_dir, f"{load}.h5")
                 if not os.path.exists(os.path.join(ref_dir, "seconds")):  # written once the run completed
