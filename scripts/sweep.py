@@ -138,10 +138,9 @@ def main():
     for n in (30, 60, 120, 240):
         s = scene(default_modes, 1.0 / n)
         out = w(f"dt{n}")
-        run([b("ffsim"), write_scene(f"scene_dt{n}.json", s), "-o", out, "--threads", "1"], w(f"dt{n}.log"))
+        log, _ = run([b("ffsim"), write_scene(f"scene_dt{n}.json", s), "-o", out, "--threads", "1"], w(f"dt{n}.log"))
         t, x = final_probes(os.path.join(out, "run.h5"))
         assert abs(t - 1.0) < 1e-9, t
-        log = open(w(f"dt{n}.log")).read()
         rate = float(log.split(" steps/s")[0].rsplit("(", 1)[1])
         row = {k: base[k] for k in ("build_s", "kernels", "quadrature", "kernel_spacing", "kernel_radius", "quad_spacing")}
         row.update({"knob": "time_step", "value": f"1/{n}", "dynamic_nmse_vs_fem_1_240": nmse(x, ref240),
