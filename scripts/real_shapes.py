@@ -39,6 +39,15 @@ def region(normal, offset):
     return {"type": "half_space", "normal": [float(v) for v in normal], "offset": float(offset)}
 
 
+def write_csv(path, rows):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
@@ -50,6 +59,8 @@ def main():
     ap.add_argument("--probes", type=int, default=2000)
     ap.add_argument("--shapes", nargs="*", help="file stems to run (default: every closed mesh)")
     ap.add_argument("--threads", default="2")
+    ap.add_argument("--resume", action="store_true",
+                    help="reuse the mode files and comparisons an interrupted run left in --out")
     ap.add_argument("--csv", default=os.path.join(ROOT, "docs", "results", "real_shapes.csv"))
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "real_shapes"))
     args = ap.parse_args()
@@ -98,7 +109,8 @@ def main():
                "--held", halfspace_arg(*held), "--threads", args.threads, "-q"]
         if args.kernel_spacing > 0:
             cmd += ["--kernel-spacing", repr(args.kernel_spacing)]
-        run(cmd, os.path.join(work, f"build_{tag}.log"))
+        if not (args.resume and os.path.exists(modes)):
+            run(cmd, os.path.join(work, f"build_{tag}.log"))
         with h5py.File(modes, "r") as f:
             meta = f["meta"].attrs
             text = lambda key: meta[key].decode() if isinstance(meta[key], bytes) else str(meta[key])
@@ -143,8 +155,9 @@ def main():
                 coarse_final = f["probes/positions"][-1]
             fem_self = float(np.mean(np.sum((coarse_final - ref_final) ** 2, axis=1)))  # L = 1 m
             out_json = os.path.join(work, f"cmp_{load}_{tag}.json")
-            run([b("ffcompare"), scene_path, "--reference", refs["ref"], "-o", os.path.join(work, f"cmp_{load}_{tag}"),
-                 "--json", out_json, "-q", "--threads", args.threads], os.path.join(work, f"cmp_{load}_{tag}.log"))
+            if not (args.resume and os.path.exists(out_json)):
+                run([b("ffcompare"), scene_path, "--reference", refs["ref"], "-o", os.path.join(work, f"cmp_{load}_{tag}"),
+                     "--json", out_json, "-q", "--threads", args.threads], os.path.join(work, f"cmp_{load}_{tag}.log"))
             d = json.load(open(out_json))
             o = d["objects"][0]
             disp = float(np.max(np.linalg.norm(ref_final - probes, axis=1)))
@@ -154,14 +167,9 @@ def main():
                          "fem_coarse_vs_ref_mse": fem_self, "build_s": o["build_seconds"],
                          "solve_s": d["reduced_seconds"], "fem_s": fem_s, "fem_free_dofs": fem_dofs})
             print({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in rows[-1].items()}, flush=True)
+            write_csv(args.csv, rows)  # after every row: a stopped run keeps what it finished
     if not rows:
         raise SystemExit("no shape matched --shapes")
-    os.makedirs(os.path.dirname(args.csv), exist_ok=True)
-    with open(args.csv, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     print("\n| shape | load | kernels | largest displacement (m) | normalized MSE | normalized max | FEM 1.5h vs h | "
           "build (s) | reduced solve (s) | FEM solve (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|")

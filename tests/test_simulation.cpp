@@ -65,21 +65,46 @@ TEST(NeoHookean, RestIsStressFreeAndDerivativesMatchFiniteDifferences) {
 
 // the reduced objective's gradient and Hessian against central differences
 TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
-  sim::SimulatorOptions o;
-  o.gravity = {0, -9.81, 0};
-  o.use_modes = 6;
-  sim::Simulator S(free_modes(), o);
-  S.add_held(geometry::Region::half_space({1, 0, 0}, 0.1));  // penalty (free-boundary modes)
-  Points ground_samples = fft::random_points(50, {0, 0, 0}, {2, 0.5, 0.5});
-  S.set_ground({0, 1, 0}, 0.05, ground_samples);
-  std::mt19937 gen(5);
-  std::normal_distribution<double> n(0, 0.02);
-  sim::HandleMatrix Z(3, 4 * S.handles());
-  for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
-  const fft::FdErrors e = fft::objective_fd_errors(S, Z, 5);
-  ASSERT_GT(e.gradient_scale, 1.0);
-  EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale);
-  EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale);
+  for (const char* volumetric : {"projected", "pointwise"}) {  // the two elastic code paths
+    sim::SimulatorOptions o;
+    o.gravity = {0, -9.81, 0};
+    o.use_modes = 6;
+    o.solver.volumetric = volumetric;
+    sim::Simulator S(free_modes(), o);
+    S.add_held(geometry::Region::half_space({1, 0, 0}, 0.1));  // penalty (free-boundary modes)
+    Points ground_samples = fft::random_points(50, {0, 0, 0}, {2, 0.5, 0.5});
+    S.set_ground({0, 1, 0}, 0.05, ground_samples);
+    std::mt19937 gen(5);
+    std::normal_distribution<double> n(0, 0.02);
+    sim::HandleMatrix Z(3, 4 * S.handles());
+    for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
+    const fft::FdErrors e = fft::objective_fd_errors(S, Z, 5);
+    ASSERT_GT(e.gradient_scale, 1.0) << volumetric;
+    EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale) << volumetric;
+    EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale) << volumetric;
+  }
+}
+
+// the exact Hessian is assembled from its structure (mu I + beta g g^T + c d2J); under a rigid
+// rotation every point's 9 x 9 Hessian is positive semi-definite, so the projected per-point
+// assembly (an independent code path) must give the same matrix
+TEST(Simulator, StructuredHessianMatchesThePerPointAssemblyUnderRotation) {
+  for (const char* volumetric : {"pointwise", "projected"}) {
+    sim::SimulatorOptions o;
+    o.is_static = true;
+    o.solver.volumetric = volumetric;
+    sim::Simulator S(free_modes(), o);
+    const double c = free_modes().weights(0, 0);
+    const sim::Mat3 R = Eigen::AngleAxisd(0.9, Eigen::Vector3d(0.2, 1, -0.6).normalized()).toRotationMatrix();
+    sim::HandleMatrix Z = sim::HandleMatrix::Zero(3, 4 * S.handles());
+    Z.block<3, 3>(0, 0) = (R - sim::Mat3::Identity()) / c;
+    MatrixX exact, projected;
+    S.objective(Z, nullptr, &exact, false);
+    S.objective(Z, nullptr, &projected, true);
+    ASSERT_GT(exact.norm(), 1.0) << volumetric;
+    EXPECT_LT((exact - projected).cwiseAbs().maxCoeff(), 1e-9 * exact.cwiseAbs().maxCoeff()) << volumetric;
+    EXPECT_LT((exact - exact.transpose()).cwiseAbs().maxCoeff(), 1e-12 * exact.cwiseAbs().maxCoeff()) << volumetric;
+  }
 }
 
 // any rigid motion of a free-boundary body costs no elastic energy and no elastic force

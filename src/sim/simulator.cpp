@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
+#include <array>
 #include <cmath>
 #include <sstream>
 
@@ -43,6 +44,12 @@ struct Driven {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
+/// Copies the lower triangle of a square matrix onto its upper one.
+void mirror_lower(MatrixX& H) {
+  for (long j = 0; j < H.cols(); ++j)
+    for (long i = 0; i < j; ++i) H(i, j) = H(j, i);
+}
+
 struct Ground {
   bool active = false;
   Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
@@ -66,6 +73,7 @@ struct Simulator::Impl {
   CubatureFitReport cubature_report;
   SkinnedPoints cub;  // with B
   std::vector<NeoHookean> material;
+  MatrixX hessian_mu;  // 4n x 4n, sum_p w_p mu_p B_p B_p^T: the constant part of the elastic Hessian
   // locking-free volumetric term (pressure_space.hpp), active when `pressure` is not empty:
   // Psi = Psi_dev(F) + 1/2 lambda (Pi J - 1)^2, Psi_dev the same law with lambda = 0
   modes::PressureSpace pressure;
@@ -99,35 +107,128 @@ struct Simulator::Impl {
   std::vector<double> qn_rho;
 
   // ----- objective -----
+  /// sum_p B_p H_p B_p^T for per-point 9 x 9 Hessians (already weighted), block by block:
+  /// block (r, r') = sum_p B_p Hs_p B_p^T with Hs_p(s, s') = H_p(r + 3s, r' + 3s'), as one large
+  /// product [B_p Hs_p]_p [B_p]_p^T per block instead of P small ones. Used for projected Hessians.
+  void generic_elastic_hessian(const std::vector<Mat9>& hessians, MatrixX& H) const {
+    const long P = cub.size();
+    H.setZero(3 * N4, 3 * N4);
+    MatrixX T(N4, 3 * P);
+    for (int r = 0; r < 3; ++r)
+      for (int rr = r; rr < 3; ++rr) {
+        for (long p = 0; p < P; ++p) {
+          const Mat9& Hp = hessians[size_t(p)];
+          Mat3 Hs;
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) Hs(a, b) = Hp(r + 3 * a, rr + 3 * b);
+          T.middleCols<3>(3 * p).noalias() = cub.B.middleCols<3>(3 * p) * Hs;
+        }
+        H.block(r * N4, rr * N4, N4, N4).noalias() = T * cub.B.transpose();
+      }
+    for (int r = 0; r < 3; ++r)
+      for (int rr = r + 1; rr < 3; ++rr) H.block(rr * N4, r * N4, N4, N4) = H.block(r * N4, rr * N4, N4, N4).transpose();
+  }
+
+  /// The exact (unprojected) elastic Hessian from the structure every law here shares
+  /// (neo_hookean.hpp): d^2 Psi = mu I + beta g g^T + c d^2 J, g = vec(cof F). Per point (weights
+  /// folded into beta and c), for the 3 x 3 grid of 4n x 4n blocks (r, r'):
+  ///  - mu I is constant, sum_p w_p mu_p B_p B_p^T on the diagonal blocks (hessian_mu, set up once);
+  ///  - beta g g^T is rank one: U_r U_r'^T with column p of U_r = sqrt(beta_p) B_p cof_p(r, :)^T;
+  ///  - d^2 J(r + 3s, r' + 3t) = eps_{r r' q} eps_{s t u} F(q, u) has no diagonal blocks, and its
+  ///    (r, r') block is the skew matrix -eps_{r r' q} c [F(q, :)]_x, rank two: with a, b
+  ///    orthonormal and a x b along v = F(q, :), [v]_x = |v| (b a^T - a b^T), so the block is
+  ///    [S_b, B a] [B a, -S_b]^T (S_b = the scaled B_p b).
+  /// So a diagonal block is one product of inner size P and an off-diagonal one of 3P, against
+  /// 3P for every block of generic_elastic_hessian (about 2/3 of its flops, and no 9 x 9 matrices).
+  /// Eigen's symmetric rank update was measured no faster than the full products here.
+  void structured_elastic_hessian(const std::vector<Mat3>& Fs, const std::vector<Mat3>& cofs, const VectorX& beta,
+                                  const VectorX& c, MatrixX& H) const {
+    const long P = cub.size();
+    H.resize(3 * N4, 3 * N4);
+    std::array<MatrixX, 3> U;  // U_r, N4 x P
+    for (int r = 0; r < 3; ++r) U[size_t(r)].resize(N4, P);
+    for (long p = 0; p < P; ++p) {
+      const auto Bp = cub.B.middleCols<3>(3 * p);
+      const double s = std::sqrt(beta(p));
+      for (int r = 0; r < 3; ++r) U[size_t(r)].col(p).noalias() = s * Bp.lazyProduct(cofs[size_t(p)].row(r).transpose());
+    }
+    for (int r = 0; r < 3; ++r) {
+      H.block(r * N4, r * N4, N4, N4) = hessian_mu;
+      H.block(r * N4, r * N4, N4, N4).noalias() += U[size_t(r)] * U[size_t(r)].transpose();
+    }
+    MatrixX L(N4, 3 * P), R(N4, 3 * P);  // block (r, r') = L R^T: [U_r, S_b, B a] [U_r', B a, -S_b]^T
+    const int pairs[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
+    const double minus_eps[3] = {-1.0, 1.0, -1.0};
+    for (int i = 0; i < 3; ++i) {
+      const int r = pairs[i][0], rr = pairs[i][1], q = pairs[i][2];
+      L.leftCols(P) = U[size_t(r)];
+      R.leftCols(P) = U[size_t(rr)];
+      for (long p = 0; p < P; ++p) {
+        const auto Bp = cub.B.middleCols<3>(3 * p);
+        const Eigen::Vector3d v = Fs[size_t(p)].row(q).transpose();
+        const double norm = v.norm();
+        if (norm == 0) {
+          L.col(P + p).setZero();
+          L.col(2 * P + p).setZero();
+        } else {
+          const Eigen::Vector3d n = v / norm, a = n.unitOrthogonal(), b = n.cross(a);
+          L.col(P + p).noalias() = (minus_eps[i] * c(p) * norm) * Bp.lazyProduct(b);
+          L.col(2 * P + p).noalias() = Bp.lazyProduct(a);
+        }
+        R.col(P + p) = L.col(2 * P + p);
+        R.col(2 * P + p) = -L.col(P + p);
+      }
+      H.block(r * N4, rr * N4, N4, N4).noalias() = L * R.transpose();
+      H.block(rr * N4, r * N4, N4, N4) = H.block(r * N4, rr * N4, N4, N4).transpose();
+    }
+  }
+
   double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr) const {
     const long P = cub.size();
-    // F_p - I = Z B_p for every point, computed as B^T Z^T: Eigen repacks the right-hand side
-    // of a GEMM at every call, and repacking the wide B (N4 x 3P) of Z B cost as much as the
-    // product (about 1.5x slower at m = 32, 2x at m = 16, measured on this machine)
-    const Eigen::Matrix<double, Eigen::Dynamic, 3> ZBt = cub.B.transpose() * Zc.transpose();  // 3P x 3
+    // F_p = I + Z B_p point by point, and the gradient sum_p w_p P_p B_p^T accumulated while B_p
+    // is in cache: the wide B (4n x 3P) is read once per pass instead of once by a GEMM for Z B
+    // and three times by GEMVs for the gradient. The 3-wide products are lazy (coefficient-wise,
+    // vectorised): Eigen's GEMM path would pack its operands at every call (docs/benchmarks.md).
+    const MatrixX Zt = Zc.transpose();  // 4n x 3
+    auto deformation = [&](long p) -> Mat3 {
+      return Mat3::Identity() + Zt.transpose().lazyProduct(cub.B.middleCols<3>(3 * p));
+    };
+    Eigen::Matrix<double, Eigen::Dynamic, 3> grad_t;  // the gradient's transpose, 4n x 3
+    if (grad) grad_t.setZero(N4, 3);
+    auto add_stress = [&](long p, const Mat3& wP) {
+      grad_t.noalias() += cub.B.middleCols<3>(3 * p).lazyProduct(wP.transpose());
+    };
     double elastic = 0;
-    Eigen::Matrix<double, Eigen::Dynamic, 3> stress_t(grad ? 3 * P : 0, 3);  // w_p P_p^T, stacked
+    std::vector<Mat3> Fs(static_cast<size_t>(P)), cofs(static_cast<size_t>(P));
+    // the exact Hessian from its parts (structured_elastic_hessian); projection needs the 9 x 9s
     std::vector<Mat9> hessians;
-    if (hess) hessians.resize(size_t(P));
+    if (hess && project) hessians.resize(size_t(P));
+    VectorX rank_one(hess ? P : 0), curvature(hess ? P : 0);
     const bool mixed = !pressure.empty();
     MatrixX Ytilde;  // K x 3 N4: G^-1 Y of the mixed volumetric term
     if (!mixed) {
       for (long p = 0; p < P; ++p) {
-        const Mat3 F = Mat3::Identity() + ZBt.middleRows<3>(3 * p).transpose();
+        const Mat3 F = deformation(p);
         const double w = cubature.weights(p);
-        elastic += w * material[size_t(p)].energy(F);
-        if (grad) stress_t.middleRows<3>(3 * p) = (w * material[size_t(p)].stress(F)).transpose();
-        if (hess) hessians[size_t(p)] = w * (project ? material[size_t(p)].projected_hessian(F) : material[size_t(p)].hessian(F));
+        const NeoHookean& nh = material[size_t(p)];
+        elastic += w * nh.energy(F);
+        if (grad) add_stress(p, w * nh.stress(F));
+        if (hess && project) hessians[size_t(p)] = w * nh.projected_hessian(F);
+        if (hess && !project) {
+          Fs[size_t(p)] = F;
+          cofs[size_t(p)] = NeoHookean::cofactor(F);
+          rank_one(p) = w * nh.lambda_bar();
+          curvature(p) = w * nh.lambda_bar() * (F.determinant() - nh.gamma());
+        }
       }
     } else {
       // deviatoric part pointwise; 1/2 lambda (pi - 1)^2 with pi = Phi G^-1 Phi^T W J, whose
       // derivative in J_q is w_q * ptil_q, ptil = Phi G^-1 Phi^T r, r = w lambda (pi - 1)
       VectorX J(P);
-      std::vector<Mat3> cof(static_cast<size_t>(P));
       for (long p = 0; p < P; ++p) {
-        const Mat3 F = Mat3::Identity() + ZBt.middleRows<3>(3 * p).transpose();
+        const Mat3& F = Fs[size_t(p)] = deformation(p);
         J(p) = F.determinant();
-        cof[size_t(p)] = NeoHookean::cofactor(F);
+        cofs[size_t(p)] = NeoHookean::cofactor(F);
         elastic += cubature.weights(p) * deviatoric[size_t(p)].energy(F);
       }
       const VectorX pi = phi * (GinvPhiT * cubature.weights.cwiseProduct(J));
@@ -136,18 +237,19 @@ struct Simulator::Impl {
       const VectorX ptil = phi * (GinvPhiT * r);
       for (long p = 0; p < P; ++p) {
         if (!grad && !hess) break;
-        const Mat3 F = Mat3::Identity() + ZBt.middleRows<3>(3 * p).transpose();
+        const Mat3& F = Fs[size_t(p)];
         const double w = cubature.weights(p);
-        if (grad) stress_t.middleRows<3>(3 * p) = (w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cof[size_t(p)])).transpose();
+        if (grad) add_stress(p, w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
         if (hess) {
-          // d^2 Psi_dev + ptil d^2 J in one pass (Psi_dev: lambda_bar = mu, gamma = 2)
+          // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
           const double mu = deviatoric[size_t(p)].mu;
-          Eigen::Matrix<double, 9, 1> g;
-          for (int c = 0; c < 3; ++c) g.segment<3>(3 * c) = cof[size_t(p)].col(c);
-          const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) +
-                         (mu * (J(p) - 2.0) + ptil(p)) * NeoHookean::determinant_hessian(F);
-          if (!project) hessians[size_t(p)] = w * H;
-          else {
+          const double c = mu * (J(p) - 2.0) + ptil(p);
+          rank_one(p) = w * mu;
+          curvature(p) = w * c;
+          if (project) {
+            Eigen::Matrix<double, 9, 1> g;
+            for (int k = 0; k < 3; ++k) g.segment<3>(3 * k) = cofs[size_t(p)].col(k);
+            const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) + c * NeoHookean::determinant_hessian(F);
             const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
             hessians[size_t(p)] = w * (eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose());
           }
@@ -163,7 +265,7 @@ struct Simulator::Impl {
           const long len = std::min(chunk, P - start);
           for (long i = 0; i < len; ++i) {
             const long p = start + i;
-            const Mat3 wc = cubature.weights(p) * cof[size_t(p)];
+            const Mat3 wc = cubature.weights(p) * cofs[size_t(p)];
             const auto Bp = cub.B.middleCols<3>(3 * p);
             for (int rr = 0; rr < 3; ++rr) C.row(i).segment(rr * N4, N4).noalias() = (Bp * wc.row(rr).transpose()).transpose();
           }
@@ -174,28 +276,10 @@ struct Simulator::Impl {
     }
     if (elastic_out) *elastic_out = elastic;
     double E = elastic;
-    if (grad) {  // row r of the gradient: B times column r of the stacked stresses (GEMVs, no repacking)
-      grad->resize(3, N4);
-      for (int r = 0; r < 3; ++r) grad->row(r).noalias() = (cub.B * stress_t.col(r)).transpose();
-    }
+    if (grad) *grad = grad_t.transpose();
     if (hess) {
-      // block (r, r') = sum_p B_p Hs_p B_p^T with Hs_p(s, s') = H_p(r + 3s, r' + 3s'): one
-      // large product per block, [B_p Hs_p]_p times [B_p]_p^T, instead of P small ones
-      hess->setZero(3 * N4, 3 * N4);
-      MatrixX T(N4, 3 * P);
-      for (int r = 0; r < 3; ++r)
-        for (int rr = r; rr < 3; ++rr) {
-          for (long p = 0; p < P; ++p) {
-            const Mat9& H = hessians[size_t(p)];
-            Mat3 Hs;
-            for (int a = 0; a < 3; ++a)
-              for (int b = 0; b < 3; ++b) Hs(a, b) = H(r + 3 * a, rr + 3 * b);
-            T.middleCols<3>(3 * p).noalias() = cub.B.middleCols<3>(3 * p) * Hs;
-          }
-          hess->block(r * N4, rr * N4, N4, N4).noalias() = T * cub.B.transpose();
-        }
-      for (int r = 0; r < 3; ++r)
-        for (int rr = r + 1; rr < 3; ++rr) hess->block(rr * N4, r * N4, N4, N4) = hess->block(r * N4, rr * N4, N4, N4).transpose();
+      if (project) generic_elastic_hessian(hessians, *hess);
+      else structured_elastic_hessian(Fs, cofs, rank_one, curvature, *hess);
       if (mixed) hess->noalias() += Ytilde.transpose() * (A_vol * Ytilde);
     }
     // inertia: 1/(2h^2) sum_r (Z - Zt)_r M (Z - Zt)_r^T
@@ -535,6 +619,20 @@ struct Simulator::Impl {
     A_vol = phi.transpose() * cubature.weights.cwiseProduct(cub_lambda).asDiagonal() * phi;
   }
 
+  /// hessian_mu (structured_elastic_hessian), in chunks of points so that memory stays small.
+  void setup_hessian_mu() {
+    require(cubature.weights.size() == 0 || cubature.weights.minCoeff() >= 0, "the cubature has a negative weight");
+    hessian_mu.setZero(N4, N4);
+    const long P = cub.size(), chunk = 4096;
+    for (long start = 0; start < P; start += chunk) {
+      const long len = std::min(chunk, P - start);
+      MatrixX Bs = cub.B.middleCols(3 * start, 3 * len);
+      for (long i = 0; i < len; ++i) Bs.middleCols<3>(3 * i) *= std::sqrt(cubature.weights(start + i) * material[size_t(start + i)].mu);
+      hessian_mu.selfadjointView<Eigen::Lower>().rankUpdate(Bs);
+    }
+    mirror_lower(hessian_mu);
+  }
+
   /// Penalty springs on the quadrature points in `region`, stiffness factor (lambda + 2 mu) V / h_q^2 each.
   Penalty make_penalty(const geometry::Region& region, const std::string& what) const {
     const auto ids = points_in(quad_points, region);
@@ -627,6 +725,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   for (long q : s.cubature.source) s.material.push_back(quad_material[size_t(q)]);
   s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);
   s.setup_volumetric();
+  s.setup_hessian_mu();
 
   // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
   s.mass.setZero(s.N4, s.N4);
