@@ -61,7 +61,11 @@ def main():
     ap.add_argument("--fem-size", type=float, default=0.25)
     ap.add_argument("--threads", default="2")
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "sweep"))
+    ap.add_argument("--plot-only", action="store_true", help="redraw sweep.png from docs/results/sweep.csv")
     args = ap.parse_args()
+    if args.plot_only:
+        plot(read_csv(os.path.join(ROOT, "docs", "results", "sweep.csv")))
+        return
     os.makedirs(args.out, exist_ok=True)
     b = lambda name: os.path.join(args.build, name)
     w = lambda name: os.path.join(args.out, name)
@@ -167,6 +171,26 @@ def main():
     plot(rows)
 
 
+def read_csv(path):
+    rows = []
+    for r in csv.DictReader(open(path)):
+        row = {}
+        for k, v in r.items():
+            try:
+                row[k] = float(v) if k not in ("knob", "value") and v != "" else v
+            except ValueError:
+                row[k] = v
+        rows.append(row)
+    return rows
+
+
+def cost_per_simulated_second(r):
+    """ms of compute for 1 s of simulated time: what a time step has to be judged by."""
+    if isinstance(r.get("ms_per_simulated_s"), float):
+        return r["ms_per_simulated_s"]
+    return 60.0 * r["ms_per_step"]  # every other row runs at h = 1/60 s
+
+
 def plot(rows):
     import matplotlib
     matplotlib.use("Agg")
@@ -183,19 +207,20 @@ def plot(rows):
             for r in sel:
                 axes[0].annotate(r["value"] if r is not base else "default", (r["build_s"], r["static_nmse"]), fontsize=7)
         key = "dynamic_nmse_vs_fem_1_240" if knob == "time_step" else "dynamic_nmse"
-        sel = sorted(sel if knob != "time_step" else [r for r in rows if r["knob"] == knob], key=lambda r: r["ms_per_step"])
-        sel = [r for r in sel if isinstance(r.get(key), float)]
-        axes[1].plot([r["ms_per_step"] for r in sel], [r[key] for r in sel], "o-", label=knob)
-        for r in sel:
-            axes[1].annotate(r["value"] if r is not base else "default", (r["ms_per_step"], r[key]), fontsize=7)
+        sel = sel if knob != "time_step" else [r for r in rows if r["knob"] == knob]
+        sel = sorted((r for r in sel if isinstance(r.get(key), float)), key=cost_per_simulated_second)
+        x = [cost_per_simulated_second(r) for r in sel]
+        axes[1].plot(x, [r[key] for r in sel], "o-", label=knob + (" (vs FEM at 1/240 s)" if knob == "time_step" else ""))
+        for xi, r in zip(x, sel):
+            axes[1].annotate(r["value"] if r is not base else "default", (xi, r[key]), fontsize=7)
     axes[0].set(xscale="log", yscale="log", xlabel="build time (s, 2 threads; modes only)",
                 ylabel="static bend: normalized MSE vs FEM", title="error against build time")
-    axes[1].set(xscale="log", yscale="log", xlabel="time per implicit-Euler step (ms, 1 thread)",
-                ylabel="dynamic bend at t = 1 s: normalized MSE vs FEM", title="error against time per step")
+    axes[1].set(xscale="log", yscale="log", xlabel="compute per simulated second (ms, 1 thread)",
+                ylabel="dynamic bend at t = 1 s: normalized MSE vs FEM", title="error against simulation cost")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Beam 5 x 1 x 1 m, nu = 0.45: one knob moved at a time from the defaults (m = 16)")
+    fig.suptitle("Beam 5 x 1 x 1 m, nu = 0.45: one knob moved at a time from the defaults (m = 16, h = 1/60 s)")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "sweep.png"), dpi=90)
 
