@@ -15,6 +15,7 @@ Each is compared with the FEM reference (ffref, P2, CGAL mesh) at rest points sa
 to show how far the reference itself is from its limit.
 
     python3 scripts/real_shapes.py [--build build] [--modes 32] [--fem-size 0.06] [--shapes spot bunny]
+        [--poisson 0.49] [--volumetric pointwise] [--csv docs/results/other.csv] [--resume]
 
 Writes docs/results/real_shapes.csv and prints a markdown table. Needs numpy and h5py.
 """
@@ -27,7 +28,7 @@ from tool_run import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(ROOT), "shared", "data")
-NU, RHO, G = 0.45, 1000.0, 9.81
+RHO, G = 1000.0, 9.81
 
 
 
@@ -56,6 +57,9 @@ def main():
     ap.add_argument("--kernel-spacing", type=float, default=0, help="ffbuild --kernel-spacing (0: its default)")
     ap.add_argument("--youngs", type=float, default=5e6,
                     help="E (Pa); the beam's 5e6 by default (1e6 folds the armadillo over by its own height)")
+    ap.add_argument("--poisson", type=float, default=0.45, help="nu (issue 7 asks for 0.45 and 0.49)")
+    ap.add_argument("--volumetric", default="auto", choices=["auto", "pointwise"],
+                    help="ffsim's solver.volumetric: auto (the locking-free default) or the plain law")
     ap.add_argument("--probes", type=int, default=2000)
     ap.add_argument("--shapes", nargs="*", help="file stems to run (default: every closed mesh)")
     ap.add_argument("--threads", default="2")
@@ -103,9 +107,11 @@ def main():
         tip = Q[int(np.argmax(Q[:, axis]))]
 
         tag = f"m{args.modes}" + (f"_hk{args.kernel_spacing:g}" if args.kernel_spacing > 0 else "")
+        tag += f"_nu{args.poisson:g}" if args.poisson != 0.45 else ""
+        scene_tag = tag + ("_pointwise" if args.volumetric == "pointwise" else "")
         modes = os.path.join(work, f"modes_{tag}.h5")
         cmd = [b("ffbuild"), src, "-o", modes, "--scale", repr(scale), "-m", str(args.modes), "--no-xdmf",
-               "--no-cubature", "-E", repr(args.youngs), "--poisson", repr(NU), "--density", repr(RHO),
+               "--no-cubature", "-E", repr(args.youngs), "--poisson", repr(args.poisson), "--density", repr(RHO),
                "--held", halfspace_arg(*held), "--threads", args.threads, "-q"]
         if args.kernel_spacing > 0:
             cmd += ["--kernel-spacing", repr(args.kernel_spacing)]
@@ -130,16 +136,18 @@ def main():
             if "pull" in spec:
                 boundary.append(spec["pull"])
             scene = {"integrator": "static", "load_steps": 4, "gravity": spec.get("gravity", [0, 0, 0]),
+                     "solver": {"volumetric": args.volumetric},
                      "objects": [{"modes": os.path.basename(modes), "probes": "probes.txt", "boundary": boundary}],
                      "output": {"trajectory": f"{load}.h5", "mesh_format": "none", "vtu": False}}
-            scene_path = os.path.join(work, f"{load}_{tag}.json")
+            scene_path = os.path.join(work, f"{load}_{scene_tag}.json")
             with open(scene_path, "w") as f:
                 json.dump(scene, f, indent=1)
             refs = {}
             fem_size = min(args.fem_size, 0.5 * float(np.min(hi - lo)))  # two elements across a thin plate
             for level, h in (("ref", fem_size), ("coarse", 1.5 * fem_size)):
                 # cached per probe set, load and E: a change of any computes a new reference
-                key = hashlib.sha1(probes.tobytes() + json.dumps([spec, held[1], args.youngs]).encode()).hexdigest()[:8]
+                material = [args.youngs] + ([args.poisson] if args.poisson != 0.45 else [])  # keeps 0.45's old keys
+                key = hashlib.sha1(probes.tobytes() + json.dumps([spec, held[1], *material]).encode()).hexdigest()[:8]
                 ref_dir = os.path.join(work, f"fem_{load}_h{h:g}_{key}")
                 refs[level] = os.path.join(ref_dir, f"{load}.h5")
                 if not os.path.exists(os.path.join(ref_dir, "seconds")):  # written once the run completed
@@ -154,14 +162,14 @@ def main():
             with h5py.File(refs["coarse"], "r") as f:
                 coarse_final = f["probes/positions"][-1]
             fem_self = float(np.mean(np.sum((coarse_final - ref_final) ** 2, axis=1)))  # L = 1 m
-            out_json = os.path.join(work, f"cmp_{load}_{tag}.json")
+            out_json = os.path.join(work, f"cmp_{load}_{scene_tag}.json")
             if not (args.resume and os.path.exists(out_json)):
-                run([b("ffcompare"), scene_path, "--reference", refs["ref"], "-o", os.path.join(work, f"cmp_{load}_{tag}"),
-                     "--json", out_json, "-q", "--threads", args.threads], os.path.join(work, f"cmp_{load}_{tag}.log"))
+                run([b("ffcompare"), scene_path, "--reference", refs["ref"], "-o", os.path.join(work, f"cmp_{load}_{scene_tag}"),
+                     "--json", out_json, "-q", "--threads", args.threads], os.path.join(work, f"cmp_{load}_{scene_tag}.log"))
             d = json.load(open(out_json))
             o = d["objects"][0]
             disp = float(np.max(np.linalg.norm(ref_final - probes, axis=1)))
-            rows.append({"shape": name, "load": load, "m": args.modes, "kernel_spacing": kernel_spacing, "kernels": kernels, "quadrature": quadrature,
+            rows.append({"shape": name, "load": load, "m": args.modes, "poisson": args.poisson, "volumetric": args.volumetric, "kernel_spacing": kernel_spacing, "kernels": kernels, "quadrature": quadrature,
                          "probes": len(probes), "L": o["length"], "largest_displacement": disp,
                          "normalized_mse": o["normalized_mse"], "normalized_max": o["normalized_max"],
                          "fem_coarse_vs_ref_mse": fem_self, "build_s": o["build_seconds"],
