@@ -4,6 +4,7 @@
 #include "test_support.hpp"
 #include "objective_fd.hpp"
 
+#include "freeform/io/mode_file.hpp"
 #include "freeform/modes/pressure_space.hpp"
 #include "freeform/sim/simulator.hpp"
 
@@ -130,4 +131,37 @@ TEST(LockingFree, StaticSolveConvergesQuadraticallyAndIsSofterThanLocked) {
   }
   EXPECT_LT(tip[0], tip[1]);  // deflections are negative: projected bends further
   EXPECT_LE(iterations[0], iterations[1] + 2);
+}
+
+// ffbuild stores the pressure space (/pressure); the file round-trips it, ffsim uses it, and a
+// file without it (written before) gets the same space computed from its quadrature
+TEST(PressureSpace, StoredInTheModeFileAndUsedBySimulation) {
+  const modes::ModeSet& ms = beam(0.45, 16);  // degree 2: anisotropic (degree 1 spans the linear fields in any frame)
+  ASSERT_FALSE(ms.pressure.empty());
+  const long m = ms.weights.cols();
+  const modes::PressureSpace computed =
+      modes::automatic_pressure_space(ms.quadrature.points, ms.quadrature.volumes, modes::default_pressure_degree(m));
+  const Points X = fft::random_points(40, {0, 0, 0}, {2, 0.5, 0.5});
+  EXPECT_EQ(ms.pressure.size(), computed.size());
+  EXPECT_LT((ms.pressure.evaluate(X) - computed.evaluate(X)).cwiseAbs().maxCoeff(), 1e-12);
+
+  fft::TempDir dir;
+  io::write_mode_file(ms, dir.file("m.h5"));
+  const modes::ModeSet back = io::read_mode_file(dir.file("m.h5"));
+  ASSERT_EQ(back.pressure.size(), ms.pressure.size());
+  EXPECT_LT((back.pressure.evaluate(X) - ms.pressure.evaluate(X)).cwiseAbs().maxCoeff(), 1e-14);
+
+  sim::SimulatorOptions o = projected(-1);  // the default degree: the stored space as it is
+  const sim::HandleMatrix Z = random_state(m, 0.05, 4);
+  auto energy = [&](const modes::ModeSet& modes) { return sim::Simulator(modes, o).objective(Z, nullptr, nullptr); };
+  const double E_stored = energy(back);
+  modes::ModeSet old_file = back;
+  old_file.pressure = {};
+  EXPECT_NEAR(energy(old_file), E_stored, 1e-12 * std::abs(E_stored));
+  // a different stored frame (the longest and a short axis swapped) changes the energy: it is used
+  modes::ModeSet swapped = back;
+  swapped.pressure.axes.col(0).swap(swapped.pressure.axes.col(1));
+  std::swap(swapped.pressure.half_extent(0), swapped.pressure.half_extent(1));
+  swapped.pressure = modes::with_degree(swapped.pressure, modes::default_pressure_degree(m));
+  EXPECT_GT(std::abs(energy(swapped) - E_stored), 1e-6 * std::abs(E_stored));
 }

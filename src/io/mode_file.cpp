@@ -209,6 +209,16 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       h5::write_attribute(g.get(), "training_residual", ms.cubature.training_residual);
       h5::write_attribute(g.get(), "validation_residual", ms.cubature.validation_residual);
     }
+    if (!ms.pressure.empty()) {
+      // the locking-free energy's pressure space: Legendre products in a principal frame
+      h5::Handle g = h5::create_group(f, "pressure");
+      write_matrix(g.get(), "center", ms.pressure.center.transpose(), true);
+      write_matrix(g.get(), "axes", ms.pressure.axes);
+      write_matrix(g.get(), "half_extent", ms.pressure.half_extent.transpose(), true);
+      std::vector<int> e;
+      for (const auto& k : ms.pressure.exponents) e.insert(e.end(), k.begin(), k.end());
+      h5::write_ints(g.get(), "exponents", e);
+    }
     {
       h5::Handle g = h5::create_group(f, "meta");
       h5::write_attribute(g.get(), "format_version", long(mode_file_format_version));
@@ -339,6 +349,24 @@ modes::ModeSet read_mode_file(const std::string& path) {
     for (int q : source) {
       require(q >= 0 && q < ms.quadrature.size(), where + "/source has an index outside the quadrature");
       ms.cubature.source.push_back(q);
+    }
+  }
+  if (h5::exists(f, "/pressure")) {
+    const std::string where = path + ":/pressure";
+    const RowMatrixX c = h5::read_doubles(f, "/pressure/center", path);
+    const RowMatrixX a = h5::read_doubles(f, "/pressure/axes", path);
+    const RowMatrixX h = h5::read_doubles(f, "/pressure/half_extent", path);
+    const std::vector<int> e = h5::read_ints(f, "/pressure/exponents", path);
+    require(c.size() == 3 && a.rows() == 3 && a.cols() == 3 && h.size() == 3 && c.allFinite() && a.allFinite() &&
+                h.allFinite() && h.minCoeff() > 0 && !e.empty() && e.size() % 3 == 0,
+            where + " must hold a centre (3), axes (3 x 3), positive half extents (3) and exponents (K x 3)");
+    require((a.transpose() * a - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9, where + "/axes must be orthonormal");
+    ms.pressure.center = Eigen::Map<const Eigen::Vector3d>(c.data());
+    ms.pressure.axes = a;
+    ms.pressure.half_extent = Eigen::Map<const Eigen::Vector3d>(h.data());
+    for (size_t k = 0; k < e.size(); k += 3) {
+      require(e[k] >= 0 && e[k + 1] >= 0 && e[k + 2] >= 0, where + "/exponents must be non-negative");
+      ms.pressure.exponents.push_back({e[k], e[k + 1], e[k + 2]});
     }
   }
   require(ms.weights.allFinite() && ms.basis.coefficients.allFinite() && ms.quadrature.points.allFinite(),

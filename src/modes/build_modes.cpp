@@ -380,6 +380,9 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
     }
   });
   stage("weights");
+  // the frame of the locking-free energy's pressure space (docs/locking.md), from the material
+  // the modes integrate over, so that a reader of the file has the whole reduced model
+  out.pressure = with_degree(pressure_frame(out.quadrature.points, out.quadrature.volumes), default_pressure_degree(m));
   return out;
 }
 

@@ -77,6 +77,8 @@ struct Simulator::Impl {
   // locking-free volumetric term (pressure_space.hpp), active when `pressure` is not empty:
   // Psi = Psi_dev(F) + 1/2 lambda (Pi J - 1)^2, Psi_dev the same law with lambda = 0
   modes::PressureSpace pressure;
+  modes::PressureSpace stored_pressure;  // the mode file's (/pressure), empty in older files
+  long stored_pressure_modes = 0;        // the file's m, for which /pressure has the default degree
   std::vector<NeoHookean> deviatoric;
   MatrixX phi;         // P x K, the pressure functions at the cubature points
   MatrixX GinvPhiT;    // K x P, G^-1 Phi^T with G = Phi^T W Phi (W: cubature weights)
@@ -597,10 +599,15 @@ struct Simulator::Impl {
     double lambda_max = 0;
     for (const NeoHookean& nh : material) lambda_max = std::max(lambda_max, nh.lambda);
     if (lambda_max <= 0) return;  // nu = 0: nothing to project, results identical to pointwise
-    const int degree = options.solver.pressure_degree >= 0
-                           ? options.solver.pressure_degree
-                           : std::max(1, int(std::floor(std::log(double(m)) / std::log(4.0) + 1e-9)));
-    pressure = modes::automatic_pressure_space(quad_points, quad_volumes, degree);
+    const int degree = options.solver.pressure_degree >= 0 ? options.solver.pressure_degree : modes::default_pressure_degree(m);
+    // the space ffbuild stored (/pressure) when the run uses the file's m modes and the default
+    // degree; otherwise the stored frame with the functions of the degree asked for (and for
+    // files written before ffbuild stored it, the same frame computed from the stored quadrature)
+    if (!stored_pressure.empty() && m == stored_pressure_modes && options.solver.pressure_degree < 0)
+      pressure = stored_pressure;
+    else
+      pressure = modes::with_degree(stored_pressure.empty() ? modes::pressure_frame(quad_points, quad_volumes) : stored_pressure,
+                                    degree);
     phi = pressure.evaluate(cubature.positions);
     const MatrixX G = phi.transpose() * cubature.weights.asDiagonal() * phi;
     G_ldlt.compute(G);
@@ -656,6 +663,8 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   s.options = options;
   s.basis = ms.basis;
   s.quad_points = ms.quadrature.points;
+  s.stored_pressure = ms.pressure;
+  s.stored_pressure_modes = ms.weights.cols();
   s.quad_volumes = ms.quadrature.volumes;
   s.quad_density = ms.materials.density;
   s.quad_lame = ms.materials.lame;

@@ -12,6 +12,7 @@
 #include "freeform/geometry/solid.hpp"
 #include "freeform/geometry/volume_recovery.hpp"
 #include "freeform/material/material.hpp"
+#include "freeform/modes/pressure_space.hpp"
 #include "freeform/modes/skinning_basis.hpp"
 #include "freeform/quadrature/grid_quadrature.hpp"
 
@@ -73,6 +74,9 @@ struct ModeSet {
   double bounding_length = 0;         ///< longest side of the bounding box
   std::string input_hash;             ///< xxh64 of the input file ("" for primitives)
   StoredCubature cubature;            ///< empty unless fitted (ffbuild does by default)
+  /// The locking-free energy's pressure space (pressure_space.hpp) at the default degree for m:
+  /// its frame serves every m' <= m a simulation uses. Empty in files written before session 7.
+  PressureSpace pressure;
   std::vector<std::pair<std::string, double>> timings;  ///< stage name -> seconds
   std::vector<std::string> warnings;
 };

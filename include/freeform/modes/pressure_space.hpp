@@ -51,11 +51,10 @@ struct PressureSpace {
   }
 };
 
-/// The default space for an object with material at X (volumes w): degree up to `max_degree`
-/// along the longest principal axis, and along a shorter axis the degree its length affords
-/// relative to the longest (round(max_degree * extent / longest extent), at least 1); products
-/// limited to total degree `max_degree`.
-inline PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int max_degree) {
+/// The space's frame for an object with material at X (volumes w): centred at the centroid,
+/// axes the principal directions (mass-weighted PCA), longest first, and the half extents
+/// along them. ffbuild stores it in the mode file (/pressure, docs/formats.md).
+inline PressureSpace pressure_frame(const Points& X, const VectorX& w) {
   PressureSpace s;
   const double W = w.sum();
   s.center = (X.transpose() * w) / W;
@@ -71,15 +70,36 @@ inline PressureSpace automatic_pressure_space(const Points& X, const VectorX& w,
     for (long p = 0; p < X.rows(); ++p) h = std::max(h, std::abs((X.row(p).transpose() - s.center).dot(s.axes.col(a))));
     s.half_extent(a) = h > 0 ? h : 1.0;
   }
+  return s;
+}
+
+/// The functions of `frame` (its exponents are replaced) up to `max_degree` along the longest
+/// axis, and along a shorter axis the degree its length affords relative to the longest
+/// (round(max_degree * extent / longest extent), at least 1); products limited to total degree
+/// `max_degree`.
+inline PressureSpace with_degree(PressureSpace frame, int max_degree) {
   std::array<int, 3> degree{};
   for (int a = 0; a < 3; ++a)
-    degree[size_t(a)] = std::max(1, int(std::lround(max_degree * s.half_extent(a) / s.half_extent(0))));
+    degree[size_t(a)] = std::max(1, int(std::lround(max_degree * frame.half_extent(a) / frame.half_extent(0))));
   degree[0] = max_degree;
+  frame.exponents.clear();
   for (int i = 0; i <= degree[0]; ++i)
     for (int j = 0; j <= degree[1]; ++j)
       for (int k = 0; k <= degree[2]; ++k)
-        if (i + j + k <= max_degree) s.exponents.push_back({i, j, k});
-  return s;
+        if (i + j + k <= max_degree) frame.exponents.push_back({i, j, k});
+  return frame;
+}
+
+/// The default degree for m modes: floor(log4 m), at least 1 -- the pressure space grows with
+/// the displacement space, as a mixed method's must (too small: too soft at large m; too large:
+/// locked again; docs/locking.md).
+inline int default_pressure_degree(long m) {
+  return std::max(1, int(std::floor(std::log(double(m)) / std::log(4.0) + 1e-9)));
+}
+
+/// The default space for an object with material at X (volumes w), of the given degree.
+inline PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int max_degree) {
+  return with_degree(pressure_frame(X, w), max_degree);
 }
 
 }  // namespace freeform::modes
