@@ -164,4 +164,17 @@ TEST(PressureSpace, StoredInTheModeFileAndUsedBySimulation) {
   std::swap(swapped.pressure.half_extent(0), swapped.pressure.half_extent(1));
   swapped.pressure = modes::with_degree(swapped.pressure, modes::default_pressure_degree(m));
   EXPECT_GT(std::abs(energy(swapped) - E_stored), 1e-6 * std::abs(E_stored));
+  // a file whose space is not a frame and Legendre degrees is refused, naming the group
+  for (int bad = 0; bad < 2; ++bad) {
+    modes::ModeSet broken = back;
+    if (bad == 0) broken.pressure.axes(0, 0) += 0.1;
+    else broken.pressure.exponents[0] = {1000000, 0, 0};
+    io::write_mode_file(broken, dir.file("bad.h5"));
+    try {
+      io::read_mode_file(dir.file("bad.h5"));
+      ADD_FAILURE() << "expected freeform::Error for case " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(":/pressure"), std::string::npos) << e.what();
+    }
+  }
 }

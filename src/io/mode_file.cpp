@@ -365,7 +365,8 @@ modes::ModeSet read_mode_file(const std::string& path) {
     ms.pressure.axes = a;
     ms.pressure.half_extent = Eigen::Map<const Eigen::Vector3d>(h.data());
     for (size_t k = 0; k < e.size(); k += 3) {
-      require(e[k] >= 0 && e[k + 1] >= 0 && e[k + 2] >= 0, where + "/exponents must be non-negative");
+      for (size_t a = 0; a < 3; ++a)  // ffbuild writes degrees below 10; the bound keeps evaluation finite
+        require(e[k + a] >= 0 && e[k + a] <= 32, where + "/exponents must be Legendre degrees between 0 and 32");
       ms.pressure.exponents.push_back({e[k], e[k + 1], e[k + 2]});
     }
   }
