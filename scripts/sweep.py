@@ -198,7 +198,7 @@ def plot(rows):
     out = os.path.join(ROOT, "docs", "results")
     base = next(r for r in rows if r["knob"] == "default")
     build_knobs = ["m", "kernel_spacing", "kernel_radius", "quad_spacing"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8))
     for knob in build_knobs + ["cubature_points", "time_step"]:
         sel = [r for r in rows if r["knob"] == knob]
         if knob in build_knobs:
@@ -208,14 +208,19 @@ def plot(rows):
                 axes[0].annotate(r["value"] if r is not base else "default", (r["build_s"], r["static_nmse"]), fontsize=7)
         key = "dynamic_nmse_vs_fem_1_240" if knob == "time_step" else "dynamic_nmse"
         sel = sel if knob != "time_step" else [r for r in rows if r["knob"] == knob]
-        sel = sorted((r for r in sel if isinstance(r.get(key), float)), key=cost_per_simulated_second)
-        x = [cost_per_simulated_second(r) for r in sel]
-        axes[1].plot(x, [r[key] for r in sel], "o-", label=knob + (" (vs FEM at 1/240 s)" if knob == "time_step" else ""))
-        for xi, r in zip(x, sel):
-            axes[1].annotate(r["value"] if r is not base else "default", (xi, r[key]), fontsize=7)
+        sel = [r for r in sel if isinstance(r.get(key), float)]
+        label = knob + (" (vs FEM at 1/240 s)" if knob == "time_step" else "")
+        # per step (what the issue asks) and per simulated second (what a time step must be judged by)
+        for ax, cost in ((axes[1], lambda r: r["ms_per_step"]), (axes[2], cost_per_simulated_second)):
+            ordered = sorted(sel, key=cost)
+            ax.plot([cost(r) for r in ordered], [r[key] for r in ordered], "o-", label=label)
+            for r in ordered:
+                ax.annotate(r["value"] if r is not base else "default", (cost(r), r[key]), fontsize=7)
     axes[0].set(xscale="log", yscale="log", xlabel="build time (s, 2 threads; modes only)",
                 ylabel="static bend: normalized MSE vs FEM", title="error against build time")
-    axes[1].set(xscale="log", yscale="log", xlabel="compute per simulated second (ms, 1 thread)",
+    axes[1].set(xscale="log", yscale="log", xlabel="time per implicit-Euler step (ms, 1 thread)",
+                ylabel="dynamic bend at t = 1 s: normalized MSE vs FEM", title="error against time per step")
+    axes[2].set(xscale="log", yscale="log", xlabel="compute per simulated second (ms, 1 thread)",
                 ylabel="dynamic bend at t = 1 s: normalized MSE vs FEM", title="error against simulation cost")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
