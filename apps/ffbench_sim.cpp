@@ -14,6 +14,50 @@
 
 namespace ff = freeform;
 
+// The locking-free term's price per Newton iteration, apart from how many iterations a scene
+// takes: both energies evaluated at the same state (the projected run's after `steps` steps),
+// alternately, so that the machine's drift hits both alike; medians of `repeat` evaluations.
+int volumetric_cost(ff::modes::BuildSettings s, const ff::geometry::Region& held, const std::vector<int>& ms,
+                    const std::vector<std::string>& cubatures, int repeat, int steps) {
+  std::printf("m,cubature,cubature_points,gradient_ms_pointwise,gradient_ms_projected,gradient_ratio,"
+              "hessian_ms_pointwise,hessian_ms_projected,hessian_ratio\n");
+  for (int m : ms) {
+    s.modes = m;
+    ff::modes::ModeSet modes = ff::modes::build_modes(s);
+    if (std::count(cubatures.begin(), cubatures.end(), "fitted")) ff::sim::store_fitted_cubature(modes);
+    for (const std::string& rule : cubatures) {
+      std::vector<ff::sim::Simulator> sims;
+      for (const char* volumetric : {"pointwise", "projected"}) {
+        ff::sim::SimulatorOptions o;
+        o.time_step = 1.0 / 60;
+        o.gravity = {0, -9.81, 0};
+        o.cubature = rule;
+        o.solver.volumetric = volumetric;
+        sims.emplace_back(modes, o);
+        sims.back().add_held(held);
+      }
+      for (int k = 0; k < steps; ++k) sims[1].step();
+      const ff::sim::HandleMatrix Z = sims[1].state();
+      std::vector<double> t[2][2];  // [with Hessian][pointwise, projected]
+      ff::sim::HandleMatrix g;
+      ff::MatrixX H;
+      for (int r = 0; r < repeat; ++r)
+        for (int hess = 0; hess < 2; ++hess)
+          for (int v = 0; v < 2; ++v) {
+            ff::Stopwatch clock;
+            sims[size_t(v)].objective(Z, &g, hess ? &H : nullptr);
+            t[hess][v].push_back(1e3 * clock.seconds());
+          }
+      auto median = [](std::vector<double> x) { std::sort(x.begin(), x.end()); return x[x.size() / 2]; };
+      const double g0 = median(t[0][0]), g1 = median(t[0][1]), h0 = median(t[1][0]), h1 = median(t[1][1]);
+      std::printf("%d,%s,%ld,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f\n", m, rule.c_str(), sims[1].cubature().size(), g0, g1, g1 / g0, h0, h1,
+                  h1 / h0);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"ffbench_sim: reduced simulation speed and cubature error on the beam, as CSV"};
   int repeat = 3, steps = 60;
@@ -37,6 +81,11 @@ int main(int argc, char** argv) {
   app.add_flag("--no-watchdog", no_watchdog, "plain backtracking when a full Newton step raises the energy");
   bool stored = false;
   app.add_flag("--stored-cubature", stored, "fit the default rule once per m, as ffbuild stores it, instead of at every run (fit_seconds is then the one fit)");
+  bool objective_cost = false;
+  app.add_flag("--volumetric-cost", objective_cost,
+               "instead of stepping: time one objective evaluation (gradient, and gradient with Hessian) with the pointwise and "
+               "the projected volumetric term at the same deformed state, interleaved, and print their ratio (issue 7's cost "
+               "per Newton step)");
   CLI11_PARSE(app, argc, argv);
   ff::logger()->set_level(spdlog::level::warn);
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -45,6 +94,7 @@ int main(int argc, char** argv) {
   s.material = {5e6, 0.45, 1000};
   const auto held = ff::geometry::Region::half_space({1, 0, 0}, 0.1);
   s.held_regions = {held};
+  if (objective_cost) return volumetric_cost(s, held, ms, cubatures, repeat, steps);
   std::printf("m,cubature,cubature_points,fit_seconds,validation_residual,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m,qn_pairs\n");
   for (int m : ms) {
     s.modes = m;

@@ -226,22 +226,48 @@ struct Simulator::Impl {
     } else {
       // deviatoric part pointwise; 1/2 lambda (pi - 1)^2 with pi = Phi G^-1 Phi^T W J, whose
       // derivative in J_q is w_q * ptil_q, ptil = Phi G^-1 Phi^T r, r = w lambda (pi - 1)
+      const long K = pressure.size();
+      // With the Hessian, Y_k = sum_q phi_qk w_q dJ_q/dz (its low-rank part) is accumulated in the
+      // same pass that forms F, while B_q is in cache, as axpys into a K x 3N4 block that stays in
+      // cache too (a GEMM per chunk of points spent its time packing); the pressure part
+      // of the gradient is then sum_k t_k Y_k (t = G^-1 Phi^T r), so B is read once.
+      // Without the Hessian, reading B twice is cheaper than accumulating Y (the fitted cubature's
+      // B is in cache; the full quadrature's streams twice from memory: 1.7x the pointwise gradient,
+      // against 1.8x with Y, ffbench_sim --volumetric-cost).
+      const bool fused = hess != nullptr;
+      RowMatrixX Y;  // K x 3 N4: a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
+      if (fused) Y.setZero(K, 3 * N4);
+      Eigen::VectorXd dJ(fused ? N4 : 0);
       VectorX J(P);
       for (long p = 0; p < P; ++p) {
         const Mat3& F = Fs[size_t(p)] = deformation(p);
         J(p) = F.determinant();
         cofs[size_t(p)] = NeoHookean::cofactor(F);
-        elastic += cubature.weights(p) * deviatoric[size_t(p)].energy(F);
+        const double w = cubature.weights(p);
+        elastic += w * deviatoric[size_t(p)].energy(F);
+        if (!fused) continue;
+        if (grad) add_stress(p, w * deviatoric[size_t(p)].stress(F));
+        const Mat3 wc = w * cofs[size_t(p)];
+        const auto Bp = cub.B.middleCols<3>(3 * p);
+        for (int rr = 0; rr < 3; ++rr) {  // row rr of w_q dJ_q/dZ = w_q cof_q B_q^T
+          dJ.noalias() = Bp * wc.row(rr).transpose();
+          for (long k = 0; k < K; ++k) Y.row(k).segment(rr * N4, N4).noalias() += phi(p, k) * dJ.transpose();
+        }
       }
       const VectorX pi = phi * (GinvPhiT * cubature.weights.cwiseProduct(J));
       const VectorX r = cubature.weights.cwiseProduct(cub_lambda).cwiseProduct((pi.array() - 1.0).matrix());
       elastic += 0.5 * r.dot(pi - VectorX::Ones(P));
-      const VectorX ptil = phi * (GinvPhiT * r);
+      const VectorX t = GinvPhiT * r;
+      const VectorX ptil = phi * t;
+      if (fused && grad) {
+        const VectorX pressure_force = Y.transpose() * t;
+        for (int rr = 0; rr < 3; ++rr) grad_t.col(rr) += pressure_force.segment(rr * N4, N4);
+      }
       for (long p = 0; p < P; ++p) {
         if (!grad && !hess) break;
         const Mat3& F = Fs[size_t(p)];
         const double w = cubature.weights(p);
-        if (grad) add_stress(p, w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
+        if (grad && !fused) add_stress(p, w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
         if (hess) {
           // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
           const double mu = deviatoric[size_t(p)].mu;
@@ -257,24 +283,8 @@ struct Simulator::Impl {
           }
         }
       }
-      if (hess) {
-        // Gauss-Newton-exact low-rank part: (G^-1 Y)^T A (G^-1 Y), Y_k = sum_q phi_qk w_q dJ_q/dz
-        const long K = pressure.size();
-        MatrixX Y = MatrixX::Zero(K, 3 * N4);
-        const long chunk = 512;
-        RowMatrixX C(std::min(chunk, P), 3 * N4);  // rows (contiguous): vec of w_q dJ_q/dZ = w_q cof_q B_q^T
-        for (long start = 0; start < P; start += chunk) {
-          const long len = std::min(chunk, P - start);
-          for (long i = 0; i < len; ++i) {
-            const long p = start + i;
-            const Mat3 wc = cubature.weights(p) * cofs[size_t(p)];
-            const auto Bp = cub.B.middleCols<3>(3 * p);
-            for (int rr = 0; rr < 3; ++rr) C.row(i).segment(rr * N4, N4).noalias() = (Bp * wc.row(rr).transpose()).transpose();
-          }
-          Y.noalias() += phi.middleRows(start, len).transpose() * C.topRows(len);
-        }
-        Ytilde = G_ldlt.solve(Y);
-      }
+      // Gauss-Newton-exact low-rank part of the Hessian: (G^-1 Y)^T A (G^-1 Y)
+      if (hess) Ytilde = G_ldlt.solve(Y);
     }
     if (elastic_out) *elastic_out = elastic;
     double E = elastic;
