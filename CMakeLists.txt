@@ -109,6 +109,8 @@ if(FREEFORM_BUILD_APPS)
   target_link_libraries(ffbench_build PRIVATE FreeForm::freeform CLI11::CLI11)
   add_executable(ffbench_sim apps/ffbench_sim.cpp)
   target_link_libraries(ffbench_sim PRIVATE FreeForm::freeform CLI11::CLI11)
+  add_executable(ffbench_locking apps/ffbench_locking.cpp)
+  target_link_libraries(ffbench_locking PRIVATE FreeForm::freeform CLI11::CLI11)
   install(TARGETS ffbuild ffsim ffref ffcompare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 

@@ -1,0 +1,135 @@
+// ffbench_locking: two measurements behind docs/locking.md's account of where the reduced
+// model's error at nu -> 1/2 comes from.
+//   --reference FEM.h5: the best approximation (least squares at the probes) of the FEM's last
+//     frame in the LBS space of the first m modes, u = sum_j W_j(X) (A_j X + b_j): the floor no
+//     energy, locking-free or not, can go below;
+//   --inf-sup: for the locking-free energy's Legendre spaces of degree 0..D, the generalized
+//     eigenvalues sigma^2 of S q = sigma^2 G q, S = B K_dev^-1 B^T, B = Phi^T W div, G = Phi^T W Phi,
+//     K_dev = the small-strain mu = 1 stiffness (integral of eps : eps) of the same LBS space at
+//     rest: sigma^2 in [0, 3] ((tr eps)^2 <= 3 eps : eps); a pressure with small sigma is one the
+//     modes cannot produce cheaply, the discrete inf-sup constant is the smallest (Brezzi & Fortin).
+#include <cstdio>
+
+#include "cli_common.hpp"
+
+#include "freeform/freeform.hpp"
+#include "freeform/version.hpp"
+#include "freeform/io/trajectory_file.hpp"
+#include "freeform/modes/pressure_space.hpp"
+
+namespace ff = freeform;
+
+namespace {
+
+/// Columns: the 12 n coordinates (handle j, component c, a in X, Y, Z, 1) of u at the points,
+/// rows: (point, component).
+ff::MatrixX lbs_displacement_basis(const ff::modes::HandleWeights& hw, const ff::Points& X) {
+  const long P = X.rows(), n = hw.W.cols();
+  ff::MatrixX A = ff::MatrixX::Zero(3 * P, 12 * n);
+  for (long p = 0; p < P; ++p)
+    for (long j = 0; j < n; ++j)
+      for (int c = 0; c < 3; ++c) {
+        for (int a = 0; a < 3; ++a) A(3 * p + c, 12 * j + 4 * c + a) = hw.W(p, j) * X(p, a);
+        A(3 * p + c, 12 * j + 4 * c + 3) = hw.W(p, j);
+      }
+  return A;
+}
+
+void best_fit(const ff::modes::ModeSet& ms, const std::string& reference, const std::vector<long>& ms_used, double L) {
+  const ff::io::Trajectory fem = ff::io::read_trajectory(reference);
+  ff::require(fem.probes.size() >= 2, "'" + reference + "' has fewer than two frames; give an ffref trajectory");
+  const ff::Points X = fem.probes.front();  // frame 0 is the rest state (time 0, no load)
+  const ff::MatrixX U = fem.probes.back() - fem.probes.front();
+  ff::VectorX u(3 * X.rows());
+  for (long p = 0; p < X.rows(); ++p) u.segment<3>(3 * p) = U.row(p).transpose();
+  std::printf("m,best_fit_normalized_mse\n");
+  for (const long m : ms_used) {
+    ff::require(m <= ms.basis.modes(), "--modes " + std::to_string(m) + " exceeds the file's " + std::to_string(ms.basis.modes()));
+    const ff::MatrixX A = lbs_displacement_basis(ms.basis.evaluate(X, m, false), X);
+    const ff::VectorX r = A * A.colPivHouseholderQr().solve(u) - u;
+    std::printf("%ld,%.4e\n", m, r.squaredNorm() / double(X.rows()) / (L * L));
+  }
+}
+
+void inf_sup(const ff::modes::ModeSet& ms, long m, int max_degree) {
+  const ff::Points& X = ms.quadrature.points;
+  const ff::VectorX& vol = ms.quadrature.volumes;
+  const long P = X.rows();
+  const ff::modes::HandleWeights hw = ms.basis.evaluate(X, m, true);
+  const long N = 12 * hw.W.cols();
+  // rows of E: sqrt(V_q) (eps_xx, eps_yy, eps_zz, sqrt2 eps_xy, sqrt2 eps_xz, sqrt2 eps_yz); D: div u
+  ff::MatrixX E = ff::MatrixX::Zero(6 * P, N), D = ff::MatrixX::Zero(P, N);
+  for (long p = 0; p < P; ++p) {
+    const double s = std::sqrt(vol(p));
+    const Eigen::Vector4d Xh(X(p, 0), X(p, 1), X(p, 2), 1.0);
+    for (long j = 0; j < hw.W.cols(); ++j) {
+      const Eigen::Vector3d g = hw.gradient.block<1, 3>(p, 3 * j).transpose();
+      for (int c = 0; c < 3; ++c)
+        for (int a = 0; a < 4; ++a) {
+          Eigen::Matrix3d G = Eigen::Matrix3d::Zero();  // grad u of this coordinate: row c
+          for (int d = 0; d < 3; ++d) G(c, d) = Xh(a) * g(d) + (a == d ? hw.W(p, j) : 0.0);
+          const Eigen::Matrix3d e = 0.5 * (G + G.transpose());
+          const long col = 12 * j + 4 * c + a;
+          for (int d = 0; d < 3; ++d) E(6 * p + d, col) = s * e(d, d);
+          E(6 * p + 3, col) = s * std::sqrt(2.0) * e(0, 1);
+          E(6 * p + 4, col) = s * std::sqrt(2.0) * e(0, 2);
+          E(6 * p + 5, col) = s * std::sqrt(2.0) * e(1, 2);
+          D(p, col) = G.trace();
+        }
+    }
+  }
+  const Eigen::LLT<ff::MatrixX> K(E.transpose() * E);
+  ff::require(K.info() == Eigen::Success,
+              "the modes' small-strain stiffness is singular (free-boundary modes have rigid motions): give a mode file built with held regions");
+  const ff::modes::PressureSpace frame =
+      ms.pressure.empty() ? ff::modes::pressure_frame(X, vol) : ms.pressure;
+  std::printf("m,degree,K,sigma2_min,sigma2_max,sigma2_all\n");
+  for (int d = 0; d <= max_degree; ++d) {
+    const ff::modes::PressureSpace space = ff::modes::with_degree(frame, d);
+    const ff::MatrixX phi = space.evaluate(X);
+    const ff::MatrixX B = phi.transpose() * vol.asDiagonal() * D;
+    const ff::MatrixX G = phi.transpose() * vol.asDiagonal() * phi;
+    const Eigen::GeneralizedSelfAdjointEigenSolver<ff::MatrixX> eig(B * K.solve(B.transpose()), G);
+    const ff::VectorX& s2 = eig.eigenvalues();
+    std::printf("%ld,%d,%ld,%.3f,%.3f,", m, d, space.size(), s2.minCoeff(), s2.maxCoeff());
+    for (long k = s2.size() - 1; k >= 0; --k) std::printf("%s%.3f", k + 1 == s2.size() ? "" : " ", s2(k));
+    std::printf("\n");
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"ffbench_locking: best approximation of an FEM field in the LBS space, and the pressure spaces' inf-sup spectra"};
+  std::string modes_path, reference;
+  std::vector<long> ms_used;
+  bool infsup = false;
+  int max_degree = 4;
+  double L = 0;
+  ff::cli::CommonFlags flags;
+  ff::cli::add_common_flags(app, flags, "ffbench_locking " FREEFORM_VERSION);
+  app.add_option("modes", modes_path, "mode file (ffbuild)")->required()->check(CLI::ExistingFile);
+  app.add_option("--reference", reference, "FEM trajectory (ffref) of a static scene on this object: print the best fit")->check(CLI::ExistingFile);
+  app.add_option("--modes", ms_used, "values of m (first m modes of the file; default: all)");
+  app.add_option("--length", L, "L of the normalized MSE (m; 0: the object's longest bounding-box side)");
+  app.add_flag("--inf-sup", infsup, "print the Legendre pressure spaces' inf-sup spectra");
+  app.add_option("--max-degree", max_degree, "largest pressure degree for --inf-sup")->check(CLI::Range(0, 8));
+  if (const auto code = ff::cli::parse(app, argc, argv)) return *code;
+  try {
+    const auto limit = ff::cli::apply(flags);
+    if (reference.empty() && !infsup) {
+      std::fprintf(stderr, "[error] nothing to do: give --reference FEM.h5 and/or --inf-sup\n");
+      return 2;
+    }
+    const ff::modes::ModeSet ms = ff::io::read_mode_file(modes_path);
+    if (ms_used.empty()) ms_used = {ms.basis.modes()};
+    if (L <= 0) L = ms.bounding_length;
+    if (!reference.empty()) best_fit(ms, reference, ms_used, L);
+    if (infsup)
+      for (const long m : ms_used) inf_sup(ms, m, max_degree);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "[error] %s\n", e.what());
+    return 1;
+  }
+}
