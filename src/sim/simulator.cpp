@@ -229,7 +229,7 @@ struct Simulator::Impl {
       const long K = pressure.size();
       // With the Hessian, Y_k = sum_q phi_qk w_q dJ_q/dz (its low-rank part) is accumulated in the
       // same pass that forms F, while B_q is in cache, as axpys into a K x 3N4 block that stays in
-      // cache too (a GEMM per chunk of points spent its time packing); the pressure part
+      // cache too (measured faster than a GEMM per chunk of points); the pressure part
       // of the gradient is then sum_k t_k Y_k (t = G^-1 Phi^T r), so B is read once.
       // Without the Hessian, reading B twice is cheaper than accumulating Y (the fitted cubature's
       // B is in cache; the full quadrature's streams twice from memory: 1.7x the pointwise gradient,
@@ -237,7 +237,7 @@ struct Simulator::Impl {
       const bool fused = hess != nullptr;
       RowMatrixX Y;  // K x 3 N4: a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
       if (fused) Y.setZero(K, 3 * N4);
-      Eigen::VectorXd dJ(fused ? N4 : 0);
+      VectorX dJ(fused ? N4 : 0);
       VectorX J(P);
       for (long p = 0; p < P; ++p) {
         const Mat3& F = Fs[size_t(p)] = deformation(p);
