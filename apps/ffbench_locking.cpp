@@ -16,37 +16,24 @@
 #include "freeform/version.hpp"
 #include "freeform/io/trajectory_file.hpp"
 #include "freeform/modes/pressure_space.hpp"
+#include "freeform/sim/reduced_model.hpp"
 
 namespace ff = freeform;
 
 namespace {
-
-/// Columns: the 12 n coordinates (handle j, component c, a in X, Y, Z, 1) of u at the points,
-/// rows: (point, component).
-ff::MatrixX lbs_displacement_basis(const ff::modes::HandleWeights& hw, const ff::Points& X) {
-  const long P = X.rows(), n = hw.W.cols();
-  ff::MatrixX A = ff::MatrixX::Zero(3 * P, 12 * n);
-  for (long p = 0; p < P; ++p)
-    for (long j = 0; j < n; ++j)
-      for (int c = 0; c < 3; ++c) {
-        for (int a = 0; a < 3; ++a) A(3 * p + c, 12 * j + 4 * c + a) = hw.W(p, j) * X(p, a);
-        A(3 * p + c, 12 * j + 4 * c + 3) = hw.W(p, j);
-      }
-  return A;
-}
 
 void best_fit(const ff::modes::ModeSet& ms, const std::string& reference, const std::vector<long>& ms_used, double L) {
   const ff::io::Trajectory fem = ff::io::read_trajectory(reference);
   ff::require(fem.probes.size() >= 2, "'" + reference + "' has fewer than two frames; give an ffref trajectory");
   const ff::Points X = fem.probes.front();  // frame 0 is the rest state (time 0, no load)
   const ff::MatrixX U = fem.probes.back() - fem.probes.front();
-  ff::VectorX u(3 * X.rows());
-  for (long p = 0; p < X.rows(); ++p) u.segment<3>(3 * p) = U.row(p).transpose();
   std::printf("m,best_fit_normalized_mse\n");
   for (const long m : ms_used) {
     ff::require(m <= ms.basis.modes(), "--modes " + std::to_string(m) + " exceeds the file's " + std::to_string(ms.basis.modes()));
-    const ff::MatrixX A = lbs_displacement_basis(ms.basis.evaluate(X, m, false), X);
-    const ff::VectorX r = A * A.colPivHouseholderQr().solve(u) - u;
+    // u_p = Z a_p (reduced_model.hpp): each displacement component is fitted by a^T alone
+    const ff::sim::SkinnedPoints sp = ff::sim::skin_points(X, ms.basis.evaluate(X, m, false), false);
+    const Eigen::ColPivHouseholderQR<ff::MatrixX> qr(sp.a.transpose());
+    const ff::MatrixX r = sp.a.transpose() * qr.solve(U) - U;
     std::printf("%ld,%.4e\n", m, r.squaredNorm() / double(X.rows()) / (L * L));
   }
 }
@@ -55,28 +42,25 @@ void inf_sup(const ff::modes::ModeSet& ms, long m, int max_degree) {
   const ff::Points& X = ms.quadrature.points;
   const ff::VectorX& vol = ms.quadrature.volumes;
   const long P = X.rows();
-  const ff::modes::HandleWeights hw = ms.basis.evaluate(X, m, true);
-  const long N = 12 * hw.W.cols();
+  // grad u_p = Z B_p (reduced_model.hpp): the coordinate Z(c, i) contributes row c = B_p row i
+  const ff::sim::SkinnedPoints sp = ff::sim::skin_points(X, ms.basis.evaluate(X, m, true), true);
+  const long n4 = sp.a.rows(), N = 3 * n4;
   // rows of E: sqrt(V_q) (eps_xx, eps_yy, eps_zz, sqrt2 eps_xy, sqrt2 eps_xz, sqrt2 eps_yz); D: div u
   ff::MatrixX E = ff::MatrixX::Zero(6 * P, N), D = ff::MatrixX::Zero(P, N);
   for (long p = 0; p < P; ++p) {
     const double s = std::sqrt(vol(p));
-    const Eigen::Vector4d Xh(X(p, 0), X(p, 1), X(p, 2), 1.0);
-    for (long j = 0; j < hw.W.cols(); ++j) {
-      const Eigen::Vector3d g = hw.gradient.block<1, 3>(p, 3 * j).transpose();
-      for (int c = 0; c < 3; ++c)
-        for (int a = 0; a < 4; ++a) {
-          Eigen::Matrix3d G = Eigen::Matrix3d::Zero();  // grad u of this coordinate: row c
-          for (int d = 0; d < 3; ++d) G(c, d) = Xh(a) * g(d) + (a == d ? hw.W(p, j) : 0.0);
-          const Eigen::Matrix3d e = 0.5 * (G + G.transpose());
-          const long col = 12 * j + 4 * c + a;
-          for (int d = 0; d < 3; ++d) E(6 * p + d, col) = s * e(d, d);
-          E(6 * p + 3, col) = s * std::sqrt(2.0) * e(0, 1);
-          E(6 * p + 4, col) = s * std::sqrt(2.0) * e(0, 2);
-          E(6 * p + 5, col) = s * std::sqrt(2.0) * e(1, 2);
-          D(p, col) = G.trace();
-        }
-    }
+    for (int c = 0; c < 3; ++c)
+      for (long i = 0; i < n4; ++i) {
+        Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+        G.row(c) = sp.B.block<1, 3>(i, 3 * p);
+        const Eigen::Matrix3d e = 0.5 * (G + G.transpose());
+        const long col = c * n4 + i;
+        for (int d = 0; d < 3; ++d) E(6 * p + d, col) = s * e(d, d);
+        E(6 * p + 3, col) = s * std::sqrt(2.0) * e(0, 1);
+        E(6 * p + 4, col) = s * std::sqrt(2.0) * e(0, 2);
+        E(6 * p + 5, col) = s * std::sqrt(2.0) * e(1, 2);
+        D(p, col) = G(c, c);
+      }
   }
   const Eigen::LLT<ff::MatrixX> K(E.transpose() * E);
   ff::require(K.info() == Eigen::Success,
