@@ -25,7 +25,7 @@ target_compile_definitions(freeform_tests PRIVATE
   FREEFORM_SHARED_DATA="${FREEFORM_SHARED_DATA}"
   FREEFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FFBUILD_PATH="$<TARGET_FILE:ffbuild>")
-add_dependencies(freeform_tests ffbuild ffsim ffref ffcompare)
+add_dependencies(freeform_tests ffbuild ffsim ffref ffcompare ffbench_locking)
 gtest_discover_tests(freeform_tests DISCOVERY_TIMEOUT 60)
 
 # The installed package: install into a scratch prefix, then build and run a consumer against it.

@@ -1,26 +1,13 @@
 // ffbuild as a user runs it: exit codes, messages, and no output file on any failure.
 #include "test_support.hpp"
 
-#include <cstdio>
 #include <fstream>
-#include <sys/wait.h>
 
 #include "freeform/io/mode_file.hpp"
 
 namespace {
-struct Run {
-  int code;
-  std::string output;
-};
-Run ffbuild(const std::string& args) {
-  const std::string cmd = std::string(FFBUILD_PATH) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (pipe && fgets(buf, sizeof buf, pipe)) out += buf;
-  const int status = pipe ? pclose(pipe) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using fft::Run;
+Run ffbuild(const std::string& args) { return fft::run_command(std::string(FFBUILD_PATH) + " " + args); }
 
 struct BadCase {
   std::string name, args;

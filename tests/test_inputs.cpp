@@ -408,9 +408,11 @@ TEST(Inputs, SplatObjectBuildsSimulatesAndWritesItsLayout) {
 
 TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
   // The armadillo scaled to 1 m and held at its low-x 10%: at the default quadrature spacing
-  // (h_k / 4) one eigenmode peaks on an isolated quadrature point with zero energy (lambda_0 ~
-  // -1e-15 of the spectrum's top) and sags by metres under gravity. The build must see it and
-  // halve the spacing; with the spacing fixed by the user it must warn and name the option.
+  // (h_k / 4) a node whose support grazes a few quadrature points gave an eigenmode with zero
+  // energy (lambda_0 ~ -1e-15 of the spectrum's top) that sagged by metres under gravity.
+  // Such nodes are now dropped (Rayleigh length below h_q / pi), so the default build needs no
+  // refinement; with the dropping switched off the build must still see the mode and halve an
+  // automatic spacing, and warn naming the option when the user fixed the spacing.
   const std::string armadillo = fft::shared_data("meshes/armadillo.off");
   FF_REQUIRE_SHARED(armadillo);
   modes::BuildSettings b;
@@ -421,10 +423,19 @@ TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
   // this case has its spurious mode; the enclosed-volume default no longer meets it here
   b.kernel_spacing = 0.126;
   b.held_regions = {geometry::Region::half_space({1, 0, 0}, -0.33572666594126493)};
+  const modes::ModeSet dropped = modes::build_modes(b);
+  EXPECT_GT(dropped.underresolved_kernels, 0);
+  EXPECT_EQ(dropped.spurious_modes, 0);
+  EXPECT_NEAR(dropped.settings.quad_spacing, dropped.settings.kernel_spacing / 4, 1e-12);  // not refined
+  b.drop_underresolved_kernels = false;
   const modes::ModeSet automatic = modes::build_modes(b);
+  EXPECT_EQ(automatic.underresolved_kernels, 0);
   EXPECT_EQ(automatic.spurious_modes, 0);
   EXPECT_LT(automatic.settings.quad_spacing, automatic.settings.kernel_spacing / 4 * 0.99);
   EXPECT_GT(automatic.eigen.eigenvalues(0), 1e3);  // no zero mode left
+  // the lowest modes without refinement are the refined build's (an independent quadrature)
+  for (int j : {0, 1, 15})
+    EXPECT_NEAR(dropped.eigen.eigenvalues(j), automatic.eigen.eigenvalues(j), 0.03 * automatic.eigen.eigenvalues(j)) << j;
   b.quad_spacing = automatic.settings.kernel_spacing / 4;
   const modes::ModeSet fixed = modes::build_modes(b);
   EXPECT_EQ(fixed.spurious_modes, 1);

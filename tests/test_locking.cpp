@@ -4,7 +4,12 @@
 #include "test_support.hpp"
 #include "objective_fd.hpp"
 
+#include <cctype>
+#include <random>
+#include <sstream>
+
 #include "freeform/io/mode_file.hpp"
+#include "freeform/io/trajectory_file.hpp"
 #include "freeform/modes/pressure_space.hpp"
 #include "freeform/sim/simulator.hpp"
 
@@ -177,4 +182,112 @@ TEST(PressureSpace, StoredInTheModeFileAndUsedBySimulation) {
       EXPECT_NE(std::string(e.what()).find(":/pressure"), std::string::npos) << e.what();
     }
   }
+}
+
+namespace {
+// ffbench_locking's CSV rows after a header line starting with `header`
+std::vector<std::vector<std::string>> csv_rows(const std::string& text, const std::string& header) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(text.substr(text.find(header)));
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line) && !line.empty() && std::isdigit(static_cast<unsigned char>(line[0]))) {
+    std::vector<std::string> cells;
+    std::istringstream cs(line);
+    for (std::string c; std::getline(cs, c, ',');) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+}  // namespace
+
+TEST(LockingBench, BestFitIsExactInTheSpaceAndInfSupSpectraAreBounded) {
+  // apps/ffbench_locking, the tool behind docs/locking.md's "What limits m = 32". Best fit:
+  // a field u = sum_j W_j(X) (A_j X + b_j) of the first 6 modes, written as a reference
+  // trajectory, is fitted exactly with 6 modes and not with 3; a field outside the space is
+  // fitted to the least-squares value of an explicit design matrix [W_j X_d, W_j] (columns
+  // formed here, not by the tool's skin_points). Inf-sup: sigma^2 in [0, 3] ((tr eps)^2 <=
+  // 3 eps : eps) and, the degree-d spaces being nested, the smallest non-increasing and the
+  // largest non-decreasing with the degree.
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = 6;
+  s.kernel_spacing = 0.125;
+  s.material = {1e5, 0.45, 1000};
+  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  const modes::ModeSet ms = modes::build_modes(s);
+  fft::TempDir dir;
+  io::write_mode_file(ms, dir.file("m.h5"));
+
+  const Points X = fft::random_points(300, {0.1, 0, 0}, {2, 0.5, 0.5}, 3);
+  const RowMatrixX W = ms.basis.evaluate(X, 6, false).W;
+  std::mt19937 gen(5);
+  std::normal_distribution<double> g(0, 0.01);
+  MatrixX in_space = MatrixX::Zero(X.rows(), 3);
+  for (long j = 0; j < 6; ++j) {
+    Eigen::Matrix<double, 3, 4> A;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) A(r, c) = g(gen);
+    for (long p = 0; p < X.rows(); ++p)
+      in_space.row(p) += W(p, j) * (A.leftCols<3>() * X.row(p).transpose() + A.col(3)).transpose();
+  }
+  MatrixX outside = MatrixX::Zero(X.rows(), 3);
+  for (long p = 0; p < X.rows(); ++p) outside(p, 1) = 0.01 * std::sin(9.0 * X(p, 0)) * std::cos(7.0 * X(p, 2));
+  auto reference = [&](const MatrixX& u, const std::string& name) {
+    io::TrajectoryWriter t(dir.file(name), 0, X, "{}", "fem");
+    io::FrameRecord f;
+    f.probes = X;
+    t.append(f);
+    f.time = 1;
+    f.probes = X + u;
+    t.append(f);
+    return dir.file(name);
+  };
+  const double L = 2;
+  auto best = [&](const std::string& ref, const std::string& modes) {
+    const fft::Run r = fft::run_command(fft::tool_path("ffbench_locking") + " " + dir.file("m.h5") + " --reference " +
+                                        ref + " --modes " + modes + " --length 2");
+    EXPECT_EQ(r.code, 0) << r.output;
+    std::vector<double> v;
+    for (const auto& row : csv_rows(r.output, "m,best_fit_normalized_mse")) v.push_back(std::stod(row.at(1)));
+    return v;
+  };
+  const double field = in_space.squaredNorm() / double(X.rows()) / (L * L);
+  const std::vector<double> fit = best(reference(in_space, "in.h5"), "3 6");
+  ASSERT_EQ(fit.size(), 2u);
+  EXPECT_GT(fit[0], 1e-3 * field);   // 3 modes cannot make a 6-mode field
+  EXPECT_LT(fit[1], 1e-20 * field);  // 6 modes make it exactly (round-off)
+
+  MatrixX D(X.rows(), 24);
+  for (long j = 0; j < 6; ++j) {
+    for (int d = 0; d < 3; ++d) D.col(4 * j + d) = W.col(j).cwiseProduct(X.col(d));
+    D.col(4 * j + 3) = W.col(j);
+  }
+  const MatrixX residual = D * D.colPivHouseholderQr().solve(outside) - outside;
+  const double expected = residual.squaredNorm() / double(X.rows()) / (L * L);
+  const std::vector<double> out = best(reference(outside, "out.h5"), "6");
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_GT(expected, 1e-3 * outside.squaredNorm() / double(X.rows()) / (L * L));  // not in the space
+  EXPECT_NEAR(out[0], expected, 1e-3 * expected);  // the CSV's 4 digits
+
+  const fft::Run r = fft::run_command(fft::tool_path("ffbench_locking") + " " + dir.file("m.h5") + " --inf-sup --max-degree 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto rows = csv_rows(r.output, "m,degree,K,sigma2_min");
+  ASSERT_EQ(rows.size(), 3u) << r.output;
+  double previous_min = 3.001, previous_max = -1;
+  for (const auto& row : rows) {
+    const double lo = std::stod(row.at(3)), hi = std::stod(row.at(4));
+    EXPECT_GE(lo, -1e-3) << row.at(1);
+    EXPECT_LE(hi, 3.001) << row.at(1);
+    EXPECT_LE(lo, previous_min + 1e-3) << row.at(1);
+    EXPECT_GE(hi, previous_max - 1e-3) << row.at(1);
+    previous_min = lo, previous_max = hi;
+  }
+  // free-boundary modes have rigid motions: a clear error, not a factorisation of a singular matrix
+  modes::BuildSettings free = s;
+  free.held_regions.clear();
+  io::write_mode_file(modes::build_modes(free), dir.file("free.h5"));
+  const fft::Run bad = fft::run_command(fft::tool_path("ffbench_locking") + " " + dir.file("free.h5") + " --inf-sup");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.output.find("held regions"), std::string::npos) << bad.output;
 }

@@ -1,6 +1,9 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdio>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -23,6 +26,25 @@ inline std::string shared_data(const std::string& relative) { return std::string
 
 #define FF_REQUIRE_SHARED(path)                                                              \
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "shared test data not found: " << path
+
+/// A command's exit code and its stdout and stderr together.
+struct Run {
+  int code;
+  std::string output;
+};
+inline Run run_command(const std::string& command) {
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (pipe && fgets(buf, sizeof buf, pipe)) out += buf;
+  const int status = pipe ? pclose(pipe) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+/// A tool built beside ffbuild (ffsim, ffbench_locking, ...).
+inline std::string tool_path(const std::string& name) {
+  const std::string ffbuild = FFBUILD_PATH;
+  return ffbuild.substr(0, ffbuild.rfind('/') + 1) + name;
+}
 
 /// A temporary directory removed at the end of the test.
 struct TempDir {

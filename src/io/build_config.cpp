@@ -67,6 +67,7 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
       s.kernel_seed = int(k.integer("seed", s.kernel_seed));
       s.window_sigma = k.number("window_sigma", s.window_sigma);
       s.max_moment_condition = k.number("max_moment_condition", s.max_moment_condition);
+      s.drop_underresolved_kernels = k.boolean("drop_underresolved", s.drop_underresolved_kernels);
       k.finish();
     }
     if (root.has("quadrature")) {
@@ -179,7 +180,8 @@ std::string build_config_to_json(const modes::BuildSettings& s) {
   j["material_overrides"] = overrides;
   j["kernel"] = {{"spacing", s.kernel_spacing}, {"radius", s.kernel_radius}, {"outer_layers", s.kernel_outer_layers},
                  {"jitter", s.kernel_jitter}, {"seed", s.kernel_seed},
-                 {"window_sigma", s.window_sigma}, {"max_moment_condition", s.max_moment_condition}};
+                 {"window_sigma", s.window_sigma}, {"max_moment_condition", s.max_moment_condition},
+                 {"drop_underresolved", s.drop_underresolved_kernels}};
   j["quadrature"] = {{"spacing", s.quad_spacing}, {"cross_samples", s.quad_cross_samples}};
   json held = json::array(), driven = json::array();
   for (const auto& r : s.held_regions) held.push_back(region_to_json(r));

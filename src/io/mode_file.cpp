@@ -188,6 +188,7 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       h5::write_attribute(g.get(), "window", std::string("gaussian_c1: exp(-q^2/sigma^2) (1-q^2)^2, q = r/a"));
       h5::write_attribute(g.get(), "window_sigma", b.basis_options.window.sigma);
       h5::write_attribute(g.get(), "max_moment_condition", b.basis_options.max_condition);
+      h5::write_attribute(g.get(), "underresolved_kernels_dropped", ms.underresolved_kernels);
       h5::write_attribute(g.get(), "blend_width", b.regions.blend_width);
       h5::write_attribute(g.get(), "active_kernels", ms.active_kernels);
     }

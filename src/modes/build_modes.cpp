@@ -220,6 +220,38 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
   out.basis.regions = regions;
   rkpm::BasisAtPoints basis =
       rkpm::evaluate_rkpm_basis(out.basis.kernels, out.quadrature.points, out.basis.basis_options, &out.moment);
+  {
+    // A node whose support only grazes the body (the window's tail on a few points of a thin
+    // arm) has a shape function that varies faster over the body than the quadrature can
+    // resolve: Rayleigh length l_k = (sum V Psi_k^2 / sum V |grad Psi_k|^2)^(1/2) below h_q / pi
+    // (a grid of spacing h_q resolves waves of length 2 h_q at best). Such functions add
+    // nothing the quadrature sees but eigenvalues up to 1e8 times the others', which made the
+    // zero-mode test below (relative to the spectrum's top) flag the anchor's true lowest mode
+    // as spurious and refine every point 8x. They are dropped and the basis re-evaluated: any
+    // node subset with invertible moment matrices still reproduces linear fields.
+    const long K0 = out.basis.kernels.size();
+    std::vector<double> mass(size_t(K0), 0.0), stiff(size_t(K0), 0.0);
+    for (long p = 0; p < basis.rows; ++p) {
+      const double v = out.quadrature.volumes(p);
+      for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e) {
+        mass[size_t(basis.col[size_t(e)])] += v * basis.value[size_t(e)] * basis.value[size_t(e)];
+        stiff[size_t(basis.col[size_t(e)])] += v * basis.gradient[size_t(e)].squaredNorm();
+      }
+    }
+    const double min_length = s.quad_spacing / 3.14159265358979323846;
+    std::vector<char> keep(size_t(K0), 1);
+    long dropped = 0;
+    for (long k = 0; k < K0 && s.drop_underresolved_kernels; ++k)
+      if (mass[size_t(k)] < min_length * min_length * stiff[size_t(k)]) keep[size_t(k)] = 0, ++dropped;
+    out.underresolved_kernels = dropped;
+    if (dropped > 0) {
+      log->info("basis: {} of {} kernels dropped: their support meets the body too thinly for the quadrature to "
+                "resolve (Rayleigh length below h_q / pi)", dropped, K0);
+      out.basis.kernels = out.basis.kernels.subset(keep);
+      out.moment = {};
+      basis = rkpm::evaluate_rkpm_basis(out.basis.kernels, out.quadrature.points, out.basis.basis_options, &out.moment);
+    }
+  }
   apply_blend(regions, out.quadrature.points, basis);
   stage("basis");
   const long K = out.basis.kernels.size();

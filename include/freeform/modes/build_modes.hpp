@@ -29,6 +29,7 @@ struct BuildSettings {
   double kernel_spacing = 0;          ///< h_k (m); 0: (enclosed volume / 320)^(1/3)
   double kernel_radius = 2.5;         ///< support radius as a multiple of h_k
   int kernel_outer_layers = 1;        ///< node layers outside the bounding box
+  bool drop_underresolved_kernels = true;  ///< drop nodes whose support the quadrature cannot resolve (build_modes.cpp)
   double kernel_jitter = 0;           ///< each node moved by a uniform random offset of up to this x h_k per axis (0..0.5)
   int kernel_seed = 1;                ///< seed of the jitter (the build stays deterministic)
   double quad_spacing = 0;            ///< h_q (m); 0: h_k / 4
@@ -65,6 +66,7 @@ struct ModeSet {
   RowMatrixX driven_weights;          ///< Q x n_driven
   long active_kernels = 0;            ///< kernels in the eigenproblem (K of Hw)
   long spurious_modes = 0;            ///< zero-energy modes beyond the expected (0 when healthy)
+  long underresolved_kernels = 0;     ///< nodes dropped because the quadrature cannot resolve their support (build_modes.cpp)
   rkpm::MomentStats moment;
   double enclosed_volume = 0;         ///< the solid's own volume (before held/driven regions are removed)
   std::string input_kind = "box";     ///< box, mesh, point cloud, Gaussian splats
