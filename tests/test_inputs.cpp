@@ -427,6 +427,10 @@ TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
   EXPECT_GT(dropped.underresolved_kernels, 0);
   EXPECT_EQ(dropped.spurious_modes, 0);
   EXPECT_NEAR(dropped.settings.quad_spacing, dropped.settings.kernel_spacing / 4, 1e-12);  // not refined
+  // the build re-evaluates the basis only where a dropped node reached; the weights it stores
+  // equal the stored kernels' basis evaluated afresh at every quadrature point
+  const RowMatrixX fresh = dropped.basis.evaluate(dropped.quadrature.points, -1, false).W;
+  EXPECT_LT((fresh - dropped.weights).cwiseAbs().maxCoeff(), 1e-12 * dropped.weights.cwiseAbs().maxCoeff());
   b.drop_underresolved_kernels = false;
   const modes::ModeSet automatic = modes::build_modes(b);
   EXPECT_EQ(automatic.underresolved_kernels, 0);

@@ -227,8 +227,9 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
     // (a grid of spacing h_q resolves waves of length 2 h_q at best). Such functions add
     // nothing the quadrature sees but eigenvalues up to 1e8 times the others', which made the
     // zero-mode test below (relative to the spectrum's top) flag the anchor's true lowest mode
-    // as spurious and refine every point 8x. They are dropped and the basis re-evaluated: any
-    // node subset with invertible moment matrices still reproduces linear fields.
+    // as spurious and refine every point 8x. They are dropped and the basis re-evaluated at the
+    // points they covered (any node subset with invertible moment matrices still reproduces
+    // linear fields); elsewhere the shape functions do not change.
     const long K0 = out.basis.kernels.size();
     std::vector<double> mass(size_t(K0), 0.0), stiff(size_t(K0), 0.0);
     for (long p = 0; p < basis.rows; ++p) {
@@ -248,8 +249,47 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
       log->info("basis: {} of {} kernels dropped: their support meets the body too thinly for the quadrature to "
                 "resolve (Rayleigh length below h_q / pi)", dropped, K0);
       out.basis.kernels = out.basis.kernels.subset(keep);
-      out.moment = {};
-      basis = rkpm::evaluate_rkpm_basis(out.basis.kernels, out.quadrature.points, out.basis.basis_options, &out.moment);
+      std::vector<int> renumbered(size_t(K0), -1);
+      for (long k = 0, n = 0; k < K0; ++k)
+        if (keep[size_t(k)]) renumbered[size_t(k)] = int(n++);
+      std::vector<long> affected;  // points a dropped node covered, ascending
+      for (long p = 0; p < basis.rows; ++p)
+        for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e)
+          if (!keep[size_t(basis.col[size_t(e)])]) { affected.push_back(p); break; }
+      Points Xa(long(affected.size()), 3);
+      for (size_t i = 0; i < affected.size(); ++i) Xa.row(long(i)) = out.quadrature.points.row(affected[i]);
+      rkpm::MomentStats again;
+      const rkpm::BasisAtPoints redo = rkpm::evaluate_rkpm_basis(out.basis.kernels, Xa, out.basis.basis_options, &again);
+      if (again.max_condition > out.moment.max_condition) {
+        out.moment = again;
+        out.moment.worst_point = affected[size_t(again.worst_point)];
+      }
+      // spliced in place: no row grows (a re-evaluated row covers its old nodes less the dropped)
+      long w = 0;
+      size_t a = 0;
+      for (long p = 0; p < basis.rows; ++p) {
+        const long start = w, end = basis.row_start[size_t(p + 1)];
+        if (a < affected.size() && affected[a] == p) {
+          for (long e = redo.row_start[a]; e < redo.row_start[a + 1]; ++e, ++w) {
+            basis.col[size_t(w)] = redo.col[size_t(e)];
+            basis.value[size_t(w)] = redo.value[size_t(e)];
+            basis.gradient[size_t(w)] = redo.gradient[size_t(e)];
+          }
+          ++a;
+        } else {
+          for (long e = basis.row_start[size_t(p)]; e < end; ++e, ++w) {
+            basis.col[size_t(w)] = renumbered[size_t(basis.col[size_t(e)])];
+            basis.value[size_t(w)] = basis.value[size_t(e)];
+            basis.gradient[size_t(w)] = basis.gradient[size_t(e)];
+          }
+        }
+        basis.row_start[size_t(p)] = start;
+      }
+      basis.row_start[size_t(basis.rows)] = w;
+      basis.col.resize(size_t(w));
+      basis.value.resize(size_t(w));
+      basis.gradient.resize(size_t(w));
+      basis.cols = out.basis.kernels.size();
     }
   }
   apply_blend(regions, out.quadrature.points, basis);
