@@ -16,15 +16,17 @@
 using namespace freeform;
 
 namespace {
-modes::ModeSet beam(double nu, int m = 8) {
+modes::ModeSet beam(double nu, int m = 8, double E = 1e5, bool held = false) {
   modes::BuildSettings s;
   s.input = "box:2x0.5x0.5";
   s.modes = m;
   s.kernel_spacing = 0.125;
-  s.material = {1e5, nu, 1000};
+  s.material = {E, nu, 1000};
+  if (held) s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};  // boundary-aware modes
   return modes::build_modes(s);
 }
 const modes::ModeSet& beam03() { static const auto m = beam(0.3); return m; }
+modes::ModeSet held_beam(int m, double E) { return beam(0.45, m, E, true); }
 
 sim::SimulatorOptions projected(int degree = 2) {
   sim::SimulatorOptions o;
@@ -110,13 +112,7 @@ TEST(LockingFree, IdenticalToPointwiseWhenLambdaIsZero) {
 TEST(LockingFree, StaticSolveConvergesQuadraticallyAndIsSofterThanLocked) {
   // held beam under gravity, nu = 0.45: Newton needs no more iterations with the projected
   // energy than with the pointwise one (no spurious soft modes), and bends further (less locked)
-  modes::BuildSettings s;
-  s.input = "box:2x0.5x0.5";
-  s.modes = 16;
-  s.kernel_spacing = 0.125;
-  s.material = {1e6, 0.45, 1000};
-  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
-  const auto ms = modes::build_modes(s);
+  const auto ms = held_beam(16, 1e6);
   double tip[2];
   int iterations[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {
@@ -209,13 +205,7 @@ TEST(LockingBench, BestFitIsExactInTheSpaceAndInfSupSpectraAreBounded) {
   // formed here, not by the tool's skin_points). Inf-sup: sigma^2 in [0, 3] ((tr eps)^2 <=
   // 3 eps : eps) and, the degree-d spaces being nested, the smallest non-increasing and the
   // largest non-decreasing with the degree.
-  modes::BuildSettings s;
-  s.input = "box:2x0.5x0.5";
-  s.modes = 6;
-  s.kernel_spacing = 0.125;
-  s.material = {1e5, 0.45, 1000};
-  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
-  const modes::ModeSet ms = modes::build_modes(s);
+  const modes::ModeSet ms = held_beam(6, 1e5);
   fft::TempDir dir;
   io::write_mode_file(ms, dir.file("m.h5"));
 
@@ -284,7 +274,7 @@ TEST(LockingBench, BestFitIsExactInTheSpaceAndInfSupSpectraAreBounded) {
     previous_min = lo, previous_max = hi;
   }
   // free-boundary modes have rigid motions: a clear error, not a factorisation of a singular matrix
-  modes::BuildSettings free = s;
+  modes::BuildSettings free = ms.settings;
   free.held_regions.clear();
   io::write_mode_file(modes::build_modes(free), dir.file("free.h5"));
   const fft::Run bad = fft::run_command(fft::tool_path("ffbench_locking") + " " + dir.file("free.h5") + " --inf-sup");
