@@ -8,6 +8,7 @@
 //     K_dev = the small-strain mu = 1 stiffness (integral of eps : eps) of the same LBS space at
 //     rest: sigma^2 in [0, 3] ((tr eps)^2 <= 3 eps : eps); a pressure with small sigma is one the
 //     modes cannot produce cheaply, the discrete inf-sup constant is the smallest (Brezzi & Fortin).
+#include <algorithm>
 #include <cstdio>
 
 #include "cli_common.hpp"
@@ -45,24 +46,33 @@ void inf_sup(const ff::modes::ModeSet& ms, long m, int max_degree) {
   // grad u_p = Z B_p (reduced_model.hpp): the coordinate Z(c, i) contributes row c = B_p row i
   const ff::sim::SkinnedPoints sp = ff::sim::skin_points(X, ms.basis.evaluate(X, m, true), true);
   const long n4 = sp.a.rows(), N = 3 * n4;
-  // rows of E: sqrt(V_q) (eps_xx, eps_yy, eps_zz, sqrt2 eps_xy, sqrt2 eps_xz, sqrt2 eps_yz); D: div u
-  ff::MatrixX E = ff::MatrixX::Zero(6 * P, N), D = ff::MatrixX::Zero(P, N);
-  for (long p = 0; p < P; ++p) {
-    const double s = std::sqrt(vol(p));
-    for (int c = 0; c < 3; ++c)
-      for (long i = 0; i < n4; ++i) {
-        Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
-        G.row(c) = sp.B.block<1, 3>(i, 3 * p);
-        const Eigen::Matrix3d e = 0.5 * (G + G.transpose());
-        const long col = c * n4 + i;
-        for (int d = 0; d < 3; ++d) E(6 * p + d, col) = s * e(d, d);
-        E(6 * p + 3, col) = s * std::sqrt(2.0) * e(0, 1);
-        E(6 * p + 4, col) = s * std::sqrt(2.0) * e(0, 2);
-        E(6 * p + 5, col) = s * std::sqrt(2.0) * e(1, 2);
-        D(p, col) = G(c, c);
-      }
+  // rows of E_q: sqrt(V_q) (eps_xx, eps_yy, eps_zz, sqrt2 eps_xy, sqrt2 eps_xz, sqrt2 eps_yz);
+  // K_dev = sum_q E_q^T E_q, accumulated over chunks of points so that no 6P x N matrix is
+  // held (745 MB at m = 64 on the beam); D: div u at every point (P x N)
+  ff::MatrixX D = ff::MatrixX::Zero(P, N), Kdev = ff::MatrixX::Zero(N, N);
+  const long chunk = 1024;
+  for (long start = 0; start < P; start += chunk) {
+    const long len = std::min(chunk, P - start);
+    ff::MatrixX E = ff::MatrixX::Zero(6 * len, N);
+    for (long i = 0; i < len; ++i) {
+      const long p = start + i;
+      const double s = std::sqrt(vol(p));
+      for (int c = 0; c < 3; ++c)
+        for (long k = 0; k < n4; ++k) {
+          Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+          G.row(c) = sp.B.block<1, 3>(k, 3 * p);
+          const Eigen::Matrix3d e = 0.5 * (G + G.transpose());
+          const long col = c * n4 + k;
+          for (int d = 0; d < 3; ++d) E(6 * i + d, col) = s * e(d, d);
+          E(6 * i + 3, col) = s * std::sqrt(2.0) * e(0, 1);
+          E(6 * i + 4, col) = s * std::sqrt(2.0) * e(0, 2);
+          E(6 * i + 5, col) = s * std::sqrt(2.0) * e(1, 2);
+          D(p, col) = G(c, c);
+        }
+    }
+    Kdev.selfadjointView<Eigen::Lower>().rankUpdate(E.transpose());
   }
-  const Eigen::LLT<ff::MatrixX> K(E.transpose() * E);
+  const Eigen::LLT<ff::MatrixX> K(Kdev);  // reads the lower triangle
   ff::require(K.info() == Eigen::Success,
               "the modes' small-strain stiffness is singular (free-boundary modes have rigid motions): give a mode file built with held regions");
   const ff::modes::PressureSpace frame =
