@@ -264,32 +264,16 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
         out.moment = again;
         out.moment.worst_point = affected[size_t(again.worst_point)];
       }
-      // spliced in place: no row grows (a re-evaluated row covers its old nodes less the dropped)
-      long w = 0;
-      size_t a = 0;
-      for (long p = 0; p < basis.rows; ++p) {
-        const long start = w, end = basis.row_start[size_t(p + 1)];
-        if (a < affected.size() && affected[a] == p) {
-          for (long e = redo.row_start[a]; e < redo.row_start[a + 1]; ++e, ++w) {
-            basis.col[size_t(w)] = redo.col[size_t(e)];
-            basis.value[size_t(w)] = redo.value[size_t(e)];
-            basis.gradient[size_t(w)] = redo.gradient[size_t(e)];
-          }
-          ++a;
-        } else {
-          for (long e = basis.row_start[size_t(p)]; e < end; ++e, ++w) {
-            basis.col[size_t(w)] = renumbered[size_t(basis.col[size_t(e)])];
-            basis.value[size_t(w)] = basis.value[size_t(e)];
-            basis.gradient[size_t(w)] = basis.gradient[size_t(e)];
-          }
-        }
-        basis.row_start[size_t(p)] = start;
+      // a re-evaluated row covers the same nodes as the old row less the dropped ones
+      basis.keep_columns(renumbered, out.basis.kernels.size());
+      for (size_t i = 0; i < affected.size(); ++i) {
+        const long b = basis.row_start[size_t(affected[i])], r = redo.row_start[i];
+        require(basis.row_start[size_t(affected[i]) + 1] - b == redo.row_start[i + 1] - r &&
+                    std::equal(redo.col.begin() + r, redo.col.begin() + redo.row_start[i + 1], basis.col.begin() + b),
+                "internal: re-evaluated basis row " + std::to_string(affected[i]) + " covers other nodes");
+        std::copy(redo.value.begin() + r, redo.value.begin() + redo.row_start[i + 1], basis.value.begin() + b);
+        std::copy(redo.gradient.begin() + r, redo.gradient.begin() + redo.row_start[i + 1], basis.gradient.begin() + b);
       }
-      basis.row_start[size_t(basis.rows)] = w;
-      basis.col.resize(size_t(w));
-      basis.value.resize(size_t(w));
-      basis.gradient.resize(size_t(w));
-      basis.cols = out.basis.kernels.size();
     }
   }
   apply_blend(regions, out.quadrature.points, basis);
@@ -311,29 +295,8 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
       if (!inside) { active_of[size_t(k)] = int(kernel_of.size()); kernel_of.push_back(int(k)); }
     }
   }
-  // compacted in place (w <= e): the basis is the largest thing a build holds
   rkpm::BasisAtPoints& active = basis;
-  {
-    long w = 0;
-    for (long p = 0; p < basis.rows; ++p) {
-      const long start = w;
-      const long end = basis.row_start[size_t(p + 1)];
-      for (long e = basis.row_start[size_t(p)]; e < end; ++e) {
-        const int a = active_of[size_t(basis.col[size_t(e)])];
-        if (a < 0) continue;
-        active.col[size_t(w)] = a;
-        active.value[size_t(w)] = basis.value[size_t(e)];
-        active.gradient[size_t(w)] = basis.gradient[size_t(e)];
-        ++w;
-      }
-      active.row_start[size_t(p)] = start;
-    }
-    active.row_start[size_t(basis.rows)] = w;
-    active.col.resize(size_t(w));
-    active.value.resize(size_t(w));
-    active.gradient.resize(size_t(w));
-    active.cols = long(kernel_of.size());
-  }
+  active.keep_columns(active_of, long(kernel_of.size()));
   out.active_kernels = active.cols;
   const VectorX lam4mu = out.materials.lame.col(0) + 4.0 * out.materials.lame.col(1);
   const VectorX wh = out.quadrature.volumes.cwiseProduct(lam4mu);

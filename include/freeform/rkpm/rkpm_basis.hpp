@@ -32,6 +32,28 @@ struct BasisAtPoints {
   std::vector<Eigen::Vector3d> gradient;
 
   long nonzeros() const { return long(col.size()); }
+  /// Keeps the columns k with renumbered[k] >= 0, as column renumbered[k] (ascending in k),
+  /// in place (no row grows): the basis is the largest thing a build holds.
+  void keep_columns(const std::vector<int>& renumbered, long new_cols) {
+    long w = 0;
+    for (long p = 0; p < rows; ++p) {
+      const long start = w, end = row_start[size_t(p + 1)];
+      for (long e = row_start[size_t(p)]; e < end; ++e) {
+        const int c = renumbered[size_t(col[size_t(e)])];
+        if (c < 0) continue;
+        col[size_t(w)] = c;
+        value[size_t(w)] = value[size_t(e)];
+        gradient[size_t(w)] = gradient[size_t(e)];
+        ++w;
+      }
+      row_start[size_t(p)] = start;
+    }
+    row_start[size_t(rows)] = w;
+    col.resize(size_t(w));
+    value.resize(size_t(w));
+    gradient.resize(size_t(w));
+    cols = new_cols;
+  }
   /// As an Eigen sparse matrix (P x K) of values, for tests and products.
   SparseRowMatrix value_matrix() const {
     SparseRowMatrix m(rows, cols);
