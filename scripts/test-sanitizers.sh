@@ -4,9 +4,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
+# -g1 (line tables) is all a sanitizer's stack trace needs: full -g took 1.7x the compile time and
+# 7 GB per CGAL translation unit. Only the tests and the tools they run are built.
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFREEFORM_SANITIZE=address,undefined \
-      -DFREEFORM_NATIVE=OFF >/dev/null
-cmake --build build-asan --parallel "$(nproc)"
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DFREEFORM_NATIVE=OFF >/dev/null
+cmake --build build-asan --parallel "$(nproc)" --target freeform_tests
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"

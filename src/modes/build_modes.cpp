@@ -225,11 +225,11 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
     // arm) has a shape function that varies faster over the body than the quadrature can
     // resolve: Rayleigh length l_k = (sum V Psi_k^2 / sum V |grad Psi_k|^2)^(1/2) below h_q / pi
     // (a grid of spacing h_q resolves waves of length 2 h_q at best). Such functions add
-    // nothing the quadrature sees but eigenvalues up to 1e8 times the others', which made the
-    // zero-mode test below (relative to the spectrum's top) flag the anchor's true lowest mode
-    // as spurious and refine every point 8x. They are dropped and the basis re-evaluated at the
-    // points they covered (any node subset with invertible moment matrices still reproduces
-    // linear fields); elsewhere the shape functions do not change.
+    // nothing the quadrature sees but Rayleigh quotients up to 2e8 times the median (the
+    // anchor), which made the zero-mode test below (relative to the spectrum's top) flag the
+    // anchor's true lowest mode as spurious and refine every point 8x. They are dropped and the
+    // basis re-evaluated at the points they covered (any node subset with invertible moment
+    // matrices still reproduces linear fields); elsewhere the shape functions do not change.
     const long K0 = out.basis.kernels.size();
     std::vector<double> mass(size_t(K0), 0.0), stiff(size_t(K0), 0.0);
     for (long p = 0; p < basis.rows; ++p) {
@@ -248,10 +248,8 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
     if (dropped > 0) {
       log->info("basis: {} of {} kernels dropped: their support meets the body too thinly for the quadrature to "
                 "resolve (Rayleigh length below h_q / pi)", dropped, K0);
-      out.basis.kernels = out.basis.kernels.subset(keep);
-      std::vector<int> renumbered(size_t(K0), -1);
-      for (long k = 0, n = 0; k < K0; ++k)
-        if (keep[size_t(k)]) renumbered[size_t(k)] = int(n++);
+      std::vector<int> renumbered;
+      out.basis.kernels = out.basis.kernels.subset(keep, &renumbered);
       std::vector<long> affected;  // points a dropped node covered, ascending
       for (long p = 0; p < basis.rows; ++p)
         for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e)

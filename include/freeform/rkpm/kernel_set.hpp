@@ -65,15 +65,22 @@ public:
     std::sort(out.begin(), out.end());
   }
 
-  /// Keeps only the kernels flagged in `keep` (same order).
-  KernelSet subset(const std::vector<char>& keep) const {
+  /// Keeps only the kernels flagged in `keep` (same order). `renumbered`, if given, receives
+  /// each old kernel's index in the subset (-1 for the dropped ones).
+  KernelSet subset(const std::vector<char>& keep, std::vector<int>* renumbered = nullptr) const {
     long n = 0;
     for (char c : keep) n += c ? 1 : 0;
     Points c(n, 3);
     VectorX r(n);
+    if (renumbered) renumbered->assign(size_t(size()), -1);
     long row = 0;
     for (long k = 0; k < size(); ++k)
-      if (keep[size_t(k)]) { c.row(row) = centres_.row(k); r(row) = radii_(k); ++row; }
+      if (keep[size_t(k)]) {
+        c.row(row) = centres_.row(k);
+        r(row) = radii_(k);
+        if (renumbered) (*renumbered)[size_t(k)] = int(row);
+        ++row;
+      }
     return KernelSet(std::move(c), std::move(r), scale_);
   }
 
