@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 # -g1 (line tables) is all a sanitizer's stack trace needs: full -g took 1.7x the compile time and
-# 7 GB per CGAL translation unit. Only the tests and the tools they run are built.
+# 7 GB on the CGAL meshing unit (docs/robustness.md). Only the tests and the tools they run are built.
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFREEFORM_SANITIZE=address,undefined \
       -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DFREEFORM_NATIVE=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)" --target freeform_tests
