@@ -91,7 +91,13 @@ TEST(Eigen, ArpackMatchesDenseSolver) {
   EXPECT_LT(arpack.orthonormality_error, 1e-10);
   EXPECT_LT(dense.orthonormality_error, 1e-10);
   EXPECT_LT(arpack.residuals.maxCoeff(), 1e-10);
-  EXPECT_NEAR(arpack.eigenvalues(0), 0.0, 1e-8 * top);  // the constant mode
+  // the constant mode: Hw 1 = 0 to rounding (the basis reproduces constants), so its eigenvalue
+  // is rounding against the first nonzero one (not against the spectrum's top), and its vector
+  // is the M-normalised constant
+  EXPECT_NEAR(arpack.eigenvalues(0), 0.0, 1e-12 * dense.eigenvalues(1));  // measured 1.6e-16
+  const VectorX ones = VectorX::Ones(p.mats.mass.rows());
+  const VectorX constant = ones / std::sqrt(ones.dot(p.mats.mass * ones));
+  EXPECT_NEAR(std::abs(arpack.vectors.col(0).dot(p.mats.mass * constant)), 1.0, 1e-9);
 }
 
 // eigenvalues converge to the analytic Neumann values of the box Laplacian as h_k shrinks
