@@ -74,7 +74,7 @@ int main(int argc, char** argv) {
   std::string volumetric = "pointwise";
   app.add_option("--volumetric", volumetric, "volumetric term for every rule (pointwise, projected): the same energy as the full-quadrature reference");
   double tolerance = ff::sim::SolverSettings{}.tolerance;
-  app.add_option("--tolerance", tolerance, "Newton tolerance (largest point move / L)");
+  app.add_option("--tolerance", tolerance, "Newton tolerance (largest point move / L; 0: automatic, 1e-6 for time steps)");
   std::vector<int> qn_pairs = {ff::sim::SolverSettings{}.quasi_newton_pairs};
   app.add_option("--qn-pairs", qn_pairs, "L-BFGS pairs on the kept factorisation (0: plain reuse); several values compare in one run");
   bool no_watchdog = false;

@@ -177,6 +177,9 @@ TEST(Simulator, QuasiNewtonReuseFollowsFreshNewton) {
     o.gravity = {0, -9.81, 0};
     o.solver.reuse_hessian = variant > 0;              // 0: fresh Newton, exact Hessian each iteration
     o.solver.quasi_newton_pairs = variant == 2 ? 8 : 0;  // 1: plain reuse, 2: reuse + L-BFGS
+    // the variants agree to the stopping rule's size: pin it at 1e-9 L so that the bound below
+    // (1e-6 of the sag) tests the reuse and not the automatic dynamic tolerance (1e-6 L)
+    o.solver.tolerance = sim::kStaticTolerance;
     sim::Simulator S(held_modes(), o);
     S.add_held(geometry::Region::half_space({1, 0, 0}, 0.05));
     const auto sk = S.skin(tip);
@@ -269,6 +272,8 @@ TEST(Scene, ErrorsNameTheField) {
   EXPECT_NE(message(R"({"objects": [{"modes": "m.h5", "initial_velocity": [1, 2]}]})").find("objects[0].initial_velocity"),
             std::string::npos);
   EXPECT_NE(message(R"({"objects": []})").find("objects must be a non-empty array"), std::string::npos);
+  EXPECT_NE(message(R"({"solver": {"tolerance": -1e-6}, "objects": [{"modes": "m.h5"}]})").find("solver.tolerance must be >= 0"),
+            std::string::npos);
   EXPECT_NE(message(R"({"integrator": "rk4", "objects": [{"modes": "m.h5"}]})").find("integrator"), std::string::npos);
   EXPECT_NE(message(R"({"objects": [{"modes": "m.h5"}], "gravty": [0, 0, 0]})").find("unknown field gravty"), std::string::npos);
   EXPECT_NE(message("{oops").find("not valid JSON"), std::string::npos);

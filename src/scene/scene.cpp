@@ -149,8 +149,9 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       s.solver.pressure_degree = int(o.integer("pressure_degree", s.solver.pressure_degree));
       require(s.solver.pressure_degree >= -1 && s.solver.pressure_degree <= 6,
               o.where("pressure_degree") + " must be in 0..6, or -1 for the default that grows with m");
-      require(s.solver.tolerance > 0 && s.solver.max_iterations >= 1 && s.solver.penalty_factor > 0,
-              "solver.tolerance, solver.max_iterations and solver.penalty_factor must be positive");
+      require(s.solver.tolerance >= 0, o.where("tolerance") + " must be >= 0 (0: automatic, 1e-9 static, 1e-6 dynamic)");
+      require(s.solver.max_iterations >= 1 && s.solver.penalty_factor > 0,
+              "solver.max_iterations and solver.penalty_factor must be positive");
       o.finish();
     }
     if (root.has("output")) {

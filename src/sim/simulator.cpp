@@ -491,7 +491,9 @@ struct Simulator::Impl {
     clear_fixed(G);
     report.initial_gradient_norm = G.norm();
     double previous_gnorm = report.initial_gradient_norm;
-    const double tol = options.solver.tolerance * length;
+    const double relative = options.solver.tolerance > 0 ? options.solver.tolerance
+                                                         : (inertia ? kDynamicTolerance : kStaticTolerance);
+    const double tol = relative * length;
     bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
     for (int it = 0; it < options.solver.max_iterations; ++it) {
       bool fresh = !have_factor;  // the factorisation is of the Hessian at this Z

@@ -25,8 +25,15 @@ namespace freeform::sim {
 
 using geometry::RigidMotion;
 
+/// The automatic Newton tolerances (SolverSettings::tolerance = 0), times the object's size L.
+inline constexpr double kStaticTolerance = 1e-9, kDynamicTolerance = 1e-6;
+
 struct SolverSettings {
-  double tolerance = 1e-9;   ///< converged when the largest point move of a Newton step < tolerance * L
+  /// Converged when the largest point move of a Newton step < tolerance * L. 0: automatic,
+  /// kStaticTolerance for static solves (accuracy runs) and kDynamicTolerance for time steps,
+  /// where 1e-9 took 2.1-2.4x the Newton iterations for answers 2e-5 m apart on a 5 m beam
+  /// (docs/benchmarks.md).
+  double tolerance = 0;
   int max_iterations = 60;   ///< Newton iterations per time step or load step
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
   int quasi_newton_pairs = 8; ///< dynamics: L-BFGS pairs that correct a kept factorisation (0: plain reuse)
