@@ -100,6 +100,8 @@ int main(int argc, char** argv) {
       else
         log->info("cubature: {} points fitted for the {} modes (force residual {:.2e}, validation {:.2e}) in {:.2f} s",
                   report.points, ms.basis.modes(), report.training_residual, report.validation_residual, report.seconds);
+      const std::string note = ff::sim::cubature_fit_warning(report, ms.cubature.tolerance);
+      if (!note.empty()) log->warn("{}", note);
     }
     ff::Stopwatch write_clock;
     if (!no_xdmf && xdmf.empty()) xdmf = std::filesystem::path(output).replace_extension(".xdmf").string();

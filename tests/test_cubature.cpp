@@ -158,6 +158,47 @@ TEST(FittedCubature, StoredRuleIsReusedOnlyForTheModesAndSettingsItWasFittedFor)
   EXPECT_FALSE(sim::Simulator(back, tighter).cubature_report().from_mode_file);
 }
 
+// a rule that misses the forces is said (a warning and a note), whether fitted at load or
+// taken from the mode file: ffbuild's rule for a sparse cloud's wrap stagnated at 0.87
+TEST(FittedCubature, APoorRuleIsReportedWhetherFittedOrStored) {
+  auto ms = held_beam(8);
+  auto poor_note = [](const sim::Simulator& S) {
+    for (const std::string& n : S.notes())
+      if (n.find("fitted cubature") != std::string::npos) return true;
+    return false;
+  };
+  sim::SimulatorOptions o;
+  o.solver.volumetric = "pointwise";  // four points cannot resolve a pressure space
+  o.cubature_points = 4;              // far too few for 8 modes: the fit stops at its budget
+  const sim::Simulator fresh(ms, o);
+  ASSERT_GT(fresh.cubature_report().validation_residual, 10 * o.cubature_fit.tolerance);
+  EXPECT_TRUE(poor_note(fresh));
+  sim::SimulatorOptions fitted_only = o;
+  fitted_only.cubature = "fitted";
+  const sim::Simulator poor(ms, fitted_only);
+  ms.cubature.source = poor.cubature().source;
+  ms.cubature.weights = poor.cubature().weights;
+  ms.cubature.modes = 8;
+  ms.cubature.tolerance = o.cubature_fit.tolerance;
+  ms.cubature.training_residual = poor.cubature_report().training_residual;
+  ms.cubature.validation_residual = poor.cubature_report().validation_residual;
+  sim::SimulatorOptions from_file = o;
+  from_file.cubature_points = 0;
+  const sim::Simulator stored(ms, from_file);
+  ASSERT_TRUE(stored.cubature_report().from_mode_file);
+  EXPECT_TRUE(poor_note(stored));
+  // cubature auto (the default) then integrates with the quadrature itself; "fitted" keeps the rule
+  EXPECT_EQ(stored.cubature().size(), ms.quadrature.size());
+  EXPECT_EQ(fresh.cubature().size(), ms.quadrature.size());
+  sim::SimulatorOptions kept = from_file;
+  kept.cubature = "fitted";
+  const sim::Simulator as_asked(ms, kept);
+  EXPECT_EQ(as_asked.cubature().size(), long(ms.cubature.source.size()));
+  EXPECT_TRUE(poor_note(as_asked));
+  // a good rule says nothing
+  EXPECT_FALSE(poor_note(sim::Simulator(held_beam(8), from_file)));
+}
+
 // a small body, where a fitted rule would keep a large share of the points, uses the quadrature
 TEST(FittedCubature, SmallBodiesUseTheQuadratureItself) {
   modes::BuildSettings b;

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <random>
 
+#include <fmt/format.h>
 #include <tbb/parallel_for.h>
 
 #include "freeform/core/error.hpp"
@@ -272,6 +273,13 @@ std::vector<NeoHookean> quadrature_materials(const modes::ModeSet& ms) {
   out.reserve(size_t(ms.quadrature.size()));
   for (long q = 0; q < ms.quadrature.size(); ++q) out.push_back({ms.materials.lame(q, 0), ms.materials.lame(q, 1)});
   return out;
+}
+
+std::string cubature_fit_warning(const CubatureFitReport& report, double tolerance) {
+  if (report.full_quadrature || report.validation_residual <= 10 * tolerance) return "";
+  return fmt::format("the fitted cubature ({} points) integrates fresh poses' forces to {:.2e} only (trained to {:.0e}); "
+                     "ffsim: set the object's cubature to full or grid, or raise cubature_points",
+                     report.points, report.validation_residual, tolerance);
 }
 
 CubatureFitReport store_fitted_cubature(modes::ModeSet& ms) {

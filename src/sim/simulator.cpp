@@ -731,17 +731,25 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
                      "(validation {:.2e}), {:.2f} s",
                      s.cubature_report.points, s.cubature_report.candidates, s.cubature_report.poses,
                      s.cubature_report.training_residual, s.cubature_report.validation_residual, s.cubature_report.seconds);
-    if (s.cubature_report.validation_residual > 10 * fs.tolerance) {
-      const std::string note = "the fitted cubature integrates fresh poses' forces to " +
-                               std::to_string(s.cubature_report.validation_residual) +
-                               " only (trained to " + std::to_string(fs.tolerance) +
-                               "); raise cubature_points or use cubature = grid";
-      s.notes.push_back(note);
-      logger()->warn("{}", note);
-    }
   } else {
     const long wanted = chosen == "full" ? s.quad_points.rows() : options.cubature_points;
     s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
+  }
+  // the stored rule and a fresh fit alike: a poor rule is said, not hidden; the automatic choice
+  // then takes the quadrature itself (exact, slower: wrong dynamics are no trade), "fitted" keeps it
+  if (chosen == "fitted") {
+    std::string note = cubature_fit_warning(s.cubature_report, fs.tolerance);
+    if (!note.empty() && method == "auto") {
+      s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing,
+                                   s.quad_points.rows());
+      s.cubature_report.points = s.cubature.size();
+      s.cubature_report.full_quadrature = true;
+      note += "; cubature auto uses the full quadrature instead (" + std::to_string(s.cubature.size()) + " points)";
+    }
+    if (!note.empty()) {
+      s.notes.push_back(note);
+      logger()->warn("{}", note);
+    }
   }
   for (long q : s.cubature.source) s.material.push_back(quad_material[size_t(q)]);
   s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);

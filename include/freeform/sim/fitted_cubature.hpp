@@ -69,4 +69,9 @@ std::vector<NeoHookean> quadrature_materials(const modes::ModeSet& ms);
 /// settings and stores it in ms.cubature (ffbuild does, so ffsim need not fit at every start).
 CubatureFitReport store_fitted_cubature(modes::ModeSet& ms);
 
+/// "" when the rule integrates fresh poses' forces to within 10x the fit's tolerance; otherwise
+/// what went wrong and what to change (ffbuild and ffsim print it as a warning: a rule that
+/// stagnated -- 45 points at 0.87 on a sparse point cloud's wrap -- gives wrong dynamics, not an error).
+std::string cubature_fit_warning(const CubatureFitReport& report, double tolerance);
+
 }  // namespace freeform::sim
