@@ -735,11 +735,14 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
     const long wanted = chosen == "full" ? s.quad_points.rows() : options.cubature_points;
     s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
   }
-  // the stored rule and a fresh fit alike: a poor rule is said, not hidden; the automatic choice
-  // then takes the quadrature itself (exact, slower: wrong dynamics are no trade), "fitted" keeps it
+  // the stored rule and a fresh fit alike: a poor rule is said, not hidden. One that misses over a
+  // fifth of the forces is broken (a stagnated fit: 0.87 moved a cloud's handles 20x too far;
+  // the worst kept rule of the input table, 0.06, is only warned about), and the automatic choice
+  // takes the quadrature itself instead (exact, slower); "fitted" keeps it as asked
   if (chosen == "fitted") {
     std::string note = cubature_fit_warning(s.cubature_report, fs.tolerance);
-    if (!note.empty() && method == "auto") {
+    const double broken = 0.2;
+    if (!note.empty() && method == "auto" && s.cubature_report.validation_residual > broken) {
       s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing,
                                    s.quad_points.rows());
       s.cubature_report.points = s.cubature.size();
