@@ -295,9 +295,10 @@ TEST(Scene, TrajectoryIsReadableAfterKill) {
     execl(ffsim.c_str(), ffsim.c_str(), dir.file("scene.json").c_str(), "-o", dir.file("out").c_str(), "-q", nullptr);
     _exit(127);
   }
-  // wait until some frames are on disk, then kill without warning
+  // wait until some frames are on disk (up to 2 minutes: the sanitized build once needed over
+  // 20 s), then kill without warning
   long frames = 0;
-  for (int i = 0; i < 200 && frames < 20; ++i) {
+  for (int i = 0; i < 1200 && frames < 20; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     try {
       frames = io::read_trajectory(dir.file("out/t.h5")).time.size();
