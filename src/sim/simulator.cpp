@@ -704,6 +704,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   const std::vector<NeoHookean> quad_material = quadrature_materials(ms);
   CubatureFitSettings fs = options.cubature_fit;
   if (options.cubature_points > 0) fs.max_points = options.cubature_points;
+  const double grid_spacing = ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing;
   CubatureFitSettings stored_settings;
   stored_settings.tolerance = ms.cubature.tolerance;
   if (chosen == "fitted" && !ms.cubature.empty() && ms.cubature.modes == s.m && fs == stored_settings) {
@@ -733,7 +734,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
                      s.cubature_report.training_residual, s.cubature_report.validation_residual, s.cubature_report.seconds);
   } else {
     const long wanted = chosen == "full" ? s.quad_points.rows() : options.cubature_points;
-    s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing, wanted);
+    s.cubature = select_cubature(s.quad_points, s.quad_volumes, grid_spacing, wanted);
   }
   // the stored rule and a fresh fit alike: a poor rule is said, not hidden. One that misses over a
   // fifth of the forces is broken (a stagnated fit: 0.87 moved a cloud's handles 20x too far;
@@ -743,8 +744,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
     std::string note = cubature_fit_warning(s.cubature_report, fs.tolerance);
     const double broken = 0.2;
     if (!note.empty() && method == "auto" && s.cubature_report.validation_residual > broken) {
-      s.cubature = select_cubature(s.quad_points, s.quad_volumes, ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing,
-                                   s.quad_points.rows());
+      s.cubature = select_cubature(s.quad_points, s.quad_volumes, grid_spacing, s.quad_points.rows());
       s.cubature_report.points = s.cubature.size();
       s.cubature_report.full_quadrature = true;
       note += "; cubature auto uses the full quadrature instead (" + std::to_string(s.cubature.size()) + " points)";
