@@ -316,6 +316,24 @@ TEST(Scene, TrajectoryIsReadableAfterKill) {
   EXPECT_TRUE(t.z.allFinite());
 }
 
+// A writer that has written no frame yet (a run killed during its first step) has already put a
+// readable file with zero frames at the target, and nothing else beside it; an earlier file of
+// that name is replaced.
+TEST(Trajectory, ReadableBeforeTheFirstFrame) {
+  fft::TempDir dir;
+  const Points probes = Points::Random(4, 3);
+  { io::TrajectoryWriter old(dir.file("t.h5"), 24, probes, "{}"); old.append({0.5, VectorX::Zero(24), 0, 0, 0, 1, 0, true, probes}); }
+  io::TrajectoryWriter w(dir.file("t.h5"), 24, probes, "{}");
+  const auto t = io::read_trajectory(dir.file("t.h5"));
+  EXPECT_EQ(t.time.size(), 0);
+  EXPECT_EQ(t.z.cols(), 24);
+  long entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path)) entries += e.path().filename() != "t.h5";
+  EXPECT_EQ(entries, 0) << "a temporary file was left beside the trajectory";
+  w.append({0.01, VectorX::Ones(24), 0, 0, 0, 2, 0, true, probes});
+  EXPECT_EQ(io::read_trajectory(dir.file("t.h5")).time.size(), 1);
+}
+
 // a box dropped on the ground comes to rest on it: penetration bounded, motion damped
 TEST(Simulator, GroundContactStopsAFallingBox) {
   modes::BuildSettings s;

@@ -1,6 +1,7 @@
 #include "freeform/io/trajectory_file.hpp"
 
 #include "freeform/core/error.hpp"
+#include "freeform/io/atomic_file.hpp"
 #include "io/hdf5_util.hpp"
 
 namespace freeform::io {
@@ -47,7 +48,11 @@ TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, con
   h5::quiet();
   h5::Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
-  hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
+  // Built under a temporary name and moved into place once its structure is on disk, so the
+  // target is never an unfinished HDF5 file: a run killed before its first frame leaves either
+  // no trajectory or one with zero frames.
+  AtomicOutput out(path);
+  hid_t f = H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
   require(f >= 0, "cannot create trajectory file '" + path + "' (is the directory writable?)");
   s.file = h5::Handle(f, H5Fclose);
   {
@@ -72,6 +77,8 @@ TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, con
   s.probes = extendible(probes.get(), "positions", 3, p3, H5T_IEEE_F64LE);
   h5::write_attribute(frames.get(), "energy_columns", std::string("elastic, kinetic, total (J)"));
   require(H5Fstart_swmr_write(f) >= 0, "cannot start SWMR writing of '" + path + "'");
+  require(H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0, "cannot flush trajectory '" + path + "' (disk full?)");
+  out.commit();
 }
 
 TrajectoryWriter::~TrajectoryWriter() = default;
