@@ -213,3 +213,19 @@ TEST(FittedCubature, SmallBodiesUseTheQuadratureItself) {
   EXPECT_EQ(S.cubature().size(), ms.quadrature.size());
   EXPECT_EQ(S.cubature().weights, ms.quadrature.volumes);
 }
+
+// A rule fitted to too few poses meets the tolerance on them and not on fresh ones (the udon
+// splat's stored rule: 4.6e-3 training, 3.6e-2 validation, its dynamics 10-20% off the full
+// quadrature's); the fit then tightens its training tolerance until fresh poses are within 3x.
+TEST(FittedCubature, ARuleFittedToItsPosesOnlyIsRefitted) {
+  const auto ms = held_beam(8);
+  sim::SimulatorOptions o;
+  o.cubature = "fitted";
+  o.solver.volumetric = "pointwise";
+  o.cubature_fit.poses = 3;  // far fewer poses than directions: easy to fit, poor on others
+  const sim::Simulator S(ms, o);
+  const auto& r = S.cubature_report();
+  std::printf("3 poses: %ld points, training %.2e, validation %.2e\n", r.points, r.training_residual, r.validation_residual);
+  EXPECT_LE(r.training_residual, o.cubature_fit.tolerance);
+  EXPECT_LE(r.validation_residual, 3 * o.cubature_fit.tolerance);  // kOverfitRatio
+}

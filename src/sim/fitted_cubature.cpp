@@ -20,6 +20,8 @@ namespace freeform::sim {
 
 namespace {
 
+constexpr double kOverfitRatio = 3;  // validation / tolerance above which a met fit is refitted
+
 /// Volume-free stresses P(F_q) (3 x 3P, block q) and energies of `pts` at pose Z.
 struct PoseSamples {
   MatrixX stress;
@@ -224,7 +226,27 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   }
 
   const long max_points = settings.max_points > 0 ? settings.max_points : 40 * n;
-  const GreedyNnlsResult fit = greedy_nnls(A.cast<float>(), b, settings.tolerance, max_points);
+  const Eigen::MatrixXf A_float = A.cast<float>();
+  auto validation_of = [&](const GreedyNnlsResult& f) {
+    VectorX sum = VectorX::Zero(R);
+    for (size_t i = 0; i < f.columns.size(); ++i) sum.noalias() += f.weights(long(i)) * A_check.col(f.columns[i]);
+    return (sum - b_check).norm() / b_check.norm();
+  };
+  double tolerance = settings.tolerance;
+  GreedyNnlsResult fit = greedy_nnls(A_float, b, tolerance, max_points);
+  double validation = validation_of(fit);
+  // A rule that meets the tolerance on its training poses but misses fresh ones by over 3x is
+  // fitted to those poses, not to the subspace (the udon splat: 4.6e-3 against 3.6e-2, and its
+  // dynamics 10-20% off the full quadrature's): tighten the training tolerance and fit again.
+  // (The beam's rules miss by 2.0x / 2.6x at m = 16 / 32 and track the full quadrature within
+  // millimetres; refitting them took the m = 32 fit from 34 s to 300 s.)
+  for (int round = 0; round < 3 && validation > kOverfitRatio * settings.tolerance && fit.relative_residual <= tolerance &&
+                      long(fit.columns.size()) < max_points;
+       ++round) {
+    tolerance *= std::max(0.1, settings.tolerance / validation);
+    fit = greedy_nnls(A_float, b, tolerance, max_points);
+    validation = validation_of(fit);
+  }
   require(!fit.columns.empty(), "cubature fit selected no points (the training forces are all zero?)");
 
   Cubature cub;
@@ -233,20 +255,18 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   cub.weights.resize(P);
   cub.coarsening = 0;
   cub.fitted = true;
-  VectorX check_sum = VectorX::Zero(R);
   for (long i = 0; i < P; ++i) {
     const long c = fit.columns[size_t(i)];
     cub.positions.row(i) = Xc.row(c);
     cub.weights(i) = fit.weights(i);
     cub.source.push_back(order[size_t(c)]);
-    check_sum.noalias() += fit.weights(i) * A_check.col(c);
   }
   if (report) {
     report->points = P;
     report->poses = poses;
     report->candidates = C;
     report->training_residual = fit.relative_residual;
-    report->validation_residual = (check_sum - b_check).norm() / b_check.norm();
+    report->validation_residual = validation;
     report->seconds = clock.seconds();
   }
   if (4 * P > Q) {
