@@ -45,11 +45,22 @@ find_package(PNG REQUIRED)
 
 configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/freeform/version.hpp @ONLY)
 
-# The library: numerics are header templates in include/; the heavy parsers (assimp, CGAL,
+# The library: include/ declares each stage, src/ compiles it (docs/design.md); the parsers (assimp, CGAL,
 # HDF5) and the ARPACK/CHOLMOD solve are compiled here so engines do not compile them.
 add_library(freeform SHARED
   src/core/log.cpp
   src/core/hash.cpp
+  src/rkpm/rkpm_basis.cpp
+  src/quadrature/grid_quadrature.cpp
+  src/assembly/weight_hessian.cpp
+  src/eigen/eigen_result.cpp
+  src/eigen/dense_eigen.cpp
+  src/modes/skinning_basis.cpp
+  src/modes/pressure_space.cpp
+  src/sim/neo_hookean.cpp
+  src/sim/reduced_model.cpp
+  src/sim/cubature.cpp
+  src/sim/nnls.cpp
   src/geometry/mesh_reader.cpp
   src/geometry/mesh_solid.cpp
   src/geometry/point_cloud.cpp

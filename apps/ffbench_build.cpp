@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <sys/resource.h>
 #include <tbb/global_control.h>
+#include <tbb/info.h>
 
 #include <algorithm>
 #include <cstdio>

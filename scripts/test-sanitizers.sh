@@ -12,5 +12,15 @@ cmake --build build-asan --parallel "$(nproc)" --target freeform_tests
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-# the sanitized suite runs 2-4x slower; the installed-package consumer is the plain build's job
-ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -E installed_package_consumer --timeout 1200
+# Sanitized, the suite runs about 17x slower than plain (Eigen's inlined kernels are all
+# instrumented): the whole of it took over 90 minutes on CI's two cores. CI therefore skips the
+# accuracy and convergence studies, each over 5 s plain; they rerun, at larger sizes, the code the
+# kept tests run (docs/robustness.md lists which test covers what). `--all` runs every test.
+# The installed-package consumer is the plain build's job.
+skip='installed_package_consumer'
+if [[ "${1:-}" != "--all" ]]; then
+  skip+='|BeamAccuracy\.|HardCases\.(StiffnessContrast|NearlyIncompressible|ThinPlate|RandomKernelPlacements|SparsePointCloud)'
+  skip+='|FemSolver\.TipConverges|FittedCubature\.(StaticSag|StoredRuleIsReused|APoorRule)|FfbuildCli\.(BundledSplat|DefaultsScale)'
+  skip+='|Scene\.TwoObjects|Simulator\.QuasiNewton|LockingFree\.StaticSolve'
+fi
+ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -E "$skip" --timeout 1200

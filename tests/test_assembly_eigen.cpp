@@ -1,5 +1,7 @@
 #include "test_support.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include "freeform/assembly/weight_hessian.hpp"
 #include "freeform/eigen/arpack_shift_invert.hpp"
 #include "freeform/eigen/dense_eigen.hpp"

@@ -2,6 +2,7 @@
 // B = M. The Ritz vectors come back M-orthonormal; seupd maps the Ritz values back to lambda.
 #include "freeform/eigen/arpack_shift_invert.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/CholmodSupport>
 #include <arpack/arpack.hpp>
 

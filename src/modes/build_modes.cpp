@@ -6,6 +6,8 @@
 #include <regex>
 #include <sstream>
 
+#include <tbb/parallel_for.h>
+
 #include "freeform/assembly/weight_hessian.hpp"
 #include "freeform/core/error.hpp"
 #include "freeform/core/hash.hpp"

@@ -7,7 +7,6 @@
 // e.g. Hughes 1980 and the inf-sup argument of Brezzi & Fortin): tensor-product Legendre
 // polynomials in the object's principal frame, with more degrees along longer axes. The space
 // contains the constants, so a rigid motion (J = 1) still costs nothing.
-#include <Eigen/Dense>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -54,41 +53,13 @@ struct PressureSpace {
 /// The space's frame for an object with material at X (volumes w): centred at the centroid,
 /// axes the principal directions (mass-weighted PCA), longest first, and the half extents
 /// along them. ffbuild stores it in the mode file (/pressure, docs/formats.md).
-inline PressureSpace pressure_frame(const Points& X, const VectorX& w) {
-  PressureSpace s;
-  const double W = w.sum();
-  s.center = (X.transpose() * w) / W;
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (long p = 0; p < X.rows(); ++p) {
-    const Eigen::Vector3d d = X.row(p).transpose() - s.center;
-    C += w(p) * d * d.transpose();
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
-  for (int a = 0; a < 3; ++a) s.axes.col(a) = eig.eigenvectors().col(2 - a);  // descending variance
-  for (int a = 0; a < 3; ++a) {
-    double h = 0;
-    for (long p = 0; p < X.rows(); ++p) h = std::max(h, std::abs((X.row(p).transpose() - s.center).dot(s.axes.col(a))));
-    s.half_extent(a) = h > 0 ? h : 1.0;
-  }
-  return s;
-}
+PressureSpace pressure_frame(const Points& X, const VectorX& w);
 
 /// The functions of `frame` (its exponents are replaced) up to `max_degree` along the longest
 /// axis, and along a shorter axis the degree its length affords relative to the longest
 /// (round(max_degree * extent / longest extent), at least 1); products limited to total degree
 /// `max_degree`.
-inline PressureSpace with_degree(PressureSpace frame, int max_degree) {
-  std::array<int, 3> degree{};
-  for (int a = 0; a < 3; ++a)
-    degree[size_t(a)] = std::max(1, int(std::lround(max_degree * frame.half_extent(a) / frame.half_extent(0))));
-  degree[0] = max_degree;
-  frame.exponents.clear();
-  for (int i = 0; i <= degree[0]; ++i)
-    for (int j = 0; j <= degree[1]; ++j)
-      for (int k = 0; k <= degree[2]; ++k)
-        if (i + j + k <= max_degree) frame.exponents.push_back({i, j, k});
-  return frame;
-}
+PressureSpace with_degree(PressureSpace frame, int max_degree);
 
 /// The default degree for m modes: floor(log4 m), at least 1 -- the pressure space grows with
 /// the displacement space, as a mixed method's must (too small: too soft at large m; too large:
@@ -98,8 +69,6 @@ inline int default_pressure_degree(long m) {
 }
 
 /// The default space for an object with material at X (volumes w), of the given degree.
-inline PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int max_degree) {
-  return with_degree(pressure_frame(X, w), max_degree);
-}
+PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int max_degree);
 
 }  // namespace freeform::modes

@@ -67,13 +67,7 @@ struct NeoHookean {
   }
 
   /// The Hessian with negative eigenvalues clamped to zero (positive semi-definite).
-  Mat9 projected_hessian(const Mat3& F) const {
-    const Mat9 H = hessian(F);
-    Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
-    if (eig.eigenvalues().minCoeff() >= 0) return H;
-    const Eigen::Matrix<double, 9, 1> d = eig.eigenvalues().cwiseMax(0.0);
-    return eig.eigenvectors() * d.asDiagonal() * eig.eigenvectors().transpose();
-  }
+  Mat9 projected_hessian(const Mat3& F) const;
 };
 
 }  // namespace freeform::sim

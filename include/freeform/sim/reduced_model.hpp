@@ -7,7 +7,6 @@
 //   x = X + Z a,   F = I + Z B,
 // both linear in Z. The reduced state z of the files is Z handle by handle, each row-major:
 // z[12 j + 4 r + c] = Z_j(r, c).
-#include <tbb/parallel_for.h>
 
 #include "freeform/core/types.hpp"
 #include "freeform/modes/skinning_basis.hpp"
@@ -38,28 +37,7 @@ struct SkinnedPoints {
 
 /// Builds a and (optionally) B at `points` from handle weights and gradients
 /// (`weights` from SkinningBasis::evaluate with the same handle count).
-inline SkinnedPoints skin_points(const Points& points, const modes::HandleWeights& weights, bool with_gradients) {
-  SkinnedPoints s;
-  s.rest = points;
-  const long P = points.rows(), n = weights.W.cols();
-  s.handles = n;
-  s.a.resize(4 * n, P);
-  if (with_gradients) s.B.setZero(4 * n, 3 * P);
-  tbb::parallel_for(0L, P, [&](long p) {
-    const Eigen::Vector4d Xh(points(p, 0), points(p, 1), points(p, 2), 1.0);
-    for (long j = 0; j < n; ++j) {
-      const double w = weights.W(p, j);
-      s.a.block<4, 1>(4 * j, p) = w * Xh;
-      if (with_gradients) {
-        const Eigen::RowVector3d g = weights.gradient.block<1, 3>(p, 3 * j);
-        Eigen::Matrix<double, 4, 3> Bj = Xh * g;
-        Bj.topRows<3>() += w * Eigen::Matrix3d::Identity();
-        s.B.block<4, 3>(4 * j, 3 * p) = Bj;
-      }
-    }
-  });
-  return s;
-}
+SkinnedPoints skin_points(const Points& points, const modes::HandleWeights& weights, bool with_gradients);
 
 /// z (12n) from Z (3 x 4n), handle by handle, each row-major.
 inline VectorX flatten_handles(const HandleMatrix& Z) {
