@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The whole test suite again on a build with AddressSanitizer and UndefinedBehaviorSanitizer
-# (GCC; build-asan/). Any report fails the run (-fno-sanitize-recover=all, halt_on_error).
+# The test suite again on a build with AddressSanitizer and UndefinedBehaviorSanitizer (GCC;
+# build-asan/): all but the accuracy studies, or every test with --all. Any report fails the run
+# (-fno-sanitize-recover=all, halt_on_error).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
