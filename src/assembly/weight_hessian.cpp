@@ -10,7 +10,7 @@
 namespace freeform::assembly {
 
 WeightSpaceMatrices assemble_weight_space(const rkpm::BasisAtPoints& basis, const VectorX& stiffness_weight,
-                                                 const VectorX& mass_weight) {
+                                          const VectorX& mass_weight) {
   const long P = basis.rows, K = basis.cols;
   // transpose structure: for column i, the entries (point, offset) that touch it
   std::vector<long> col_start(static_cast<size_t>(K + 1), 0);

@@ -26,7 +26,7 @@ inline void subtract_interval(std::vector<std::pair<double, double>>& inside, do
 }  // namespace detail
 
 Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadratureOptions& options,
-                                        const std::vector<geometry::Region>& excluded) {
+                                 const std::vector<geometry::Region>& excluded) {
   require(options.spacing > 0 && std::isfinite(options.spacing),
           "quadrature spacing must be positive (got " + std::to_string(options.spacing) + "); set --quad-spacing");
   require(options.cross_samples >= 1, "quadrature cross samples must be at least 1");

@@ -5,7 +5,6 @@
 // Both come from one pass that gathers each row i from the points in kernel i's support into
 // a thread-local dense accumulator, so rows are built in parallel without locks and without a
 // triplet list (whose size would be sum_q n_q^2).
-
 #include <vector>
 
 #include "freeform/core/types.hpp"
@@ -20,6 +19,6 @@ struct WeightSpaceMatrices {
 
 /// stiffness_weight: V_q (lambda_q + 4 mu_q) per point; mass_weight: V_q rho_q per point.
 WeightSpaceMatrices assemble_weight_space(const rkpm::BasisAtPoints& basis, const VectorX& stiffness_weight,
-                                                 const VectorX& mass_weight);
+                                          const VectorX& mass_weight);
 
 }  // namespace freeform::assembly

@@ -37,6 +37,6 @@ struct GridQuadratureOptions {
 
 /// Builds the grid quadrature of `solid` minus the union of `excluded` regions.
 Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadratureOptions& options,
-                                        const std::vector<geometry::Region>& excluded = {});
+                                 const std::vector<geometry::Region>& excluded = {});
 
 }  // namespace freeform::quadrature
