@@ -15,7 +15,7 @@ export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # Sanitized, the suite runs about 17x slower than plain (Eigen's inlined kernels are all
 # instrumented): the whole of it took over 90 minutes on CI's two cores. CI therefore skips the
-# accuracy and convergence studies, each over 5 s plain; they rerun, at larger sizes, the code the
+# accuracy and convergence studies, each 6.8 s or more plain; they rerun, at larger sizes, the code the
 # kept tests run (docs/robustness.md lists which test covers what). `--all` runs every test.
 # The installed-package consumer is the plain build's job.
 skip='installed_package_consumer'

@@ -10,9 +10,9 @@
 
 namespace freeform::quadrature {
 
-namespace detail {
+namespace {
 /// Subtracts the intervals [lo_j, hi_j] from a sorted list of disjoint inside intervals.
-inline void subtract_interval(std::vector<std::pair<double, double>>& inside, double lo, double hi) {
+void subtract_interval(std::vector<std::pair<double, double>>& inside, double lo, double hi) {
   if (!(lo < hi)) return;
   std::vector<std::pair<double, double>> out;
   out.reserve(inside.size() + 1);
@@ -23,7 +23,7 @@ inline void subtract_interval(std::vector<std::pair<double, double>>& inside, do
   }
   inside.swap(out);
 }
-}  // namespace detail
+}  // namespace
 
 Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadratureOptions& options,
                                  const std::vector<geometry::Region>& excluded) {
@@ -66,7 +66,7 @@ Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadrat
         for (size_t i = 0; i + 1 < xs.size(); i += 2) inside.emplace_back(xs[i], xs[i + 1]);
         for (const auto& r : excluded) {
           const auto [lo, hi] = r.line_interval(y, z);
-          detail::subtract_interval(inside, lo, hi);
+          subtract_interval(inside, lo, hi);
         }
         for (auto [x0, x1] : inside) {
           const long i0 = std::clamp(long(std::floor((x0 - box.lo.x()) / hx)), 0L, nx - 1);
