@@ -1,5 +1,6 @@
 // Accuracy regression on the paper's beam (EVALUATION.md): boundary-aware modes at the default
-// build and simulation settings against the FEM reference, bend and twist at m = 16 and 32.
+// build and simulation settings against the FEM reference, bend and twist at m = 16 and 32, and
+// the bend at m = 40.
 // CI settings are coarser than the benchmark's (FEM at 1/4 m instead of 1/10 m, 4 load steps
 // instead of 8); the stored figures are what these settings measured when the test was
 // written, with a 30% margin, so a change that costs accuracy fails. docs/accuracy.md has the
@@ -32,25 +33,23 @@ ff::material::Material beam_material() { return {5e6, 0.45, 1000}; }
 
 ff::Points probes() { return ff::scene::read_probe_file(std::string(FREEFORM_SOURCE_DIR) + "/data/beam/probes_41x9x9.txt"); }
 
-const ff::modes::ModeSet& modes(bool twist) {
-  static const ff::modes::ModeSet sets[2] = {
-      [] {
-        ff::modes::BuildSettings s;
-        s.input = "box:5x1x1";
-        s.modes = 32;
-        s.material = beam_material();
-        s.held_regions = {kHeld};
-        return ff::modes::build_modes(s);
-      }(),
-      [] {
-        ff::modes::BuildSettings s;
-        s.input = "box:5x1x1";
-        s.modes = 32;
-        s.material = beam_material();
-        s.held_regions = {kHeld};
-        s.driven_regions = {kDriven};
-        return ff::modes::build_modes(s);
-      }()};
+ff::modes::ModeSet build_beam(bool twist, int m) {
+  ff::modes::BuildSettings s;
+  s.input = "box:5x1x1";
+  s.modes = m;
+  s.material = beam_material();
+  s.held_regions = {kHeld};
+  if (twist) s.driven_regions = {kDriven};
+  return ff::modes::build_modes(s);
+}
+
+// one m = 32 build per load (m = 16 uses its first 16 modes); the bend at m = 40 has its own
+const ff::modes::ModeSet& modes(bool twist, int build_m) {
+  if (build_m == 40) {
+    static const ff::modes::ModeSet bend40 = build_beam(false, 40);
+    return bend40;
+  }
+  static const ff::modes::ModeSet sets[2] = {build_beam(false, 32), build_beam(true, 32)};
   return sets[twist ? 1 : 0];
 }
 
@@ -70,12 +69,12 @@ const ff::Points& fem_solution(bool twist) {
   return out;
 }
 
-double reduced_error(bool twist, long m) {
+double reduced_error(bool twist, long m, int build_m = 32) {
   ff::sim::SimulatorOptions opt;
   opt.is_static = true;
   opt.use_modes = m;
   opt.gravity = twist ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0, -9.81, 0);
-  ff::sim::Simulator sim(modes(twist), opt);
+  ff::sim::Simulator sim(modes(twist, build_m), opt);
   EXPECT_TRUE(sim.add_held(kHeld));
   if (twist) EXPECT_TRUE(sim.add_driven(kDriven, twist_motion()).second);
   for (int s = 1; s <= kLoadSteps; ++s) EXPECT_TRUE(sim.solve_static(double(s) / kLoadSteps).converged);
@@ -87,8 +86,11 @@ double reduced_error(bool twist, long m) {
 }  // namespace
 
 // measured figures (see the file comment); the tests allow 1.3 times these
-constexpr double BEND16 = 1.66e-5, BEND32 = 1.36e-5, TWIST16 = 2.18e-7, TWIST32 = 5.41e-8;
+constexpr double BEND16 = 1.32e-5, BEND32 = 1.36e-5, TWIST16 = 2.18e-7, TWIST32 = 5.41e-8, BEND40 = 9.45e-7;
 TEST(BeamAccuracy, BendM16) { EXPECT_LT(reduced_error(false, 16), 1.3 * BEND16); }
 TEST(BeamAccuracy, BendM32) { EXPECT_LT(reduced_error(false, 32), 1.3 * BEND32); }
 TEST(BeamAccuracy, TwistM16) { EXPECT_LT(reduced_error(true, 16), 1.3 * TWIST16); }
 TEST(BeamAccuracy, TwistM32) { EXPECT_LT(reduced_error(true, 32), 1.3 * TWIST32); }
+// m = 40 takes the pressure degree 3 (default_pressure_degree, docs/locking.md): with the
+// earlier rule (degree 2 up to m = 63) the bend at m = 40 was 2x worse than at m = 32, not better
+TEST(BeamAccuracy, BendM40) { EXPECT_LT(reduced_error(false, 40, 40), 1.3 * BEND40); }

@@ -61,12 +61,12 @@ PressureSpace pressure_frame(const Points& X, const VectorX& w);
 /// `max_degree`.
 PressureSpace with_degree(PressureSpace frame, int max_degree);
 
-/// The default degree for m modes: floor(log4 m), at least 1 -- the pressure space grows with
-/// the displacement space, as a mixed method's must (too small: too soft at large m; too large:
-/// locked again; docs/locking.md).
-inline int default_pressure_degree(long m) {
-  return std::max(1, int(std::floor(std::log(double(m)) / std::log(4.0) + 1e-9)));
-}
+/// The default degree for m modes: 1 below m = 8, then the smallest d with m <= 2 * 4^d
+/// (8 to 32: 2; 33 to 128: 3) -- the pressure space grows with the displacement space, as a
+/// mixed method's must (too small: too soft at large m; too large: locked again). The switch
+/// points are measured on the beam (docs/locking.md): the earlier floor(log4 m) switched too
+/// late, and its bend error rose from 9.1e-6 at m = 32 to 2.3e-5 at m = 48 (now 3.4e-7).
+int default_pressure_degree(long m);
 
 /// The default space for an object with material at X (volumes w), of the given degree.
 PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int max_degree);

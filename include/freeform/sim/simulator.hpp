@@ -42,7 +42,7 @@ struct SolverSettings {
   /// "pointwise" (the plain law at each cubature point), or "auto" (projected when lambda > 0 and
   /// the cubature is the full quadrature or fitted -- the defaults -- not with a coarsened grid).
   std::string volumetric = "auto";
-  /// Degree of the pressure space (modes/pressure_space.hpp); -1: floor(log4 m), at least 1 --
+  /// Degree of the pressure space (modes/pressure_space.hpp); -1: default_pressure_degree(m) --
   /// the space grows with the modes, as a mixed method's pressure must with its displacements
   /// (too small: too soft at large m; too large: locked again; docs/locking.md).
   int pressure_degree = -1;
