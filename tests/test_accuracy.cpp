@@ -7,6 +7,9 @@
 // full-setting table (scripts/beam_table.py).
 #include <gtest/gtest.h>
 
+#include <map>
+#include <utility>
+
 #include "freeform/fem/fem_solver.hpp"
 #include "freeform/fem/tet_mesh.hpp"
 #include "freeform/modes/build_modes.hpp"
@@ -43,14 +46,13 @@ ff::modes::ModeSet build_beam(bool twist, int m) {
   return ff::modes::build_modes(s);
 }
 
-// one m = 32 build per load (m = 16 uses its first 16 modes); the bend at m = 40 has its own
+// one build per load and m, reused (m = 16 runs the first 16 modes of the m = 32 build)
 const ff::modes::ModeSet& modes(bool twist, int build_m) {
-  if (build_m == 40) {
-    static const ff::modes::ModeSet bend40 = build_beam(false, 40);
-    return bend40;
-  }
-  static const ff::modes::ModeSet sets[2] = {build_beam(false, 32), build_beam(true, 32)};
-  return sets[twist ? 1 : 0];
+  static std::map<std::pair<bool, int>, ff::modes::ModeSet> built;
+  const auto key = std::make_pair(twist, build_m);
+  auto it = built.find(key);
+  if (it == built.end()) it = built.emplace(key, build_beam(twist, build_m)).first;
+  return it->second;
 }
 
 const ff::Points& fem_solution(bool twist) {
