@@ -67,6 +67,68 @@ TEST(Nnls, GreedySelectionReachesTheToleranceWithPositiveWeights) {
   EXPECT_NEAR(r.norm() / b.norm(), fit.relative_residual, 1e-9);
 }
 
+// The passive set's Cholesky factor is updated as columns join and leave; on a problem where
+// many leave (more columns than rows, correlated columns) the answer must still satisfy the
+// KKT conditions checked with the dense A, and a fresh factorisation of its support must agree.
+TEST(Nnls, UpdatedFactorKeepsKktOnProblemsWithManyRemovals) {
+  std::mt19937 gen(11);
+  std::normal_distribution<double> normal;
+  for (int trial = 0; trial < 10; ++trial) {
+    const long rows = 40, n = 120;
+    Eigen::MatrixXd A(rows, n);
+    for (long i = 0; i < rows; ++i)
+      for (long j = 0; j < n; ++j) A(i, j) = normal(gen);
+    for (long j = 1; j < n; j += 2) A.col(j) = 0.9 * A.col(j - 1) + 0.1 * A.col(j);  // close pairs
+    Eigen::VectorXd b(rows);
+    for (long i = 0; i < rows; ++i) b(i) = normal(gen);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+    sim::nnls_gram(A.transpose() * A, A.transpose() * b, x);
+    ASSERT_GE(x.minCoeff(), 0.0);
+    const Eigen::VectorXd g = A.transpose() * (A * x - b);
+    long support = 0;
+    for (long j = 0; j < n; ++j) {
+      if (x(j) > 0) {
+        ++support;
+        EXPECT_NEAR(g(j), 0.0, 1e-8 * b.norm()) << "trial " << trial << " column " << j;
+      } else {
+        EXPECT_GE(g(j), -1e-8 * b.norm()) << "trial " << trial << " column " << j;
+      }
+    }
+    EXPECT_GT(support, 0);
+    // the support's own least-squares solution, by a dense QR, is the NNLS solution there
+    std::vector<long> idx;
+    for (long j = 0; j < n; ++j)
+      if (x(j) > 0) idx.push_back(j);
+    Eigen::MatrixXd As(rows, long(idx.size()));
+    for (size_t k = 0; k < idx.size(); ++k) As.col(long(k)) = A.col(idx[k]);
+    const Eigen::VectorXd xs = As.colPivHouseholderQr().solve(b);
+    for (size_t k = 0; k < idx.size(); ++k) EXPECT_NEAR(x(idx[k]), xs(long(k)), 1e-7 * (1 + xs.cwiseAbs().maxCoeff()));
+  }
+}
+
+// A fit resumed with a tighter tolerance is the fit made with that tolerance from scratch: the
+// cubature's overfit refinement continues the greedy fit instead of repeating it.
+TEST(Nnls, ResumedGreedyFitEqualsAFreshFitAtTheTighterTolerance) {
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  const long rows = 80, cols = 400;
+  Eigen::MatrixXf A(rows, cols);
+  for (long i = 0; i < rows; ++i)
+    for (long j = 0; j < cols; ++j) A(i, j) = u(gen);
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(cols);  // a positive combination of 60 columns
+  for (long j = 0; j < cols; j += 7) w(j) = 0.5 + std::sin(double(j)) * std::sin(double(j));
+  const Eigen::VectorXd b = A.cast<double>() * w;
+  sim::GreedyNnls resumable(A, b);
+  const auto coarse = resumable.fit(3e-2, 300);
+  const auto resumed = resumable.fit(1e-4, 300);
+  const auto fresh = sim::greedy_nnls(A, b, 1e-4, 300);
+  EXPECT_LT(coarse.columns.size(), fresh.columns.size());
+  EXPECT_EQ(resumed.residual_history, fresh.residual_history);
+  ASSERT_EQ(resumed.columns, fresh.columns);
+  for (long k = 0; k < fresh.weights.size(); ++k) EXPECT_NEAR(resumed.weights(k), fresh.weights(k), 1e-12 * fresh.weights.cwiseAbs().maxCoeff());
+  EXPECT_DOUBLE_EQ(resumed.relative_residual, fresh.relative_residual);
+}
+
 namespace {
 modes::ModeSet held_beam(int m) {
   modes::BuildSettings s;

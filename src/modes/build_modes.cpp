@@ -109,8 +109,9 @@ ModeSet build_modes(const BuildSettings& settings) {
   Stopwatch clock;
   if (is_primitive(settings.input)) {
     auto solid = make_solid(settings.input);
+    const double t_read = clock.seconds();  // parsing the primitive, not the build that follows
     ModeSet out = build_modes(settings, *solid);
-    out.timings.insert(out.timings.begin(), {"read", clock.seconds()});
+    out.timings.insert(out.timings.begin(), {"read", t_read});
     out.input_volume = out.enclosed_volume;
     return out;
   }

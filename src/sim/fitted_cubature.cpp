@@ -9,6 +9,7 @@
 #include <random>
 
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "freeform/core/error.hpp"
@@ -21,28 +22,6 @@ namespace freeform::sim {
 namespace {
 
 constexpr double kOverfitRatio = 3;  // validation / tolerance above which a met fit is refitted
-
-/// Volume-free stresses P(F_q) (3 x 3P, block q) and energies of `pts` at pose Z.
-struct PoseSamples {
-  MatrixX stress;
-  VectorX energies;
-};
-
-PoseSamples sample_pose(const HandleMatrix& Z, const SkinnedPoints& pts, const std::vector<NeoHookean>& material,
-                        const std::vector<long>& material_index) {
-  const long P = pts.size();
-  const MatrixX ZB = Z * pts.B;
-  PoseSamples out;
-  out.stress.resize(3, 3 * P);
-  out.energies.resize(P);
-  for (long p = 0; p < P; ++p) {
-    const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * p);
-    const NeoHookean& nh = material[size_t(material_index[size_t(p)])];
-    out.energies(p) = nh.energy(F);
-    out.stress.middleCols<3>(3 * p) = nh.stress(F);
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -145,30 +124,43 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   // rows: per pose its projected force and its energy, then one volume row
   const long rows_per_pose = directions + 1, R = poses * rows_per_pose + 1;
   // projected force of candidate p: sum_{r,s} P_p(r, s) Qr(3p + s, :), Qr = B^T Wp_r
-  std::array<MatrixX, 3> Qr;
-  for (long r = 0; r < 3; ++r) Qr[size_t(r)].noalias() = cand.B.transpose() * Wp.middleRows(r * N4, N4);
-  std::vector<long> cand_material(order.begin(), order.end());
+  // (stored transposed, directions x 3C, so that each point's columns are contiguous)
+  std::array<MatrixX, 3> QrT;
+  for (long r = 0; r < 3; ++r) QrT[size_t(r)].noalias() = Wp.middleRows(r * N4, N4).transpose() * cand.B;
   MatrixX A(R, C);
   MatrixX A_check(R, C);
   VectorX b = VectorX::Zero(R), b_check = VectorX::Zero(R);
-  // poses in parallel: each writes its own rows
-  tbb::parallel_for(0, 2 * poses, [&](int task) {
-    const int s = task / 2, which = task % 2;
-    const PoseSamples ps = sample_pose(which == 0 ? train[size_t(s)] : check[size_t(s)], cand, material, cand_material);
-    MatrixX& AA = which == 0 ? A : A_check;
-    for (long p = 0; p < C; ++p) {
-      auto col = AA.col(p).segment(s * rows_per_pose, directions);
-      col.setZero();
-      for (long r = 0; r < 3; ++r)
-        for (long c = 0; c < 3; ++c) col.noalias() += ps.stress(r, 3 * p + c) * Qr[size_t(r)].row(3 * p + c).transpose();
+  MatrixX Zall(6 * poses, N4);  // rows 3s..3s+2: training pose s/2 (s even) or check pose s/2 (s odd)
+  for (int s = 0; s < 2 * poses; ++s) Zall.middleRows<3>(3 * s) = s % 2 == 0 ? train[size_t(s / 2)] : check[size_t(s / 2)];
+  // candidates in chunks in parallel, all poses at once: F of every pose is one product with the
+  // stacked handle matrices, and each chunk's QrT columns stay in cache over the poses (each
+  // chunk writes its own columns of A and A_check)
+  tbb::parallel_for(tbb::blocked_range<long>(0, C, 64), [&](const tbb::blocked_range<long>& range) {
+    const long c0 = range.begin(), len = range.end() - range.begin();
+    MatrixX ZB;
+    ZB.noalias() = Zall * cand.B.middleCols(3 * c0, 3 * len);  // 6 poses x 3 len
+    for (long i = 0; i < len; ++i) {
+      const long p = c0 + i;
+      const NeoHookean& nh = material[size_t(order[size_t(p)])];
+      for (int s = 0; s < 2 * poses; ++s) {
+        const Mat3 F = Mat3::Identity() + ZB.block<3, 3>(3 * s, 3 * i);
+        const Mat3 P = nh.stress(F);
+        MatrixX& AA = s % 2 == 0 ? A : A_check;
+        const int pose = s / 2;
+        auto col = AA.col(p).segment(pose * rows_per_pose, directions);
+        col.setZero();
+        for (long r = 0; r < 3; ++r)
+          for (long c = 0; c < 3; ++c) col.noalias() += P(r, c) * QrT[size_t(r)].col(3 * p + c);
+        AA(pose * rows_per_pose + directions, p) = nh.energy(F);
+      }
     }
-    AA.row(s * rows_per_pose + directions) = ps.energies.transpose();
   });
   A.row(R - 1).setOnes();
   A_check.row(R - 1).setOnes();
-  // targets: the full quadrature (the basis with gradients at every point);   // chunks in parallel, each summing into its own targets, added in chunk order afterwards (so
-  // the fit does not depend on the thread timing)
-  const long chunk = 2048, chunks = (Q + chunk - 1) / chunk;
+  // targets: the full quadrature (the basis with gradients at every point), in chunks in
+  // parallel, each summing into its own targets, added in chunk order afterwards (so the fit
+  // does not depend on the thread timing)
+  const long chunk = 1024, chunks = (Q + chunk - 1) / chunk;
   std::vector<VectorX> parts(static_cast<size_t>(2 * chunks));
   tbb::parallel_for(0L, chunks, [&](long ci) {
     const long start = ci * chunk;
@@ -180,26 +172,32 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     const Points Xq = X.middleRows(start, len);
     const SkinnedPoints sp = skin_points(Xq, basis.evaluate(Xq, m, true), true);
     const VectorX v = volumes.segment(start, len);
-    // summed forces sum_q V_q P_q B_q^T as one product per pose (no per-point 3 x 4n matrices)
-    MatrixX VP(3, 3 * len);
-    VectorX f(D);
-    for (int s = 0; s < poses; ++s)
-      for (int which = 0; which < 2; ++which) {
-        const HandleMatrix& Z = which == 0 ? train[size_t(s)] : check[size_t(s)];
-        const MatrixX ZB = Z * sp.B;
-        double energy = 0;
-        for (long i = 0; i < len; ++i) {
-          const Mat3 F = Mat3::Identity() + ZB.middleCols<3>(3 * i);
-          const NeoHookean& nh = material[size_t(start + i)];
-          energy += v(i) * nh.energy(F);
-          VP.middleCols<3>(3 * i) = v(i) * nh.stress(F);
-        }
-        const MatrixX fz = VP * sp.B.transpose();  // 3 x N4
-        for (long r = 0; r < 3; ++r) f.segment(r * N4, N4) = fz.row(r).transpose();
-        VectorX& bb = which == 0 ? b_part : b_check_part;
-        bb.segment(s * rows_per_pose, directions).noalias() += Wp.transpose() * f;
-        bb(s * rows_per_pose + directions) += energy;
+    VectorX energies(2 * poses);
+    // summed forces sum_q V_q P_q B_q^T for all poses at once: the poses' handle matrices
+    // stacked (3 x 2 poses rows) make F and the force two wide products instead of two thin
+    // ones per pose (3 rows each, far below what a matrix product needs to run at speed)
+    MatrixX ZB;
+    ZB.noalias() = Zall * sp.B;  // 6 poses x 3 len
+    for (int s = 0; s < 2 * poses; ++s) {
+      double energy = 0;
+      for (long i = 0; i < len; ++i) {
+        const Mat3 F = Mat3::Identity() + ZB.block<3, 3>(3 * s, 3 * i);
+        const NeoHookean& nh = material[size_t(start + i)];
+        energy += v(i) * nh.energy(F);
+        ZB.block<3, 3>(3 * s, 3 * i) = v(i) * nh.stress(F);  // ZB now holds V P
       }
+      energies(s) = energy;
+    }
+    MatrixX fz;
+    fz.noalias() = ZB * sp.B.transpose();  // 6 poses x N4
+    VectorX f(D);
+    for (int s = 0; s < 2 * poses; ++s) {
+      for (long r = 0; r < 3; ++r) f.segment(r * N4, N4) = fz.row(3 * s + r).transpose();
+      VectorX& bb = s % 2 == 0 ? b_part : b_check_part;
+      const int pose = s / 2;
+      bb.segment(pose * rows_per_pose, directions).noalias() += Wp.transpose() * f;
+      bb(pose * rows_per_pose + directions) += energies(s);
+    }
   });
   for (long ci = 0; ci < chunks; ++ci) {
     b += parts[size_t(2 * ci)];
@@ -233,18 +231,19 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     return (sum - b_check).norm() / b_check.norm();
   };
   double tolerance = settings.tolerance;
-  GreedyNnlsResult fit = greedy_nnls(A_float, b, tolerance, max_points);
+  GreedyNnls greedy(A_float, b);
+  GreedyNnlsResult fit = greedy.fit(tolerance, max_points);
   double validation = validation_of(fit);
   // A rule that meets the tolerance on its training poses but misses fresh ones by over 3x is
   // fitted to those poses, not to the subspace (the udon splat: 4.6e-3 against 3.6e-2, and its
-  // dynamics 10-20% off the full quadrature's): tighten the training tolerance and fit again.
-  // (The beam's rules miss by 2.0x / 2.6x at m = 16 / 32 and track the full quadrature within
-  // millimetres; refitting them took the m = 32 fit from 34 s to 300 s.)
+  // dynamics 10-20% off the full quadrature's): tighten the training tolerance and continue the
+  // same greedy fit (the beam's rules miss by 2.0x / 2.6x at m = 16 / 32 and track the full
+  // quadrature within millimetres).
   for (int round = 0; round < 3 && validation > kOverfitRatio * settings.tolerance && fit.relative_residual <= tolerance &&
                       long(fit.columns.size()) < max_points;
        ++round) {
     tolerance *= std::max(0.1, settings.tolerance / validation);
-    fit = greedy_nnls(A_float, b, tolerance, max_points);
+    fit = greedy.fit(tolerance, max_points);
     validation = validation_of(fit);
   }
   require(!fit.columns.empty(), "cubature fit selected no points (the training forces are all zero?)");

@@ -1,0 +1,240 @@
+// Definitions behind sim/terms/elastic_term.hpp.
+#include "freeform/sim/terms/elastic_term.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <array>
+#include <cmath>
+#include <string>
+
+#include "freeform/core/error.hpp"
+
+namespace freeform::sim {
+
+ElasticTerm::ElasticTerm(const Cubature& rule, std::vector<NeoHookean> material, const modes::SkinningBasis& basis, long m)
+    : rule_(rule), material_(std::move(material)) {
+  require(long(material_.size()) == rule_.size(), "ElasticTerm: one material per cubature point");
+  require(rule_.weights.size() == 0 || rule_.weights.minCoeff() >= 0, "the cubature has a negative weight");
+  points_ = skin_points(rule_.positions, basis.evaluate(rule_.positions, m, true), true);
+  N4_ = points_.a.rows();
+  // hessian_mu_ in chunks of points, so that memory stays small
+  hessian_mu_.setZero(N4_, N4_);
+  const long P = points_.size(), chunk = 4096;
+  for (long start = 0; start < P; start += chunk) {
+    const long len = std::min(chunk, P - start);
+    MatrixX Bs = points_.B.middleCols(3 * start, 3 * len);
+    for (long i = 0; i < len; ++i) Bs.middleCols<3>(3 * i) *= std::sqrt(rule_.weights(start + i) * material_[size_t(start + i)].mu);
+    hessian_mu_.selfadjointView<Eigen::Lower>().rankUpdate(Bs);
+  }
+  for (long j = 0; j < N4_; ++j)
+    for (long i = 0; i < j; ++i) hessian_mu_(i, j) = hessian_mu_(j, i);
+}
+
+void ElasticTerm::set_pressure_space(const modes::PressureSpace& pressure) {
+  pressure_ = pressure;
+  phi_ = pressure_.evaluate(rule_.positions);
+  const MatrixX G = phi_.transpose() * rule_.weights.asDiagonal() * phi_;
+  G_ldlt_.compute(G);
+  const VectorX d = G_ldlt_.vectorD();
+  require(G_ldlt_.info() == Eigen::Success && d.minCoeff() > 1e-12 * d.maxCoeff(),
+          "the pressure space (" + std::to_string(pressure_.size()) + " functions) is not resolved by the " +
+              std::to_string(rule_.size()) + " cubature points; use more cubature points, a lower pressure degree or "
+              "volumetric = pointwise");
+  GinvPhiT_ = G_ldlt_.solve(phi_.transpose());
+  lambda_.resize(rule_.size());
+  deviatoric_.clear();
+  for (long p = 0; p < rule_.size(); ++p) {
+    lambda_(p) = material_[size_t(p)].lambda;
+    deviatoric_.push_back({0.0, material_[size_t(p)].mu});
+  }
+  A_vol_ = phi_.transpose() * rule_.weights.cwiseProduct(lambda_).asDiagonal() * phi_;
+}
+
+/// sum_p B_p H_p B_p^T for per-point 9 x 9 Hessians (already weighted), block by block:
+/// block (r, r') = sum_p B_p Hs_p B_p^T with Hs_p(s, s') = H_p(r + 3s, r' + 3s'), as one large
+/// product [B_p Hs_p]_p [B_p]_p^T per block instead of P small ones. Used for projected Hessians.
+void ElasticTerm::generic_hessian(const std::vector<Mat9>& hessians, MatrixX& H) const {
+  const long P = points_.size();
+  H.setZero(3 * N4_, 3 * N4_);
+  MatrixX T(N4_, 3 * P);
+  for (int r = 0; r < 3; ++r)
+    for (int rr = r; rr < 3; ++rr) {
+      for (long p = 0; p < P; ++p) {
+        const Mat9& Hp = hessians[size_t(p)];
+        Mat3 Hs;
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) Hs(a, b) = Hp(r + 3 * a, rr + 3 * b);
+        T.middleCols<3>(3 * p).noalias() = points_.B.middleCols<3>(3 * p) * Hs;
+      }
+      H.block(r * N4_, rr * N4_, N4_, N4_).noalias() = T * points_.B.transpose();
+    }
+  for (int r = 0; r < 3; ++r)
+    for (int rr = r + 1; rr < 3; ++rr) H.block(rr * N4_, r * N4_, N4_, N4_) = H.block(r * N4_, rr * N4_, N4_, N4_).transpose();
+}
+
+/// The exact (unprojected) elastic Hessian from the structure every law here shares
+/// (neo_hookean.hpp): d^2 Psi = mu I + beta g g^T + c d^2 J, g = vec(cof F). Per point (weights
+/// folded into beta and c), for the 3 x 3 grid of 4n x 4n blocks (r, r'):
+///  - mu I is constant, sum_p w_p mu_p B_p B_p^T on the diagonal blocks (hessian_mu_, set up once);
+///  - beta g g^T is rank one: U_r U_r'^T with column p of U_r = sqrt(beta_p) B_p cof_p(r, :)^T;
+///  - d^2 J(r + 3s, r' + 3t) = eps_{r r' q} eps_{s t u} F(q, u) has no diagonal blocks, and its
+///    (r, r') block is the skew matrix -eps_{r r' q} c [F(q, :)]_x, rank two: with a, b
+///    orthonormal and a x b along v = F(q, :), [v]_x = |v| (b a^T - a b^T), so the block is
+///    [S_b, B a] [B a, -S_b]^T (S_b = the scaled B_p b).
+/// So a diagonal block is one product of inner size P and an off-diagonal one of 3P, against
+/// 3P for every block of generic_hessian (about 2/3 of its flops, and no 9 x 9 matrices).
+/// Eigen's symmetric rank update was measured no faster than the full products here.
+void ElasticTerm::structured_hessian(const std::vector<Mat3>& Fs, const std::vector<Mat3>& cofs, const VectorX& beta,
+                                const VectorX& c, MatrixX& H) const {
+  const long P = points_.size();
+  H.resize(3 * N4_, 3 * N4_);
+  std::array<MatrixX, 3> U;  // U_r, N4_ x P
+  for (int r = 0; r < 3; ++r) U[size_t(r)].resize(N4_, P);
+  for (long p = 0; p < P; ++p) {
+    const auto Bp = points_.B.middleCols<3>(3 * p);
+    const double s = std::sqrt(beta(p));
+    for (int r = 0; r < 3; ++r) U[size_t(r)].col(p).noalias() = s * Bp.lazyProduct(cofs[size_t(p)].row(r).transpose());
+  }
+  for (int r = 0; r < 3; ++r) {
+    H.block(r * N4_, r * N4_, N4_, N4_) = hessian_mu_;
+    H.block(r * N4_, r * N4_, N4_, N4_).noalias() += U[size_t(r)] * U[size_t(r)].transpose();
+  }
+  MatrixX L(N4_, 3 * P), R(N4_, 3 * P);  // block (r, r') = L R^T: [U_r, S_b, B a] [U_r', B a, -S_b]^T
+  const int pairs[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
+  const double minus_eps[3] = {-1.0, 1.0, -1.0};
+  for (int i = 0; i < 3; ++i) {
+    const int r = pairs[i][0], rr = pairs[i][1], q = pairs[i][2];
+    L.leftCols(P) = U[size_t(r)];
+    R.leftCols(P) = U[size_t(rr)];
+    for (long p = 0; p < P; ++p) {
+      const auto Bp = points_.B.middleCols<3>(3 * p);
+      const Eigen::Vector3d v = Fs[size_t(p)].row(q).transpose();
+      const double norm = v.norm();
+      if (norm == 0) {
+        L.col(P + p).setZero();
+        L.col(2 * P + p).setZero();
+      } else {
+        const Eigen::Vector3d n = v / norm, a = n.unitOrthogonal(), b = n.cross(a);
+        L.col(P + p).noalias() = (minus_eps[i] * c(p) * norm) * Bp.lazyProduct(b);
+        L.col(2 * P + p).noalias() = Bp.lazyProduct(a);
+      }
+      R.col(P + p) = L.col(2 * P + p);
+      R.col(2 * P + p) = -L.col(P + p);
+    }
+    H.block(r * N4_, rr * N4_, N4_, N4_).noalias() = L * R.transpose();
+    H.block(rr * N4_, r * N4_, N4_, N4_) = H.block(r * N4_, rr * N4_, N4_, N4_).transpose();
+  }
+}
+
+
+double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project) const {
+  const long P = points_.size();
+  // F_p = I + Z B_p point by point, and the gradient sum_p w_p P_p B_p^T accumulated while B_p
+  // is in cache: the wide B (4n x 3P) is read once per pass instead of once by a GEMM for Z B
+  // and three times by GEMVs for the gradient. The 3-wide products are lazy (coefficient-wise,
+  // vectorised): Eigen's GEMM path would pack its operands at every call (docs/benchmarks.md).
+  const MatrixX Zt = Zc.transpose();  // 4n x 3
+  auto deformation = [&](long p) -> Mat3 {
+    return Mat3::Identity() + Zt.transpose().lazyProduct(points_.B.middleCols<3>(3 * p));
+  };
+  Eigen::Matrix<double, Eigen::Dynamic, 3> grad_t;  // the gradient's transpose, 4n x 3
+  if (grad) grad_t.setZero(N4_, 3);
+  auto add_stress = [&](long p, const Mat3& wP) {
+    grad_t.noalias() += points_.B.middleCols<3>(3 * p).lazyProduct(wP.transpose());
+  };
+  double elastic = 0;
+  std::vector<Mat3> Fs(static_cast<size_t>(P)), cofs(static_cast<size_t>(P));
+  // the exact Hessian from its parts (structured_hessian); projection needs the 9 x 9s
+  std::vector<Mat9> hessians;
+  if (hess && project) hessians.resize(size_t(P));
+  VectorX rank_one(hess ? P : 0), curvature(hess ? P : 0);
+  const bool mixed = !pressure_.empty();
+  MatrixX Ytilde;  // K x 3 N4_: G^-1 Y of the mixed volumetric term
+  if (!mixed) {
+    for (long p = 0; p < P; ++p) {
+      const Mat3 F = deformation(p);
+      const double w = rule_.weights(p);
+      const NeoHookean& nh = material_[size_t(p)];
+      elastic += w * nh.energy(F);
+      if (grad) add_stress(p, w * nh.stress(F));
+      if (hess && project) hessians[size_t(p)] = w * nh.projected_hessian(F);
+      if (hess && !project) {
+        Fs[size_t(p)] = F;
+        cofs[size_t(p)] = NeoHookean::cofactor(F);
+        rank_one(p) = w * nh.lambda_bar();
+        curvature(p) = w * nh.lambda_bar() * (F.determinant() - nh.gamma());
+      }
+    }
+  } else {
+    // deviatoric part pointwise; 1/2 lambda (pi - 1)^2 with pi = Phi G^-1 Phi^T W J, whose
+    // derivative in J_q is w_q * ptil_q, ptil = Phi G^-1 Phi^T r, r = w lambda (pi - 1)
+    const long K = pressure_.size();
+    // With the Hessian, Y_k = sum_q phi_qk w_q dJ_q/dz (its low-rank part) is accumulated in the
+    // same pass that forms F, while B_q is in cache, as axpys into a K x 3N4 block that stays in
+    // cache too (measured faster than a GEMM per chunk of points); the pressure part
+    // of the gradient is then sum_k t_k Y_k (t = G^-1 Phi^T r), so B is read once.
+    // Without the Hessian, reading B twice is cheaper than accumulating Y (the fitted cubature's
+    // B is in cache; the full quadrature's streams twice from memory: 1.7x the pointwise gradient,
+    // against 1.8x with Y, ffbench_sim --volumetric-cost).
+    const bool fused = hess != nullptr;
+    RowMatrixX Y;  // K x 3 N4_: a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
+    if (fused) Y.setZero(K, 3 * N4_);
+    VectorX dJ(fused ? N4_ : 0);
+    VectorX J(P);
+    for (long p = 0; p < P; ++p) {
+      const Mat3& F = Fs[size_t(p)] = deformation(p);
+      J(p) = F.determinant();
+      cofs[size_t(p)] = NeoHookean::cofactor(F);
+      const double w = rule_.weights(p);
+      elastic += w * deviatoric_[size_t(p)].energy(F);
+      if (!fused) continue;
+      if (grad) add_stress(p, w * deviatoric_[size_t(p)].stress(F));
+      const Mat3 wc = w * cofs[size_t(p)];
+      const auto Bp = points_.B.middleCols<3>(3 * p);
+      for (int rr = 0; rr < 3; ++rr) {  // row rr of w_q dJ_q/dZ = w_q cof_q B_q^T
+        dJ.noalias() = Bp * wc.row(rr).transpose();
+        for (long k = 0; k < K; ++k) Y.row(k).segment(rr * N4_, N4_).noalias() += phi_(p, k) * dJ.transpose();
+      }
+    }
+    const VectorX pi = phi_ * (GinvPhiT_ * rule_.weights.cwiseProduct(J));
+    const VectorX r = rule_.weights.cwiseProduct(lambda_).cwiseProduct((pi.array() - 1.0).matrix());
+    elastic += 0.5 * r.dot(pi - VectorX::Ones(P));
+    const VectorX t = GinvPhiT_ * r;
+    const VectorX ptil = phi_ * t;
+    if (fused && grad) {
+      const VectorX pressure_force = Y.transpose() * t;
+      for (int rr = 0; rr < 3; ++rr) grad_t.col(rr) += pressure_force.segment(rr * N4_, N4_);
+    }
+    for (long p = 0; p < P; ++p) {
+      if (!grad && !hess) break;
+      const Mat3& F = Fs[size_t(p)];
+      const double w = rule_.weights(p);
+      if (grad && !fused) add_stress(p, w * (deviatoric_[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
+      if (hess) {
+        // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
+        const double mu = deviatoric_[size_t(p)].mu;
+        const double c = mu * (J(p) - 2.0) + ptil(p);
+        rank_one(p) = w * mu;
+        curvature(p) = w * c;
+        if (project) {
+          Eigen::Matrix<double, 9, 1> g;
+          for (int k = 0; k < 3; ++k) g.segment<3>(3 * k) = cofs[size_t(p)].col(k);
+          const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) + c * NeoHookean::determinant_hessian(F);
+          const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
+          hessians[size_t(p)] = w * (eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose());
+        }
+      }
+    }
+    // Gauss-Newton-exact low-rank part of the Hessian: (G^-1 Y)^T A (G^-1 Y)
+    if (hess) Ytilde = G_ldlt_.solve(Y);
+  }
+  if (grad) *grad = grad_t.transpose();
+  if (hess) {
+    if (project) generic_hessian(hessians, *hess);
+    else structured_hessian(Fs, cofs, rank_one, curvature, *hess);
+    if (mixed) hess->noalias() += Ytilde.transpose() * (A_vol_ * Ytilde);
+  }
+  return elastic;
+}
+
+}  // namespace freeform::sim
