@@ -75,6 +75,7 @@ add_library(freeform SHARED
   src/io/hdf5_util.cpp
   src/io/mode_file.cpp
   src/sim/fitted_cubature.cpp
+  src/sim/terms/elastic_term.cpp
   src/sim/simulator.cpp
   src/scene/scene.cpp
   src/io/trajectory_file.cpp

@@ -141,6 +141,43 @@ modes::ModeSet held_beam(int m) {
 }
 }  // namespace
 
+// Static solves with cubature auto start each load step on the mode file's fitted rule and
+// finish on the full quadrature with the fitted Hessian as the model: every load step ends at
+// the full quadrature's answer (one-pass Newton, cubature "full") to the Newton tolerance, where
+// the fitted rule alone is 1e-4 of the sag or more away.
+TEST(FittedCubature, StaticSolveStartedOnTheStoredRuleEndsAtTheFullQuadraturesAnswer) {
+  auto ms = held_beam(12);
+  sim::store_fitted_cubature(ms);
+  const auto held = geometry::Region::half_space({1, 0, 0}, 0.05);
+  const Points probes = fft::random_points(200, {0, 0, 0}, {2, 0.5, 0.5}, 13);
+  auto solve = [&](const std::string& cubature, long* start_points) {
+    sim::SimulatorOptions o;
+    o.is_static = true;
+    o.cubature = cubature;
+    o.gravity = {0, -9.81, 0};
+    sim::Simulator S(ms, o);
+    EXPECT_TRUE(S.add_held(held));
+    std::vector<Points> frames;
+    for (int k = 1; k <= 3; ++k) {
+      EXPECT_TRUE(S.solve_static(k / 3.0).converged) << cubature << " load step " << k;
+      frames.push_back(S.skin(probes).positions(S.state()));
+    }
+    *start_points = S.static_start_points();
+    return frames;
+  };
+  long auto_points = 0, full_points = 0, fitted_points = 0;
+  const auto two_pass = solve("auto", &auto_points), one_pass = solve("full", &full_points),
+             fitted_only = solve("fitted", &fitted_points);
+  EXPECT_EQ(auto_points, long(ms.cubature.source.size()));
+  EXPECT_EQ(full_points, 0);
+  for (size_t k = 0; k < one_pass.size(); ++k) {
+    const double umax = (one_pass[k] - probes).rowwise().norm().maxCoeff();
+    ASSERT_GT(umax, 0.01);
+    EXPECT_LT((two_pass[k] - one_pass[k]).rowwise().norm().maxCoeff(), 1e-7 * umax) << "load step " << k + 1;
+    EXPECT_GT((fitted_only[k] - one_pass[k]).rowwise().norm().maxCoeff(), 1e-4 * umax) << "load step " << k + 1;
+  }
+}
+
 // The fitted rule against the full quadrature on a load it was not fitted to: the static sag
 // under gravity, solved with each. The sag converges to the full quadrature's as the fit tolerance
 // tightens, the energy there is close, and the rule sums nearly the body's volume with a

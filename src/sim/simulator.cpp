@@ -10,6 +10,7 @@
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
 #include "freeform/modes/pressure_space.hpp"
+#include "freeform/sim/terms/elastic_term.hpp"
 
 namespace freeform::sim {
 
@@ -44,10 +45,16 @@ struct Driven {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
-/// Copies the lower triangle of a square matrix onto its upper one.
-void mirror_lower(MatrixX& H) {
-  for (long j = 0; j < H.cols(); ++j)
-    for (long i = 0; i < j; ++i) H(i, j) = H(j, i);
+/// The fitted rule a mode file stores (/cubature) as a cubature over its quadrature points.
+Cubature stored_fitted_rule(const modes::ModeSet& ms, const Points& quad_points) {
+  Cubature c;
+  c.coarsening = 0;
+  c.fitted = true;
+  c.source = ms.cubature.source;
+  c.weights = ms.cubature.weights;
+  c.positions.resize(long(c.source.size()), 3);
+  for (size_t i = 0; i < c.source.size(); ++i) c.positions.row(long(i)) = quad_points.row(c.source[i]);
+  return c;
 }
 
 struct Ground {
@@ -71,20 +78,15 @@ struct Simulator::Impl {
 
   Cubature cubature;
   CubatureFitReport cubature_report;
-  SkinnedPoints cub;  // with B
-  std::vector<NeoHookean> material;
-  MatrixX hessian_mu;  // 4n x 4n, sum_p w_p mu_p B_p B_p^T: the constant part of the elastic Hessian
-  // locking-free volumetric term (pressure_space.hpp), active when `pressure` is not empty:
-  // Psi = Psi_dev(F) + 1/2 lambda (Pi J - 1)^2, Psi_dev the same law with lambda = 0
-  modes::PressureSpace pressure;
+  ElasticTerm elastic;  // the objective's elastic energy over `cubature`
+  // Static solves with cubature "auto" and a fitted rule in the mode file: the elastic term over
+  // that rule, whose Newton solve starts each load step and whose Hessian then preconditions
+  // the full quadrature's (solve_static)
+  ElasticTerm fitted_start;
+  const ElasticTerm* objective_term = nullptr;  // the elastic term Newton minimises (null: `elastic`)
+  const ElasticTerm* hessian_term = nullptr;    // the one whose Hessian it factors (null: the objective's)
   modes::PressureSpace stored_pressure;  // the mode file's (/pressure), empty in older files
   long stored_pressure_modes = 0;        // the file's m, for which /pressure has the default degree
-  std::vector<NeoHookean> deviatoric;
-  MatrixX phi;         // P x K, the pressure functions at the cubature points
-  MatrixX GinvPhiT;    // K x P, G^-1 Phi^T with G = Phi^T W Phi (W: cubature weights)
-  MatrixX A_vol;       // K x K, Phi^T diag(w lambda) Phi
-  VectorX cub_lambda;  // P
-  Eigen::LDLT<MatrixX> G_ldlt;
   MatrixX mass;       // M_A
   VectorX gravity_moment;  // sum rho V a_q
   HandleMatrix pull_term;  // sum f_i a_i^T (3 x 4n), at load fraction 1
@@ -109,191 +111,14 @@ struct Simulator::Impl {
   std::vector<double> qn_rho;
 
   // ----- objective -----
-  /// sum_p B_p H_p B_p^T for per-point 9 x 9 Hessians (already weighted), block by block:
-  /// block (r, r') = sum_p B_p Hs_p B_p^T with Hs_p(s, s') = H_p(r + 3s, r' + 3s'), as one large
-  /// product [B_p Hs_p]_p [B_p]_p^T per block instead of P small ones. Used for projected Hessians.
-  void generic_elastic_hessian(const std::vector<Mat9>& hessians, MatrixX& H) const {
-    const long P = cub.size();
-    H.setZero(3 * N4, 3 * N4);
-    MatrixX T(N4, 3 * P);
-    for (int r = 0; r < 3; ++r)
-      for (int rr = r; rr < 3; ++rr) {
-        for (long p = 0; p < P; ++p) {
-          const Mat9& Hp = hessians[size_t(p)];
-          Mat3 Hs;
-          for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) Hs(a, b) = Hp(r + 3 * a, rr + 3 * b);
-          T.middleCols<3>(3 * p).noalias() = cub.B.middleCols<3>(3 * p) * Hs;
-        }
-        H.block(r * N4, rr * N4, N4, N4).noalias() = T * cub.B.transpose();
-      }
-    for (int r = 0; r < 3; ++r)
-      for (int rr = r + 1; rr < 3; ++rr) H.block(rr * N4, r * N4, N4, N4) = H.block(r * N4, rr * N4, N4, N4).transpose();
-  }
-
-  /// The exact (unprojected) elastic Hessian from the structure every law here shares
-  /// (neo_hookean.hpp): d^2 Psi = mu I + beta g g^T + c d^2 J, g = vec(cof F). Per point (weights
-  /// folded into beta and c), for the 3 x 3 grid of 4n x 4n blocks (r, r'):
-  ///  - mu I is constant, sum_p w_p mu_p B_p B_p^T on the diagonal blocks (hessian_mu, set up once);
-  ///  - beta g g^T is rank one: U_r U_r'^T with column p of U_r = sqrt(beta_p) B_p cof_p(r, :)^T;
-  ///  - d^2 J(r + 3s, r' + 3t) = eps_{r r' q} eps_{s t u} F(q, u) has no diagonal blocks, and its
-  ///    (r, r') block is the skew matrix -eps_{r r' q} c [F(q, :)]_x, rank two: with a, b
-  ///    orthonormal and a x b along v = F(q, :), [v]_x = |v| (b a^T - a b^T), so the block is
-  ///    [S_b, B a] [B a, -S_b]^T (S_b = the scaled B_p b).
-  /// So a diagonal block is one product of inner size P and an off-diagonal one of 3P, against
-  /// 3P for every block of generic_elastic_hessian (about 2/3 of its flops, and no 9 x 9 matrices).
-  /// Eigen's symmetric rank update was measured no faster than the full products here.
-  void structured_elastic_hessian(const std::vector<Mat3>& Fs, const std::vector<Mat3>& cofs, const VectorX& beta,
-                                  const VectorX& c, MatrixX& H) const {
-    const long P = cub.size();
-    H.resize(3 * N4, 3 * N4);
-    std::array<MatrixX, 3> U;  // U_r, N4 x P
-    for (int r = 0; r < 3; ++r) U[size_t(r)].resize(N4, P);
-    for (long p = 0; p < P; ++p) {
-      const auto Bp = cub.B.middleCols<3>(3 * p);
-      const double s = std::sqrt(beta(p));
-      for (int r = 0; r < 3; ++r) U[size_t(r)].col(p).noalias() = s * Bp.lazyProduct(cofs[size_t(p)].row(r).transpose());
-    }
-    for (int r = 0; r < 3; ++r) {
-      H.block(r * N4, r * N4, N4, N4) = hessian_mu;
-      H.block(r * N4, r * N4, N4, N4).noalias() += U[size_t(r)] * U[size_t(r)].transpose();
-    }
-    MatrixX L(N4, 3 * P), R(N4, 3 * P);  // block (r, r') = L R^T: [U_r, S_b, B a] [U_r', B a, -S_b]^T
-    const int pairs[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
-    const double minus_eps[3] = {-1.0, 1.0, -1.0};
-    for (int i = 0; i < 3; ++i) {
-      const int r = pairs[i][0], rr = pairs[i][1], q = pairs[i][2];
-      L.leftCols(P) = U[size_t(r)];
-      R.leftCols(P) = U[size_t(rr)];
-      for (long p = 0; p < P; ++p) {
-        const auto Bp = cub.B.middleCols<3>(3 * p);
-        const Eigen::Vector3d v = Fs[size_t(p)].row(q).transpose();
-        const double norm = v.norm();
-        if (norm == 0) {
-          L.col(P + p).setZero();
-          L.col(2 * P + p).setZero();
-        } else {
-          const Eigen::Vector3d n = v / norm, a = n.unitOrthogonal(), b = n.cross(a);
-          L.col(P + p).noalias() = (minus_eps[i] * c(p) * norm) * Bp.lazyProduct(b);
-          L.col(2 * P + p).noalias() = Bp.lazyProduct(a);
-        }
-        R.col(P + p) = L.col(2 * P + p);
-        R.col(2 * P + p) = -L.col(P + p);
-      }
-      H.block(r * N4, rr * N4, N4, N4).noalias() = L * R.transpose();
-      H.block(rr * N4, r * N4, N4, N4) = H.block(r * N4, rr * N4, N4, N4).transpose();
-    }
-  }
-
-  double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr) const {
-    const long P = cub.size();
-    // F_p = I + Z B_p point by point, and the gradient sum_p w_p P_p B_p^T accumulated while B_p
-    // is in cache: the wide B (4n x 3P) is read once per pass instead of once by a GEMM for Z B
-    // and three times by GEMVs for the gradient. The 3-wide products are lazy (coefficient-wise,
-    // vectorised): Eigen's GEMM path would pack its operands at every call (docs/benchmarks.md).
-    const MatrixX Zt = Zc.transpose();  // 4n x 3
-    auto deformation = [&](long p) -> Mat3 {
-      return Mat3::Identity() + Zt.transpose().lazyProduct(cub.B.middleCols<3>(3 * p));
-    };
-    Eigen::Matrix<double, Eigen::Dynamic, 3> grad_t;  // the gradient's transpose, 4n x 3
-    if (grad) grad_t.setZero(N4, 3);
-    auto add_stress = [&](long p, const Mat3& wP) {
-      grad_t.noalias() += cub.B.middleCols<3>(3 * p).lazyProduct(wP.transpose());
-    };
-    double elastic = 0;
-    std::vector<Mat3> Fs(static_cast<size_t>(P)), cofs(static_cast<size_t>(P));
-    // the exact Hessian from its parts (structured_elastic_hessian); projection needs the 9 x 9s
-    std::vector<Mat9> hessians;
-    if (hess && project) hessians.resize(size_t(P));
-    VectorX rank_one(hess ? P : 0), curvature(hess ? P : 0);
-    const bool mixed = !pressure.empty();
-    MatrixX Ytilde;  // K x 3 N4: G^-1 Y of the mixed volumetric term
-    if (!mixed) {
-      for (long p = 0; p < P; ++p) {
-        const Mat3 F = deformation(p);
-        const double w = cubature.weights(p);
-        const NeoHookean& nh = material[size_t(p)];
-        elastic += w * nh.energy(F);
-        if (grad) add_stress(p, w * nh.stress(F));
-        if (hess && project) hessians[size_t(p)] = w * nh.projected_hessian(F);
-        if (hess && !project) {
-          Fs[size_t(p)] = F;
-          cofs[size_t(p)] = NeoHookean::cofactor(F);
-          rank_one(p) = w * nh.lambda_bar();
-          curvature(p) = w * nh.lambda_bar() * (F.determinant() - nh.gamma());
-        }
-      }
-    } else {
-      // deviatoric part pointwise; 1/2 lambda (pi - 1)^2 with pi = Phi G^-1 Phi^T W J, whose
-      // derivative in J_q is w_q * ptil_q, ptil = Phi G^-1 Phi^T r, r = w lambda (pi - 1)
-      const long K = pressure.size();
-      // With the Hessian, Y_k = sum_q phi_qk w_q dJ_q/dz (its low-rank part) is accumulated in the
-      // same pass that forms F, while B_q is in cache, as axpys into a K x 3N4 block that stays in
-      // cache too (measured faster than a GEMM per chunk of points); the pressure part
-      // of the gradient is then sum_k t_k Y_k (t = G^-1 Phi^T r), so B is read once.
-      // Without the Hessian, reading B twice is cheaper than accumulating Y (the fitted cubature's
-      // B is in cache; the full quadrature's streams twice from memory: 1.7x the pointwise gradient,
-      // against 1.8x with Y, ffbench_sim --volumetric-cost).
-      const bool fused = hess != nullptr;
-      RowMatrixX Y;  // K x 3 N4: a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
-      if (fused) Y.setZero(K, 3 * N4);
-      VectorX dJ(fused ? N4 : 0);
-      VectorX J(P);
-      for (long p = 0; p < P; ++p) {
-        const Mat3& F = Fs[size_t(p)] = deformation(p);
-        J(p) = F.determinant();
-        cofs[size_t(p)] = NeoHookean::cofactor(F);
-        const double w = cubature.weights(p);
-        elastic += w * deviatoric[size_t(p)].energy(F);
-        if (!fused) continue;
-        if (grad) add_stress(p, w * deviatoric[size_t(p)].stress(F));
-        const Mat3 wc = w * cofs[size_t(p)];
-        const auto Bp = cub.B.middleCols<3>(3 * p);
-        for (int rr = 0; rr < 3; ++rr) {  // row rr of w_q dJ_q/dZ = w_q cof_q B_q^T
-          dJ.noalias() = Bp * wc.row(rr).transpose();
-          for (long k = 0; k < K; ++k) Y.row(k).segment(rr * N4, N4).noalias() += phi(p, k) * dJ.transpose();
-        }
-      }
-      const VectorX pi = phi * (GinvPhiT * cubature.weights.cwiseProduct(J));
-      const VectorX r = cubature.weights.cwiseProduct(cub_lambda).cwiseProduct((pi.array() - 1.0).matrix());
-      elastic += 0.5 * r.dot(pi - VectorX::Ones(P));
-      const VectorX t = GinvPhiT * r;
-      const VectorX ptil = phi * t;
-      if (fused && grad) {
-        const VectorX pressure_force = Y.transpose() * t;
-        for (int rr = 0; rr < 3; ++rr) grad_t.col(rr) += pressure_force.segment(rr * N4, N4);
-      }
-      for (long p = 0; p < P; ++p) {
-        if (!grad && !hess) break;
-        const Mat3& F = Fs[size_t(p)];
-        const double w = cubature.weights(p);
-        if (grad && !fused) add_stress(p, w * (deviatoric[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
-        if (hess) {
-          // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
-          const double mu = deviatoric[size_t(p)].mu;
-          const double c = mu * (J(p) - 2.0) + ptil(p);
-          rank_one(p) = w * mu;
-          curvature(p) = w * c;
-          if (project) {
-            Eigen::Matrix<double, 9, 1> g;
-            for (int k = 0; k < 3; ++k) g.segment<3>(3 * k) = cofs[size_t(p)].col(k);
-            const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) + c * NeoHookean::determinant_hessian(F);
-            const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
-            hessians[size_t(p)] = w * (eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose());
-          }
-        }
-      }
-      // Gauss-Newton-exact low-rank part of the Hessian: (G^-1 Y)^T A (G^-1 Y)
-      if (hess) Ytilde = G_ldlt.solve(Y);
-    }
-    if (elastic_out) *elastic_out = elastic;
-    double E = elastic;
-    if (grad) *grad = grad_t.transpose();
-    if (hess) {
-      if (project) generic_elastic_hessian(hessians, *hess);
-      else structured_elastic_hessian(Fs, cofs, rank_one, curvature, *hess);
-      if (mixed) hess->noalias() += Ytilde.transpose() * (A_vol * Ytilde);
-    }
+  /// The objective at Zc: the elastic energy of `term` (default: the objective's own rule) plus
+  /// inertia, loads, penalties and the ground.
+  double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr,
+                  const ElasticTerm* term = nullptr) const {
+    const ElasticTerm& e = term ? *term : objective_term ? *objective_term : elastic;
+    const double elastic_energy = e.evaluate(Zc, grad, hess, project);
+    if (elastic_out) *elastic_out = elastic_energy;
+    double E = elastic_energy;
     // inertia: 1/(2h^2) sum_r (Z - Zt)_r M (Z - Zt)_r^T
     if (inertia) {
       const double ih2 = 1.0 / (options.time_step * options.time_step);
@@ -376,7 +201,7 @@ struct Simulator::Impl {
   bool refactor(const std::vector<char>& fixed, StepReport& report) {
     MatrixX H;
     for (int attempt = 0; attempt < 3; ++attempt) {
-      evaluate(Z, nullptr, &H, attempt >= 1);
+      evaluate(Z, nullptr, &H, attempt >= 1, nullptr, hessian_term);
       for (size_t i = 0; i < fixed.size(); ++i)
         if (fixed[i]) {
           H.row(long(i)).setZero();
@@ -479,11 +304,13 @@ struct Simulator::Impl {
     return ok;
   }
 
-  StepReport newton() {
+  /// Newton on the objective from Z. `tolerance` (relative to L; 0: the solver settings'),
+  /// `keep_factor`: keep the first factorisation while it contracts fast, as dynamics does.
+  StepReport newton(double tolerance = 0, bool keep_factor = false) {
     StepReport report;
     const std::vector<char> fixed = fixed_mask();
     apply_driven(Z);
-    const bool reuse = inertia && options.solver.reuse_hessian;
+    const bool reuse = keep_factor || (inertia && options.solver.reuse_hessian);
     if (!reuse) have_factor = false;
     HandleMatrix G(3, N4);
     double E = evaluate(Z, &G, nullptr, false);
@@ -491,8 +318,9 @@ struct Simulator::Impl {
     clear_fixed(G);
     report.initial_gradient_norm = G.norm();
     double previous_gnorm = report.initial_gradient_norm;
-    const double relative = options.solver.tolerance > 0 ? options.solver.tolerance
-                                                         : (inertia ? kDynamicTolerance : kStaticTolerance);
+    const double relative = tolerance > 0                  ? tolerance
+                            : options.solver.tolerance > 0 ? options.solver.tolerance
+                                                           : (inertia ? kDynamicTolerance : kStaticTolerance);
     const double tol = relative * length;
     bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
     for (int it = 0; it < options.solver.max_iterations; ++it) {
@@ -507,7 +335,7 @@ struct Simulator::Impl {
         return d;
       };
       HandleMatrix D = direction();
-      double move = (D * cub.a).colwise().norm().maxCoeff();
+      double move = (D * elastic.points().a).colwise().norm().maxCoeff();
       if (move <= tol) {  // converged, whatever the age of the factorisation
         // the last correction is still taken (one solve, no evaluation): a warm start that is
         // already within tolerance (the predictor in step()) would otherwise carry its error on
@@ -518,10 +346,11 @@ struct Simulator::Impl {
       }
       double slope = G.cwiseProduct(D).sum();
       if (stale || (slope >= 0 && reuse)) {  // slow or no descent with a kept Hessian: refactor
+        hessian_term = nullptr;  // with the objective's own Hessian from now on
         if (!refactor(fixed, report)) break;
         fresh = true;
         D = direction();
-        move = (D * cub.a).colwise().norm().maxCoeff();
+        move = (D * elastic.points().a).colwise().norm().maxCoeff();
         slope = G.cwiseProduct(D).sum();
         stale = false;
       }
@@ -558,7 +387,7 @@ struct Simulator::Impl {
       }
       const bool have_gradient = gradient_at_new;
       const HandleMatrix step = Z_new - Z;
-      const double step_move = (step * cub.a).colwise().norm().maxCoeff();
+      const double step_move = (step * elastic.points().a).colwise().norm().maxCoeff();
       const HandleMatrix G_old = G;
       Z = Z_new;
       E = E_new;
@@ -596,60 +425,38 @@ struct Simulator::Impl {
     return e;
   }
 
-  /// The locking-free volumetric term (pressure_space.hpp) when the options ask for it and
-  /// the material has a volumetric part.
-  void setup_volumetric() {
+  /// The pressure space of the locking-free volumetric term (pressure_space.hpp) when the
+  /// options ask for it and the material has a volumetric part; empty: pointwise.
+  modes::PressureSpace chosen_pressure_space(const Cubature& rule, const std::vector<NeoHookean>& material) const {
     const std::string& mode = options.solver.volumetric;
     require(mode == "auto" || mode == "projected" || mode == "pointwise",
             "volumetric must be auto, projected or pointwise (got '" + mode + "')");
-    if (mode == "pointwise") return;
+    if (mode == "pointwise") return {};
     // "auto" projects with the full quadrature and with a fitted cubature (which integrates the
     // full quadrature's forces), not with a coarsened grid: that one already under-integrates the
     // energy, and with the projection on top the beam came out too soft at m >= 32
     // (docs/locking.md has the measurements)
-    if (mode == "auto" && !cubature.fitted && cubature.coarsening > 1) return;
+    if (mode == "auto" && !rule.fitted && rule.coarsening > 1) return {};
     double lambda_max = 0;
     for (const NeoHookean& nh : material) lambda_max = std::max(lambda_max, nh.lambda);
-    if (lambda_max <= 0) return;  // nu = 0: nothing to project, results identical to pointwise
+    if (lambda_max <= 0) return {};  // nu = 0: nothing to project, results identical to pointwise
     const int degree = options.solver.pressure_degree >= 0 ? options.solver.pressure_degree : modes::default_pressure_degree(m);
     // the space ffbuild stored (/pressure) when the run uses the file's m modes and the default
     // degree; otherwise the stored frame with the functions of the degree asked for (and for
     // files written before ffbuild stored it, the same frame computed from the stored quadrature)
-    if (!stored_pressure.empty() && m == stored_pressure_modes && options.solver.pressure_degree < 0)
-      pressure = stored_pressure;
-    else
-      pressure = modes::with_degree(stored_pressure.empty() ? modes::pressure_frame(quad_points, quad_volumes) : stored_pressure,
-                                    degree);
-    phi = pressure.evaluate(cubature.positions);
-    const MatrixX G = phi.transpose() * cubature.weights.asDiagonal() * phi;
-    G_ldlt.compute(G);
-    const VectorX d = G_ldlt.vectorD();
-    require(G_ldlt.info() == Eigen::Success && d.minCoeff() > 1e-12 * d.maxCoeff(),
-            "the pressure space (" + std::to_string(pressure.size()) + " functions) is not resolved by the " +
-                std::to_string(cubature.size()) + " cubature points; use more cubature points, a lower pressure degree or "
-                "volumetric = pointwise");
-    GinvPhiT = G_ldlt.solve(phi.transpose());
-    cub_lambda.resize(cubature.size());
-    deviatoric.clear();
-    for (long p = 0; p < cubature.size(); ++p) {
-      cub_lambda(p) = material[size_t(p)].lambda;
-      deviatoric.push_back({0.0, material[size_t(p)].mu});
-    }
-    A_vol = phi.transpose() * cubature.weights.cwiseProduct(cub_lambda).asDiagonal() * phi;
+    if (!stored_pressure.empty() && m == stored_pressure_modes && options.solver.pressure_degree < 0) return stored_pressure;
+    return modes::with_degree(stored_pressure.empty() ? modes::pressure_frame(quad_points, quad_volumes) : stored_pressure, degree);
   }
 
-  /// hessian_mu (structured_elastic_hessian), in chunks of points so that memory stays small.
-  void setup_hessian_mu() {
-    require(cubature.weights.size() == 0 || cubature.weights.minCoeff() >= 0, "the cubature has a negative weight");
-    hessian_mu.setZero(N4, N4);
-    const long P = cub.size(), chunk = 4096;
-    for (long start = 0; start < P; start += chunk) {
-      const long len = std::min(chunk, P - start);
-      MatrixX Bs = cub.B.middleCols(3 * start, 3 * len);
-      for (long i = 0; i < len; ++i) Bs.middleCols<3>(3 * i) *= std::sqrt(cubature.weights(start + i) * material[size_t(start + i)].mu);
-      hessian_mu.selfadjointView<Eigen::Lower>().rankUpdate(Bs);
-    }
-    mirror_lower(hessian_mu);
+  /// The elastic term over `rule`, its materials taken from the quadrature points it samples.
+  ElasticTerm make_elastic_term(const Cubature& rule, const std::vector<NeoHookean>& quad_material) const {
+    std::vector<NeoHookean> material;
+    material.reserve(rule.source.size());
+    for (long q : rule.source) material.push_back(quad_material[size_t(q)]);
+    const modes::PressureSpace space = chosen_pressure_space(rule, material);
+    ElasticTerm term(rule, std::move(material), basis, m);
+    if (!space.empty()) term.set_pressure_space(space);
+    return term;
   }
 
   /// Penalty springs on the quadrature points in `region`, stiffness factor (lambda + 2 mu) V / h_q^2 each.
@@ -707,14 +514,10 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   const double grid_spacing = ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing;
   CubatureFitSettings stored_settings;
   stored_settings.tolerance = ms.cubature.tolerance;
-  if (chosen == "fitted" && !ms.cubature.empty() && ms.cubature.modes == s.m && fs == stored_settings) {
+  const bool stored_rule_fits = !ms.cubature.empty() && ms.cubature.modes == s.m && fs == stored_settings;
+  if (chosen == "fitted" && stored_rule_fits) {
     // the rule ffbuild fitted for exactly these modes and settings
-    s.cubature.coarsening = 0;
-    s.cubature.fitted = true;
-    s.cubature.source = ms.cubature.source;
-    s.cubature.weights = ms.cubature.weights;
-    s.cubature.positions.resize(long(ms.cubature.source.size()), 3);
-    for (size_t i = 0; i < ms.cubature.source.size(); ++i) s.cubature.positions.row(long(i)) = s.quad_points.row(ms.cubature.source[i]);
+    s.cubature = stored_fitted_rule(ms, s.quad_points);
     s.cubature_report.points = s.cubature.size();
     s.cubature_report.training_residual = ms.cubature.training_residual;
     s.cubature_report.validation_residual = ms.cubature.validation_residual;
@@ -754,10 +557,16 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
       logger()->warn("{}", note);
     }
   }
-  for (long q : s.cubature.source) s.material.push_back(quad_material[size_t(q)]);
-  s.cub = skin_points(s.cubature.positions, s.basis.evaluate(s.cubature.positions, s.m, true), true);
-  s.setup_volumetric();
-  s.setup_hessian_mu();
+  s.elastic = s.make_elastic_term(s.cubature, quad_material);
+  // a static solve on the full quadrature starts from the stored rule's answer when the file has
+  // a sound rule for these modes (docs/simulation.md, "Static solves")
+  CubatureFitReport stored_report;
+  stored_report.points = long(ms.cubature.source.size());
+  stored_report.training_residual = ms.cubature.training_residual;
+  stored_report.validation_residual = ms.cubature.validation_residual;
+  if (options.is_static && method == "auto" && chosen == "full" && stored_rule_fits &&
+      cubature_fit_warning(stored_report, ms.cubature.tolerance).empty())
+    s.fitted_start = s.make_elastic_term(stored_fitted_rule(ms, s.quad_points), quad_material);
 
   // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
   s.mass.setZero(s.N4, s.N4);
@@ -908,7 +717,26 @@ StepReport Simulator::solve_static(double fraction) {
   s.load = fraction;
   s.time = fraction;
   s.have_factor = false;
-  return s.newton();
+  if (s.fitted_start.empty()) return s.newton();
+  // Two passes (docs/simulation.md, "Static solves"): Newton on the fitted rule, whose iterations
+  // cost a fraction of the full quadrature's, to the dynamic tolerance; then the full
+  // quadrature's objective from there, with the fitted rule's Hessian factored once as the model
+  // (corrected by L-BFGS pairs) and the full Hessian only if that contracts slowly.
+  const HandleMatrix Z0 = s.Z;
+  s.objective_term = &s.fitted_start;
+  const StepReport start = s.newton(kDynamicTolerance);
+  s.objective_term = nullptr;
+  if (start.converged) s.hessian_term = &s.fitted_start;
+  else s.Z = Z0;  // a failed start is dropped: the full quadrature's Newton from where this step began
+  s.have_factor = false;
+  StepReport r = s.newton(0, start.converged);
+  s.hessian_term = nullptr;
+  s.have_factor = false;
+  r.iterations += start.iterations;
+  r.factorizations += start.factorizations;
+  r.watchdog_steps += start.watchdog_steps;
+  r.watchdog_accepted += start.watchdog_accepted;
+  return r;
 }
 
 double Simulator::time() const { return impl_->time; }
@@ -956,6 +784,7 @@ SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
   return skin_points(rest, w, with_gradients);
 }
 const Cubature& Simulator::cubature() const { return impl_->cubature; }
+long Simulator::static_start_points() const { return impl_->fitted_start.rule().size(); }
 const CubatureFitReport& Simulator::cubature_report() const { return impl_->cubature_report; }
 double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z); }
 double Simulator::kinetic_energy() const { return impl_->kinetic(); }

@@ -19,7 +19,8 @@
 // (scaled); one last row is the volume. The target is the same rows summed with the full
 // quadrature's volumes. greedy_nnls (nnls.hpp) picks points until the relative residual is
 // below `tolerance`; a rule that then misses as many fresh poses (another seed) by over 3x the
-// tolerance was fitted to its poses, not the subspace, and is refitted tighter (simulation.md).
+// tolerance was fitted to its poses, not the subspace, and the same greedy fit continues to a
+// tighter tolerance (simulation.md).
 #include <string>
 #include <vector>
 

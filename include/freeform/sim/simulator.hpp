@@ -53,7 +53,8 @@ struct SimulatorOptions {
   long use_modes = -1;       ///< first m' eigenmodes of the file (-1: all)
   /// Elastic-energy cubature: "fitted" (NNLS, fitted_cubature.hpp), "grid" (the quadrature grid
   /// coarsened, cubature.hpp), "full" (the quadrature), or "auto": fitted for dynamics, full for
-  /// static solves (accuracy runs, not frame-rate bound).
+  /// static solves (accuracy runs), each load step started on the mode file's fitted rule when it
+  /// has a sound one for these modes (docs/simulation.md, "Static solves with a stored rule").
   std::string cubature = "auto";
   long cubature_points = 0;  ///< grid: wanted size (0: coarsened 3x per axis); fitted: at most this many (0: 40 per handle)
   CubatureFitSettings cubature_fit;
@@ -112,6 +113,9 @@ public:
   /// The linear maps of arbitrary rest points for this simulator's handles.
   SkinnedPoints skin(const Points& rest, bool with_gradients = false) const;
   const Cubature& cubature() const;
+  /// Static solves with cubature "auto": the points of the mode file's fitted rule that each
+  /// load step starts with before it finishes on the full quadrature (0: not used).
+  long static_start_points() const;
   /// How the fitted cubature came out (points == 0 when the rule is not fitted).
   const CubatureFitReport& cubature_report() const;
   /// Energies of the current state (elastic at the cubature, kinetic with the reduced mass).
