@@ -21,7 +21,7 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 skip='installed_package_consumer'
 if [[ "${1:-}" != "--all" ]]; then
   skip+='|BeamAccuracy\.|HardCases\.(StiffnessContrast|NearlyIncompressible|ThinPlate|RandomKernelPlacements|SparsePointCloud)'
-  skip+='|FemSolver\.TipConverges|FittedCubature\.(StaticSag|StaticSolveStarted|StoredRuleIsReused|APoorRule)|FfbuildCli\.(BundledSplat|DefaultsScale)'
+  skip+='|FemSolver\.TipConverges|FittedCubature\.(StaticSag|StoredRuleIsReused|APoorRule)|FfbuildCli\.(BundledSplat|DefaultsScale)'
   skip+='|Scene\.TwoObjects|Simulator\.QuasiNewton|LockingFree\.StaticSolve'
 fi
 ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -E "$skip" --timeout 1200

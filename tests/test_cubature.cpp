@@ -146,7 +146,7 @@ modes::ModeSet held_beam(int m) {
 // the full quadrature's answer (one-pass Newton, cubature "full") to the Newton tolerance, where
 // the fitted rule alone is 1e-4 of the sag or more away.
 TEST(FittedCubature, StaticSolveStartedOnTheStoredRuleEndsAtTheFullQuadraturesAnswer) {
-  auto ms = held_beam(12);
+  auto ms = held_beam(6);
   sim::store_fitted_cubature(ms);
   const auto held = geometry::Region::half_space({1, 0, 0}, 0.05);
   const Points probes = fft::random_points(200, {0, 0, 0}, {2, 0.5, 0.5}, 13);
