@@ -83,6 +83,8 @@ struct Simulator::Impl {
   // that rule, whose Newton solve starts each load step and whose Hessian then preconditions
   // the full quadrature's (solve_static)
   ElasticTerm fitted_start;
+  HandleMatrix static_correction;     // full quadrature's answer minus the fitted rule's, last load step
+  double static_correction_load = 0;  // at this load fraction
   const ElasticTerm* objective_term = nullptr;  // the elastic term Newton minimises (null: `elastic`)
   const ElasticTerm* hessian_term = nullptr;    // the one whose Hessian it factors (null: the objective's)
   modes::PressureSpace stored_pressure;  // the mode file's (/pressure), empty in older files
@@ -238,6 +240,12 @@ struct Simulator::Impl {
     VectorX r = factor.solve(q);
     for (size_t i = 0; i < k; ++i) r += (a[i] - qn_rho[i] * qn_y[i].dot(r)) * qn_s[i];
     return r;
+  }
+
+  void clear_pairs() {
+    qn_s.clear();
+    qn_y.clear();
+    qn_rho.clear();
   }
 
   /// Adds the pair of a step s with gradient change y when it has positive curvature.
@@ -716,22 +724,42 @@ StepReport Simulator::solve_static(double fraction) {
   require(!s.inertia, "solve_static() is for static simulators (SimulatorOptions::is_static)");
   s.load = fraction;
   s.time = fraction;
-  s.have_factor = false;
-  if (s.fitted_start.empty()) return s.newton();
-  // Two passes (docs/simulation.md, "Static solves"): Newton on the fitted rule, whose iterations
-  // cost a fraction of the full quadrature's, to the dynamic tolerance; then the full
-  // quadrature's objective from there, with the fitted rule's Hessian factored once as the model
-  // (corrected by L-BFGS pairs) and the full Hessian only if that contracts slowly.
+  if (s.fitted_start.empty()) {
+    s.have_factor = false;
+    return s.newton();
+  }
+  // Two passes (docs/simulation.md, "Static solves with a stored rule"): Newton on the fitted
+  // rule, whose iterations cost a fraction of the full quadrature's, to the dynamic tolerance;
+  // then the full quadrature's objective from there, with the fitted rule's Hessian factored
+  // once as the model (corrected by L-BFGS pairs) and the full Hessian only if that contracts
+  // slowly. The factorisation is kept from the last load step for the first pass.
   const HandleMatrix Z0 = s.Z;
+  const bool have_correction = s.static_correction.cols() == s.N4 && s.static_correction_load > 0;
   s.objective_term = &s.fitted_start;
-  const StepReport start = s.newton(kDynamicTolerance);
+  s.clear_pairs();
+  // from the fitted rule's own answer at the last load step (the full quadrature's less the correction)
+  if (have_correction) s.Z -= s.static_correction;
+  const StepReport start = s.newton(kDynamicTolerance, true);
   s.objective_term = nullptr;
-  if (start.converged) s.hessian_term = &s.fitted_start;
-  else s.Z = Z0;  // a failed start is dropped: the full quadrature's Newton from where this step began
+  const HandleMatrix Z_fitted = s.Z;
+  if (start.converged) {
+    s.hessian_term = &s.fitted_start;
+    // the full quadrature's answer differed from the fitted rule's by `static_correction` at the
+    // last load step; that difference grows about in proportion to the load (one Newton
+    // iteration fewer per load step on the beam)
+    if (have_correction) s.Z += (fraction / s.static_correction_load) * s.static_correction;
+  } else {
+    s.Z = Z0;  // a failed start is dropped: the full quadrature's Newton from where this step began
+  }
   s.have_factor = false;
+  s.clear_pairs();
   StepReport r = s.newton(0, start.converged);
   s.hessian_term = nullptr;
-  s.have_factor = false;
+  s.clear_pairs();
+  if (start.converged && r.converged) {
+    s.static_correction = s.Z - Z_fitted;
+    s.static_correction_load = fraction;
+  }
   r.iterations += start.iterations;
   r.factorizations += start.factorizations;
   r.watchdog_steps += start.watchdog_steps;
@@ -748,6 +776,7 @@ void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
   impl_->Z = Z;
   impl_->V = velocity;
   impl_->V_previous.resize(3, 0);  // no acceleration to extrapolate from a state set by hand
+  impl_->static_correction.resize(3, 0);
   impl_->have_factor = false;
 }
 SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {

@@ -9,6 +9,8 @@
 
 #include "freeform/core/error.hpp"
 
+#include <tbb/parallel_for.h>
+
 namespace freeform::sim {
 
 ElasticTerm::ElasticTerm(const Cubature& rule, std::vector<NeoHookean> material, const modes::SkinningBasis& basis, long m)
@@ -137,34 +139,55 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
   auto deformation = [&](long p) -> Mat3 {
     return Mat3::Identity() + Zt.transpose().lazyProduct(points_.B.middleCols<3>(3 * p));
   };
-  Eigen::Matrix<double, Eigen::Dynamic, 3> grad_t;  // the gradient's transpose, 4n x 3
-  if (grad) grad_t.setZero(N4_, 3);
-  auto add_stress = [&](long p, const Mat3& wP) {
-    grad_t.noalias() += points_.B.middleCols<3>(3 * p).lazyProduct(wP.transpose());
+  // Points in fixed chunks, in parallel when there are several (the full quadrature's B streams
+  // from memory, 64 MB on the beam at m = 32); each chunk sums its own energy, gradient and Y,
+  // added in chunk order afterwards, so the result does not depend on the thread timing. A rule
+  // of one chunk (fitted rules) sums exactly as a serial loop.
+  const long chunks = (P + kChunk - 1) / kChunk;
+  struct Part {
+    double elastic = 0;
+    Eigen::Matrix<double, Eigen::Dynamic, 3> grad_t;  // the gradient's transpose, 4n x 3
+    RowMatrixX Y;
   };
-  double elastic = 0;
+  std::vector<Part> parts(static_cast<size_t>(chunks));
+  auto for_chunks = [&](auto&& body) {
+    auto run = [&](long ci) {
+      Part& part = parts[size_t(ci)];
+      if (grad && part.grad_t.size() == 0) part.grad_t.setZero(N4_, 3);
+      body(part, ci * kChunk, std::min(P, (ci + 1) * kChunk));
+    };
+    if (chunks == 1) run(0);
+    else tbb::parallel_for(0L, chunks, run);
+  };
+  auto add_stress = [&](Part& part, long p, const Mat3& wP) {
+    part.grad_t.noalias() += points_.B.middleCols<3>(3 * p).lazyProduct(wP.transpose());
+  };
   std::vector<Mat3> Fs(static_cast<size_t>(P)), cofs(static_cast<size_t>(P));
   // the exact Hessian from its parts (structured_hessian); projection needs the 9 x 9s
   std::vector<Mat9> hessians;
   if (hess && project) hessians.resize(size_t(P));
   VectorX rank_one(hess ? P : 0), curvature(hess ? P : 0);
   const bool mixed = !pressure_.empty();
-  MatrixX Ytilde;  // K x 3 N4_: G^-1 Y of the mixed volumetric term
+  double extra = 0;  // the projected volumetric energy
+  MatrixX Ytilde;    // K x 3 N4_: G^-1 Y of the mixed volumetric term
+  VectorX pressure_force;
   if (!mixed) {
-    for (long p = 0; p < P; ++p) {
-      const Mat3 F = deformation(p);
-      const double w = rule_.weights(p);
-      const NeoHookean& nh = material_[size_t(p)];
-      elastic += w * nh.energy(F);
-      if (grad) add_stress(p, w * nh.stress(F));
-      if (hess && project) hessians[size_t(p)] = w * nh.projected_hessian(F);
-      if (hess && !project) {
-        Fs[size_t(p)] = F;
-        cofs[size_t(p)] = NeoHookean::cofactor(F);
-        rank_one(p) = w * nh.lambda_bar();
-        curvature(p) = w * nh.lambda_bar() * (F.determinant() - nh.gamma());
+    for_chunks([&](Part& part, long begin, long end) {
+      for (long p = begin; p < end; ++p) {
+        const Mat3 F = deformation(p);
+        const double w = rule_.weights(p);
+        const NeoHookean& nh = material_[size_t(p)];
+        part.elastic += w * nh.energy(F);
+        if (grad) add_stress(part, p, w * nh.stress(F));
+        if (hess && project) hessians[size_t(p)] = w * nh.projected_hessian(F);
+        if (hess && !project) {
+          Fs[size_t(p)] = F;
+          cofs[size_t(p)] = NeoHookean::cofactor(F);
+          rank_one(p) = w * nh.lambda_bar();
+          curvature(p) = w * nh.lambda_bar() * (F.determinant() - nh.gamma());
+        }
       }
-    }
+    });
   } else {
     // deviatoric part pointwise; 1/2 lambda (pi - 1)^2 with pi = Phi G^-1 Phi^T W J, whose
     // derivative in J_q is w_q * ptil_q, ptil = Phi G^-1 Phi^T r, r = w lambda (pi - 1)
@@ -177,58 +200,73 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
     // B is in cache; the full quadrature's streams twice from memory: 1.7x the pointwise gradient,
     // against 1.8x with Y, ffbench_sim --volumetric-cost).
     const bool fused = hess != nullptr;
-    RowMatrixX Y;  // K x 3 N4_: a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
-    if (fused) Y.setZero(K, 3 * N4_);
-    VectorX dJ(fused ? N4_ : 0);
     VectorX J(P);
-    for (long p = 0; p < P; ++p) {
-      const Mat3& F = Fs[size_t(p)] = deformation(p);
-      J(p) = F.determinant();
-      cofs[size_t(p)] = NeoHookean::cofactor(F);
-      const double w = rule_.weights(p);
-      elastic += w * deviatoric_[size_t(p)].energy(F);
-      if (!fused) continue;
-      if (grad) add_stress(p, w * deviatoric_[size_t(p)].stress(F));
-      const Mat3 wc = w * cofs[size_t(p)];
-      const auto Bp = points_.B.middleCols<3>(3 * p);
-      for (int rr = 0; rr < 3; ++rr) {  // row rr of w_q dJ_q/dZ = w_q cof_q B_q^T
-        dJ.noalias() = Bp * wc.row(rr).transpose();
-        for (long k = 0; k < K; ++k) Y.row(k).segment(rr * N4_, N4_).noalias() += phi_(p, k) * dJ.transpose();
-      }
-    }
-    const VectorX pi = phi_ * (GinvPhiT_ * rule_.weights.cwiseProduct(J));
-    const VectorX r = rule_.weights.cwiseProduct(lambda_).cwiseProduct((pi.array() - 1.0).matrix());
-    elastic += 0.5 * r.dot(pi - VectorX::Ones(P));
-    const VectorX t = GinvPhiT_ * r;
-    const VectorX ptil = phi_ * t;
-    if (fused && grad) {
-      const VectorX pressure_force = Y.transpose() * t;
-      for (int rr = 0; rr < 3; ++rr) grad_t.col(rr) += pressure_force.segment(rr * N4_, N4_);
-    }
-    for (long p = 0; p < P; ++p) {
-      if (!grad && !hess) break;
-      const Mat3& F = Fs[size_t(p)];
-      const double w = rule_.weights(p);
-      if (grad && !fused) add_stress(p, w * (deviatoric_[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
-      if (hess) {
-        // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
-        const double mu = deviatoric_[size_t(p)].mu;
-        const double c = mu * (J(p) - 2.0) + ptil(p);
-        rank_one(p) = w * mu;
-        curvature(p) = w * c;
-        if (project) {
-          Eigen::Matrix<double, 9, 1> g;
-          for (int k = 0; k < 3; ++k) g.segment<3>(3 * k) = cofs[size_t(p)].col(k);
-          const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) + c * NeoHookean::determinant_hessian(F);
-          const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
-          hessians[size_t(p)] = w * (eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose());
+    for_chunks([&](Part& part, long begin, long end) {
+      if (fused) part.Y.setZero(K, 3 * N4_);  // a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
+      VectorX dJ(fused ? N4_ : 0);
+      for (long p = begin; p < end; ++p) {
+        const Mat3& F = Fs[size_t(p)] = deformation(p);
+        J(p) = F.determinant();
+        cofs[size_t(p)] = NeoHookean::cofactor(F);
+        const double w = rule_.weights(p);
+        part.elastic += w * deviatoric_[size_t(p)].energy(F);
+        if (!fused) continue;
+        if (grad) add_stress(part, p, w * deviatoric_[size_t(p)].stress(F));
+        const Mat3 wc = w * cofs[size_t(p)];
+        const auto Bp = points_.B.middleCols<3>(3 * p);
+        for (int rr = 0; rr < 3; ++rr) {  // row rr of w_q dJ_q/dZ = w_q cof_q B_q^T
+          dJ.noalias() = Bp * wc.row(rr).transpose();
+          for (long k = 0; k < K; ++k) part.Y.row(k).segment(rr * N4_, N4_).noalias() += phi_(p, k) * dJ.transpose();
         }
       }
+    });
+    const VectorX pi = phi_ * (GinvPhiT_ * rule_.weights.cwiseProduct(J));
+    const VectorX r = rule_.weights.cwiseProduct(lambda_).cwiseProduct((pi.array() - 1.0).matrix());
+    extra = 0.5 * r.dot(pi - VectorX::Ones(P));
+    const VectorX t = GinvPhiT_ * r;
+    const VectorX ptil = phi_ * t;
+    RowMatrixX Y;
+    if (fused) {
+      Y = parts[0].Y;
+      for (long ci = 1; ci < chunks; ++ci) Y += parts[size_t(ci)].Y;
+      if (grad) pressure_force = Y.transpose() * t;
     }
+    if (grad || hess)
+      for_chunks([&](Part& part, long begin, long end) {
+        for (long p = begin; p < end; ++p) {
+          const Mat3& F = Fs[size_t(p)];
+          const double w = rule_.weights(p);
+          if (grad && !fused) add_stress(part, p, w * (deviatoric_[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
+          if (hess) {
+            // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
+            const double mu = deviatoric_[size_t(p)].mu;
+            const double c = mu * (J(p) - 2.0) + ptil(p);
+            rank_one(p) = w * mu;
+            curvature(p) = w * c;
+            if (project) {
+              Eigen::Matrix<double, 9, 1> g;
+              for (int k = 0; k < 3; ++k) g.segment<3>(3 * k) = cofs[size_t(p)].col(k);
+              const Mat9 H = mu * (Mat9::Identity() + g * g.transpose()) + c * NeoHookean::determinant_hessian(F);
+              const Eigen::SelfAdjointEigenSolver<Mat9> eig(H);
+              hessians[size_t(p)] = w * (eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose());
+            }
+          }
+        }
+      });
     // Gauss-Newton-exact low-rank part of the Hessian: (G^-1 Y)^T A (G^-1 Y)
     if (hess) Ytilde = G_ldlt_.solve(Y);
   }
-  if (grad) *grad = grad_t.transpose();
+  double elastic = 0;
+  for (const Part& part : parts) elastic += part.elastic;
+  elastic += extra;
+  if (grad) {
+    Eigen::Matrix<double, Eigen::Dynamic, 3> grad_t = Eigen::Matrix<double, Eigen::Dynamic, 3>::Zero(N4_, 3);
+    for (const Part& part : parts)
+      if (part.grad_t.size()) grad_t += part.grad_t;
+    if (pressure_force.size())
+      for (int rr = 0; rr < 3; ++rr) grad_t.col(rr) += pressure_force.segment(rr * N4_, N4_);
+    *grad = grad_t.transpose();
+  }
   if (hess) {
     if (project) generic_hessian(hessians, *hess);
     else structured_hessian(Fs, cofs, rank_one, curvature, *hess);

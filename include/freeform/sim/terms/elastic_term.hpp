@@ -47,6 +47,7 @@ public:
   const modes::PressureSpace& pressure_space() const { return pressure_; }
 
 private:
+  static constexpr long kChunk = 4096;  ///< points per parallel chunk of evaluate()
   void generic_hessian(const std::vector<Mat9>& hessians, MatrixX& H) const;
   void structured_hessian(const std::vector<Mat3>& Fs, const std::vector<Mat3>& cofs, const VectorX& beta,
                           const VectorX& c, MatrixX& H) const;
