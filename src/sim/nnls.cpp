@@ -10,6 +10,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -48,13 +49,40 @@ public:
     members_.push_back(j);
   }
 
+  /// Appends the columns `js` at once: `G12` holds G(members, js), `G22` = G(js, js), `h2` =
+  /// h(js). One triangular solve with nb right-hand sides and an nb x nb Cholesky instead of nb
+  /// forward substitutions. Returns false (nothing changed) when the Schur complement is not
+  /// numerically positive definite; the caller then appends one at a time.
+  bool add_block(const std::vector<long>& js, const MatrixXd& G12, MatrixXd G22, const VectorXd& h2) {
+    const long p = size(), nb = long(js.size());
+    reserve(p + nb);
+    MatrixXd L21t = G12;  // p x nb: L11^-1 G12 = L21^T
+    L_.topLeftCorner(p, p).triangularView<Eigen::Lower>().solveInPlace(L21t);
+    G22.diagonal().array() += reg_;
+    G22.noalias() -= L21t.transpose() * L21t;
+    const Eigen::LLT<MatrixXd> llt(G22);
+    if (llt.info() != Eigen::Success || llt.matrixLLT().diagonal().minCoeff() <= std::sqrt(reg_)) return false;
+    L_.block(p, 0, nb, p) = L21t.transpose();
+    L_.block(p, p, nb, nb) = llt.matrixL();
+    L_.block(0, p, p, nb).setZero();
+    y_.conservativeResize(p + nb);
+    VectorXd y2 = h2 - L21t.transpose() * y_.head(p);
+    L_.block(p, p, nb, nb).triangularView<Eigen::Lower>().solveInPlace(y2);
+    y_.tail(nb) = y2;
+    members_.insert(members_.end(), js.begin(), js.end());
+    return true;
+  }
+
   /// Removes the member at position `pos`: the trailing block L33 becomes the factor of
   /// L33 L33^T + l32 l32^T (Givens-style rank-one update), and y's trailing part is re-solved.
   void remove_at(long pos, const VectorXd& h_of_members_after) {
     const long p = size(), q = p - pos - 1;
     VectorXd v = L_.col(pos).segment(pos + 1, q);
-    // shift the rows and columns after pos up and left by one
-    for (long r = pos; r < p - 1; ++r) L_.row(r).head(pos) = L_.row(r + 1).head(pos);
+    // shift the rows and columns after pos up and left by one (column by column: contiguous)
+    for (long c = 0; c < pos; ++c) {
+      auto col = L_.col(c);
+      std::copy(col.data() + pos + 1, col.data() + p, col.data() + pos);
+    }
     for (long c = pos; c < p - 1; ++c) L_.col(c).segment(pos, q) = L_.col(c + 1).segment(pos + 1, q);
     auto T = L_.block(pos, pos, q, q);
     for (long k = 0; k < q; ++k) {
@@ -114,7 +142,7 @@ int lawson_hanson(const MatrixXd& G, const VectorXd& h, VectorXd& x, PassiveFact
   for (long j : factor.members()) passive[size_t(j)] = 1;
   auto gradient_at = [&](long j) {  // minus half the gradient, h_j - G_j x, over the passive x
     double g = h(j);
-    for (long i : factor.members()) g -= G(j, i) * x(i);
+    for (long i : factor.members()) g -= G(i, j) * x(i);  // G symmetric: down column j, not along a row
     return g;
   };
   auto add = [&](long j) {
@@ -132,17 +160,10 @@ int lawson_hanson(const MatrixXd& G, const VectorXd& h, VectorXd& x, PassiveFact
     x(mem[size_t(pos)]) = 0;
     factor.remove_at(pos, h_after);
   };
-  int outer = 0;
-  for (; outer < max_iterations; ++outer) {
-    long best = -1;
-    double best_value = grad_tol;
-    for (long j = 0; j < n; ++j)
-      if (!passive[size_t(j)]) {
-        const double g = gradient_at(j);
-        if (g > best_value) { best_value = g; best = j; }
-      }
-    if (best < 0) break;  // KKT conditions hold
-    add(best);
+  // the passive least-squares solution, stepping back to feasibility: members that reach zero
+  // on the way from x to it leave (Lawson and Hanson's inner loop; a member at zero whose
+  // solution entry is positive stays, which is what lets several columns join at once)
+  auto solve_passive = [&] {
     for (int inner = 0; inner < 3 * n + 10; ++inner) {
       const VectorXd s = factor.solution();
       const auto& mem = factor.members();
@@ -155,7 +176,7 @@ int lawson_hanson(const MatrixXd& G, const VectorXd& h, VectorXd& x, PassiveFact
         }
       if (blocking < 0) {
         for (size_t a = 0; a < mem.size(); ++a) x(mem[a]) = s(long(a));
-        break;
+        return;
       }
       double xmax = 1.0;
       for (size_t a = 0; a < mem.size(); ++a) {
@@ -164,8 +185,45 @@ int lawson_hanson(const MatrixXd& G, const VectorXd& h, VectorXd& x, PassiveFact
       }
       x(mem[size_t(blocking)]) = 0;
       for (long a = factor.size() - 1; a >= 0; --a)
-        if (x(factor.members()[size_t(a)]) <= 1e-15 * xmax) remove(a);
+        if (x(factor.members()[size_t(a)]) <= 1e-15 * xmax && s(a) <= x(factor.members()[size_t(a)])) remove(a);
     }
+  };
+  // every column whose gradient points inward joins at once (a greedy round's batch: one blocked
+  // factor update and one solve instead of one of each per column); the NNLS optimum is unique
+  // (G + reg I is positive definite), so the loop below ends where one-at-a-time joins would
+  {
+    std::vector<long> violating;
+    for (long j = 0; j < n; ++j)
+      if (!passive[size_t(j)] && gradient_at(j) > grad_tol) violating.push_back(j);
+    if (violating.size() > 1) {
+      const auto& mem = factor.members();
+      const long p = long(mem.size()), nb = long(violating.size());
+      MatrixXd G12(p, nb), G22(nb, nb);
+      VectorXd h2(nb);
+      for (long c = 0; c < nb; ++c) {
+        const long j = violating[size_t(c)];
+        for (long a = 0; a < p; ++a) G12(a, c) = G(mem[size_t(a)], j);
+        for (long r = 0; r < nb; ++r) G22(r, c) = G(violating[size_t(r)], j);
+        h2(c) = h(j);
+      }
+      if (factor.add_block(violating, G12, G22, h2)) {
+        for (long j : violating) passive[size_t(j)] = 1;
+        solve_passive();
+      }
+    }
+  }
+  int outer = 0;
+  for (; outer < max_iterations; ++outer) {
+    long best = -1;
+    double best_value = grad_tol;
+    for (long j = 0; j < n; ++j)
+      if (!passive[size_t(j)]) {
+        const double g = gradient_at(j);
+        if (g > best_value) { best_value = g; best = j; }
+      }
+    if (best < 0) break;  // KKT conditions hold
+    add(best);
+    solve_passive();
   }
   return outer;
 }
