@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   bool objective_cost = false;
   app.add_flag("--volumetric-cost", objective_cost,
                "instead of stepping: time one objective evaluation (gradient, and gradient with Hessian) with the pointwise and "
-               "the projected volumetric term at the same deformed state, interleaved, and print their ratio (issue 7's cost "
+               "the projected volumetric term at the same deformed state, interleaved, and print their ratio (the cost "
                "per Newton step)");
   CLI11_PARSE(app, argc, argv);
   ff::logger()->set_level(spdlog::level::warn);

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Every file of the shared data through ffbuild and ffsim (issue 5, docs/inputs.md).
+"""Every file of the shared data through ffbuild and ffsim (docs/inputs.md).
 
 Each file is scaled so that its longest side is 1 m (stats.json gives the raw size), its
 volume is recovered (closed meshes also by alpha wrap, to compare with their own volume), the

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The real-shape protocol of ../shared/EVALUATION.md (issue 4, docs/accuracy.md).
+"""The real-shape protocol of ../shared/EVALUATION.md (docs/accuracy.md).
 
 Every closed mesh of ../shared/data/meshes is scaled so that its longest side is 1 m
 (E = 5e6 Pa by default, nu = 0.45, rho = 1000); the material within 5% of the extent at the
@@ -57,7 +57,7 @@ def main():
     ap.add_argument("--kernel-spacing", type=float, default=0, help="ffbuild --kernel-spacing (0: its default)")
     ap.add_argument("--youngs", type=float, default=5e6,
                     help="E (Pa); the beam's 5e6 by default (1e6 folds the armadillo over by its own height)")
-    ap.add_argument("--poisson", type=float, default=0.45, help="nu (issue 7 asks for 0.45 and 0.49)")
+    ap.add_argument("--poisson", type=float, default=0.45, help="nu (docs/accuracy.md reports 0.45 and 0.49)")
     ap.add_argument("--volumetric", default="auto", choices=["auto", "pointwise"],
                     help="ffsim's solver.volumetric: auto (the locking-free default) or the plain law")
     ap.add_argument("--probes", type=int, default=2000)

@@ -1,4 +1,4 @@
-// Numerical stability on the hard cases of EVALUATION.md (issue 6; docs/robustness.md): each
+// Numerical stability on the hard cases of EVALUATION.md (docs/robustness.md): each
 // case builds modes and solves, and checks that nothing is NaN or Inf, the eigenpairs are
 // accurate and M-orthonormal, Newton converges within its budget (or says why not), static
 // load steps decrease the energy monotonically, and, where one exists, an independent answer

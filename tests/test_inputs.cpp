@@ -1,4 +1,4 @@
-// Any geometry in (issue 5): PLY of every encoding, XYZ, 3DGS splats, messy meshes and point
+// Any geometry in: PLY of every encoding, XYZ, 3DGS splats, messy meshes and point
 // clouds become closed volumes; deformed splats keep their layout; bad files are refused with a
 // message that says what and where. Volumes are compared with analytic ones (spheres) or with
 // the closed original's.

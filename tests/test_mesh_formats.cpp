@@ -1,4 +1,4 @@
-// The mesh formats of issue 2 (OBJ, STL, PLY, OFF, glTF): the bundled OBJ is converted with
+// The mesh formats ffbuild reads (OBJ, STL, PLY, OFF, glTF): the bundled OBJ is converted with
 // assimp's exporter, each file is read back through read_triangle_mesh, and the enclosed
 // volume must agree with the OBJ's (stats.json of the shared data: 0.718259 m^3).
 #include "test_support.hpp"

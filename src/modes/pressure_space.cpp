@@ -43,7 +43,7 @@ PressureSpace automatic_pressure_space(const Points& X, const VectorX& w, int ma
 }
 
 int default_pressure_degree(long m) {
-  // switch points from the beam's bend (docs/locking.md, session 14): degree 2 is 3x better
+  // switch points from the beam's bend (docs/locking.md): degree 2 is 3x better
   // than 1 at m = 8 and 12x at m = 10, 10x worse at m = 7; degree 3 is about 1.3x worse than
   // 2 at m = 32 and 5.5x better at m = 36. Degree 4 is already 6x better than 3 at m = 64
   // and 1.7x at 56 (worse at 48): the 3 -> 4 switch below is late, not yet moved (docs/locking.md)

@@ -77,7 +77,7 @@ struct ModeSet {
   std::string input_hash;             ///< xxh64 of the input file ("" for primitives)
   StoredCubature cubature;            ///< empty unless fitted (ffbuild does by default)
   /// The locking-free energy's pressure space (pressure_space.hpp) at the default degree for m:
-  /// its frame serves every m' <= m a simulation uses. Empty in files written before session 7.
+  /// its frame serves every m' <= m a simulation uses. Empty in files written before ffbuild stored it.
   PressureSpace pressure;
   std::vector<std::pair<std::string, double>> timings;  ///< stage name -> seconds
   std::vector<std::string> warnings;
