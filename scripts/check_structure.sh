@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Structure checks any reader can rerun (docs/design.md). Fails (exit 1, the lines listed) on
-# numbered development history in the code, tests and scripts ("session 14", "issue 7": what the
+# numbered development history in the code, tests, scripts and docs ("session 14", "issue 7": what the
 # code does now belongs there, how it came to be in the git log). Lists, without failing, the
 # source files over 500 lines whose opening comment does not say why they are one unit
 # ("one unit:" in their first 10 lines): the files still to split.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 status=0
-history=$(grep -rnE "\b([Ss]ession|[Ss]essions|[Ii]ssue|[Ss]top) [0-9]+" include src apps tests scripts README.md .ci \
+history=$(grep -rnE "\b([Ss]ession|[Ss]essions|[Ii]ssue|[Ss]top) [0-9]+" include src apps tests scripts docs README.md .ci \
   --include='*.hpp' --include='*.cpp' --include='*.h' --include='*.md' --include='*.py' --include='*.sh' --include='run' \
   --exclude=check_structure.sh)
 if [ -n "$history" ]; then

@@ -35,5 +35,5 @@ add_test(NAME installed_package_consumer
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 
-# No numbered development history in the code, tests and scripts (scripts/check_structure.sh).
+# No numbered development history in the code, tests, scripts and docs (scripts/check_structure.sh).
 add_test(NAME structure_no_numbered_history COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_structure.sh)
