@@ -719,6 +719,14 @@ StepReport Simulator::step() {
   return r;
 }
 
+namespace {
+// The first pass's Newton tolerance (times L). The fitted rule's answer is about 1e-3 L from the
+// full quadrature's anyway; on the beam at m = 32, 1e-4 L took 8.6 Newton iterations per load
+// step in all against 10.3 at 1e-6 L, for the same final answer (probes within 1.5e-10 m);
+// 1e-3 L took 8.1 but left the final answer 1.7e-8 m off, three times the static tolerance.
+constexpr double kStaticStartTolerance = 1e-4;
+}  // namespace
+
 StepReport Simulator::solve_static(double fraction) {
   Impl& s = *impl_;
   require(!s.inertia, "solve_static() is for static simulators (SimulatorOptions::is_static)");
@@ -729,7 +737,7 @@ StepReport Simulator::solve_static(double fraction) {
     return s.newton();
   }
   // Two passes (docs/simulation.md, "Static solves with a stored rule"): Newton on the fitted
-  // rule, whose iterations cost a fraction of the full quadrature's, to the dynamic tolerance;
+  // rule, whose iterations cost a fraction of the full quadrature's, to kStaticStartTolerance;
   // then the full quadrature's objective from there, with the fitted rule's Hessian factored
   // once as the model (corrected by L-BFGS pairs) and the full Hessian only if that contracts
   // slowly. The factorisation is kept from the last load step for the first pass.
@@ -739,7 +747,7 @@ StepReport Simulator::solve_static(double fraction) {
   s.clear_pairs();
   // from the fitted rule's own answer at the last load step (the full quadrature's less the correction)
   if (have_correction) s.Z -= s.static_correction;
-  const StepReport start = s.newton(kDynamicTolerance, true);
+  const StepReport start = s.newton(kStaticStartTolerance, true);
   s.objective_term = nullptr;
   const HandleMatrix Z_fitted = s.Z;
   if (start.converged) {
