@@ -414,3 +414,88 @@ TEST(FfsimCli, ExitCodesAndMessages) {
   EXPECT_EQ(run("--version").first, 0);
   EXPECT_EQ(run("").first, 2);
 }
+
+// Forces an engine sets at points move the free body's centre of mass exactly as implicit Euler
+// moves a point mass: internal forces cancel, the reduced space holds rigid translation, and the
+// reduced mass is exact, so after N steps from rest x_cm = h^2 a N (N + 1) / 2, a = F / M.
+TEST(Simulator, PointForcesMoveTheCentreOfMassAsImplicitEulerMovesAPointMass) {
+  const auto& ms = free_modes();
+  sim::SimulatorOptions o;
+  o.use_modes = 6;
+  o.cubature = "full";
+  sim::Simulator S(ms, o);
+  const Points at = fft::random_points(7, {0, 0, 0}, {2, 0.5, 0.5}, 21);
+  const auto skinned = S.skin(at);
+  Points f(7, 3);
+  for (long i = 0; i < 7; ++i) f.row(i) = Eigen::RowVector3d(3.0 + i, -2.0 * i, 1.5);
+  S.set_point_forces(skinned, f);
+  const VectorX mass_q = ms.quadrature.volumes.cwiseProduct(ms.materials.density);
+  const double M = mass_q.sum();
+  const auto body = S.skin(ms.quadrature.points);
+  auto centre = [&] { return Eigen::Vector3d((mass_q.transpose() * body.positions(S.state())).transpose() / M); };
+  const Eigen::Vector3d c0 = centre(), a = f.colwise().sum().transpose() / M;
+  const int N = 10;
+  for (int k = 0; k < N; ++k) ASSERT_TRUE(S.step().converged);
+  const Eigen::Vector3d expected = o.time_step * o.time_step * a * (N * (N + 1) / 2.0);
+  ASSERT_GT(expected.norm(), 1e-4);
+  EXPECT_LT((centre() - c0 - expected).norm(), 1e-6 * expected.norm()) << (centre() - c0).transpose();
+  // removing them leaves the velocity: the next step moves the centre by h v_N
+  S.set_point_forces(skinned, Points(0, 3));
+  const Eigen::Vector3d before = centre();
+  ASSERT_TRUE(S.step().converged);
+  EXPECT_LT((centre() - before - o.time_step * o.time_step * a * N).norm(), 1e-6 * expected.norm());
+  EXPECT_THROW(S.set_point_forces(skinned, Points(3, 3)), Error);
+}
+
+// An engine's own energy term enters the objective with its gradient and Hessian: a one-sided
+// quadratic wall on a few skinned points (the shape of a contact barrier), checked against
+// central differences of the whole objective, and a linear term equal to point forces gives
+// the same step as set_point_forces.
+TEST(Simulator, EngineEnergyTermsEnterTheObjectiveExactly) {
+  sim::SimulatorOptions o;
+  o.use_modes = 6;
+  sim::Simulator S(free_modes(), o);
+  const Points at = fft::random_points(20, {0, 0, 0}, {2, 0.5, 0.5}, 23);
+  const auto pts = S.skin(at);
+  const double k = 4e4, wall = 0.3;  // pushes points with y < wall up
+  S.add_energy_term([&, N4 = 4 * S.handles()](const sim::HandleMatrix& Z, sim::HandleMatrix* g, MatrixX* H) {
+    double E = 0;
+    for (long i = 0; i < pts.size(); ++i) {
+      const double gap = pts.position(Z, i).y() - wall;
+      if (gap >= 0) continue;
+      E += 0.5 * k * gap * gap;
+      if (g) g->row(1) += k * gap * pts.a.col(i).transpose();
+      if (H) H->block(N4, N4, N4, N4) += k * pts.a.col(i) * pts.a.col(i).transpose();
+    }
+    return E;
+  });
+  std::mt19937 gen(9);
+  std::normal_distribution<double> n(0, 0.02);
+  sim::HandleMatrix Z(3, 4 * S.handles());
+  for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
+  const fft::FdErrors e = fft::objective_fd_errors(S, Z, 5);
+  ASSERT_GT(e.gradient_scale, 1.0);
+  EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale);
+  EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale);
+  // the term is active at Z: without it the objective differs
+  sim::Simulator plain(free_modes(), o);
+  EXPECT_GT(std::abs(S.objective(Z, nullptr, nullptr) - plain.objective(Z, nullptr, nullptr)), 1e-6);
+
+  Points f(20, 3);
+  for (long i = 0; i < 20; ++i) f.row(i) = Eigen::RowVector3d(1.0, 2.0 - 0.1 * i, -0.5);
+  sim::Simulator A(free_modes(), o), B(free_modes(), o);
+  A.set_point_forces(A.skin(at), f);
+  const auto pb = B.skin(at);
+  B.add_energy_term([&](const sim::HandleMatrix& Zc, sim::HandleMatrix* g, MatrixX*) {
+    double E = 0;
+    for (long i = 0; i < pb.size(); ++i) E -= f.row(i).dot(pb.position(Zc, i).transpose());
+    if (g) *g -= f.transpose() * pb.a.transpose();
+    return E;
+  });
+  for (int s = 0; s < 5; ++s) {
+    ASSERT_TRUE(A.step().converged);
+    ASSERT_TRUE(B.step().converged);
+  }
+  EXPECT_LT((A.state() - B.state()).cwiseAbs().maxCoeff(), 1e-9 * (1 + A.state().cwiseAbs().maxCoeff()));
+  EXPECT_GT(A.state().cwiseAbs().maxCoeff(), 1e-4);
+}

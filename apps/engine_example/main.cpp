@@ -1,6 +1,8 @@
 // An engine's use of FreeForm through the installed package only (find_package(FreeForm)):
 // load a mode file (or build one), drive one end like a robot gripper by setting its target
-// every frame, step, and read deformed positions of arbitrary points.
+// every frame, push the middle with a force the engine computes every frame, keep the bar above
+// a floor with an energy term of the engine's own, step, and read deformed positions of
+// arbitrary points.
 //   engine_example [modes.h5]
 #include <freeform/freeform.hpp>
 #include <freeform/sim/simulator.hpp>
@@ -37,7 +39,28 @@ int main(int argc, char** argv) {
   probe << 1.0, 0.2, 0.2,   // middle of the bar
       2.0, 0.2, 0.2;        // inside the gripper
   const auto probes = sim.skin(probe);
+  // the engine's floor at y = -0.05 on the bar's bottom corners: a one-sided quadratic on their
+  // gap, with its gradient and Hessian over the handles (the objective's layout, simulator.hpp)
+  ff::Points corners(4, 3);
+  corners << 0.5, 0, 0, 1.0, 0, 0, 1.5, 0, 0, 1.0, 0, 0.4;
+  const auto floor_points = sim.skin(corners);
+  const long N4 = 4 * sim.handles();
+  sim.add_energy_term([&](const ff::sim::HandleMatrix& Z, ff::sim::HandleMatrix* g, ff::MatrixX* H) {
+    const double k = 1e5, floor_y = -0.05;
+    double E = 0;
+    for (long i = 0; i < floor_points.size(); ++i) {
+      const double gap = floor_points.position(Z, i).y() - floor_y;
+      if (gap >= 0) continue;
+      E += 0.5 * k * gap * gap;
+      if (g) g->row(1) += k * gap * floor_points.a.col(i).transpose();
+      if (H) H->block(N4, N4, N4, N4) += k * floor_points.a.col(i) * floor_points.a.col(i).transpose();
+    }
+    return E;
+  });
+  const auto middle = sim.skin(probe.topRows(1));
   for (int frame = 1; frame <= 60; ++frame) {
+    // a push on the middle the engine computes every frame (here: growing sideways)
+    sim.set_point_forces(middle, ff::Points(Eigen::RowVector3d(0, 0, 2.0 * frame)));
     // the gripper lifts and turns about the bar's axis
     const double t = frame * options.time_step;
     const Eigen::Matrix3d R = Eigen::AngleAxisd(0.8 * t, Eigen::Vector3d::UnitX()).toRotationMatrix();

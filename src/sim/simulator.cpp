@@ -92,6 +92,8 @@ struct Simulator::Impl {
   MatrixX mass;       // M_A
   VectorX gravity_moment;  // sum rho V a_q
   HandleMatrix pull_term;  // sum f_i a_i^T (3 x 4n), at load fraction 1
+  HandleMatrix point_force_term;  // sum f_i a_i^T of set_point_forces (3 x 4n), not scaled by the load
+  std::vector<Simulator::EnergyTerm> engine_terms;
   std::vector<Penalty> penalties;
   std::vector<Driven> driven;
   std::vector<char> driven_handle_claimed;
@@ -132,7 +134,7 @@ struct Simulator::Impl {
         for (int r = 0; r < 3; ++r) hess->block(r * N4, r * N4, N4, N4) += ih2 * mass;
     }
     // gravity and pulls: linear
-    HandleMatrix L = load * (options.gravity * gravity_moment.transpose() + pull_term);
+    HandleMatrix L = load * (options.gravity * gravity_moment.transpose() + pull_term) + point_force_term;
     E -= L.cwiseProduct(Zc).sum();
     if (grad) *grad -= L;
     // penalties
@@ -161,6 +163,12 @@ struct Simulator::Impl {
             for (int rr = 0; rr < 3; ++rr)
               hess->block(r * N4, rr * N4, N4, N4).noalias() += ground.stiffness * ground.normal(r) * ground.normal(rr) * a * a.transpose();
       }
+    }
+    for (const Simulator::EnergyTerm& term : engine_terms) {
+      HandleMatrix g;
+      if (grad) g.setZero(3, N4);
+      E += term(Zc, grad ? &g : nullptr, hess);
+      if (grad) *grad += g;
     }
     return E;
   }
@@ -592,6 +600,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
     s.gravity_moment.noalias() += sp.a * rv;
   }
   s.pull_term.setZero(3, s.N4);
+  s.point_force_term.setZero(3, s.N4);
   s.Z.setZero(3, s.N4);
   s.V.setZero(3, s.N4);
   s.Z_tilde = s.Z;
@@ -700,6 +709,25 @@ void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const P
   }
   s.ground.stiffness = stiffness;
   s.have_factor = false;
+}
+
+void Simulator::set_point_forces(const SkinnedPoints& points, const Points& forces) {
+  Impl& s = *impl_;
+  s.point_force_term.setZero(3, s.N4);
+  if (forces.rows() == 0) return;  // removed
+  require(forces.rows() == points.size() && forces.cols() == 3,
+          "set_point_forces: one force (3 components) per skinned point (got " + std::to_string(forces.rows()) + " for " +
+              std::to_string(points.size()) + " points)");
+  require(points.a.rows() == s.N4,
+          "set_point_forces: the points were skinned for another handle count (use this simulator's skin())");
+  require(forces.allFinite(), "set_point_forces: the forces must be finite");
+  s.point_force_term.noalias() = forces.transpose() * points.a.transpose();
+}
+
+void Simulator::add_energy_term(EnergyTerm term) {
+  require(static_cast<bool>(term), "add_energy_term: empty function");
+  impl_->engine_terms.push_back(std::move(term));
+  impl_->have_factor = false;
 }
 
 StepReport Simulator::step() {

@@ -100,6 +100,18 @@ public:
   /// Ground plane {x : n.x >= offset} with a one-sided quadratic penalty on `samples` (rest points).
   void set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness = 0);
 
+  /// Forces (N, one row per point) at skinned points (from skin()) that act from now on until
+  /// set again; no forces (zero rows) removes them. For forces an engine computes every frame (its own
+  /// contact, wind, a user's drag): they enter the objective as the potential -sum_i f_i . x_i(Z),
+  /// constant over the step (explicit in the force, implicit in everything else).
+  void set_point_forces(const SkinnedPoints& points, const Points& forces);
+  /// An engine's own energy over the handles, added to the objective at every evaluation: the
+  /// function returns E(Z) and, when asked, adds dE/dZ (3 x 4n) into *gradient and d^2E/dz^2
+  /// (12n x 12n, the layout of objective()) into *hessian. It is called once per evaluation
+  /// (not per point), and its Hessian should be positive semi-definite for Newton's factorisation.
+  using EnergyTerm = std::function<double(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian)>;
+  void add_energy_term(EnergyTerm term);
+
   /// One implicit Euler step of size options.time_step.
   StepReport step();
   /// Static equilibrium at load fraction `fraction` (gravity, pulls and driven motions scaled).
