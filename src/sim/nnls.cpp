@@ -315,7 +315,7 @@ const GreedyNnlsResult& GreedyNnls::fit(double tolerance, long max_columns) {
     const long k0 = long(s.sel.size()), nb = long(best.size()), k = k0 + nb;
     if (s.As.cols() < k) {
       Eigen::MatrixXd grown(R, std::max<long>(2 * s.As.cols(), std::max<long>(k, 64)));
-      grown.leftCols(k0) = s.As.leftCols(k0);
+      if (k0 > 0) grown.leftCols(k0) = s.As.leftCols(k0);
       s.As.swap(grown);
     }
     for (long i = 0; i < nb; ++i) s.As.col(k0 + i) = A.col(best[size_t(i)]).cast<double>();

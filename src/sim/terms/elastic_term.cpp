@@ -226,7 +226,7 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
     const VectorX t = GinvPhiT_ * r;
     const VectorX ptil = phi_ * t;
     RowMatrixX Y;
-    if (fused) {
+    if (fused && chunks > 0) {
       Y = parts[0].Y;
       for (long ci = 1; ci < chunks; ++ci) Y += parts[size_t(ci)].Y;
       if (grad) pressure_force = Y.transpose() * t;
