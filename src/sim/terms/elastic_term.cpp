@@ -36,13 +36,13 @@ void ElasticTerm::set_pressure_space(const modes::PressureSpace& pressure) {
   pressure_ = pressure;
   phi_ = pressure_.evaluate(rule_.positions);
   const MatrixX G = phi_.transpose() * rule_.weights.asDiagonal() * phi_;
-  G_ldlt_.compute(G);
-  const VectorX d = G_ldlt_.vectorD();
-  require(G_ldlt_.info() == Eigen::Success && d.minCoeff() > 1e-12 * d.maxCoeff(),
+  G_ldlt_.emplace(G);
+  const VectorX d = G_ldlt_->vectorD();
+  require(G_ldlt_->info() == Eigen::Success && d.minCoeff() > 1e-12 * d.maxCoeff(),
           "the pressure space (" + std::to_string(pressure_.size()) + " functions) is not resolved by the " +
               std::to_string(rule_.size()) + " cubature points; use more cubature points, a lower pressure degree or "
               "volumetric = pointwise");
-  GinvPhiT_ = G_ldlt_.solve(phi_.transpose());
+  GinvPhiT_ = G_ldlt_->solve(phi_.transpose());
   lambda_.resize(rule_.size());
   deviatoric_.clear();
   for (long p = 0; p < rule_.size(); ++p) {
@@ -254,7 +254,7 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
         }
       });
     // Gauss-Newton-exact low-rank part of the Hessian: (G^-1 Y)^T A (G^-1 Y)
-    if (hess) Ytilde = G_ldlt_.solve(Y);
+    if (hess) Ytilde = G_ldlt_->solve(Y);
   }
   double elastic = 0;
   for (const Part& part : parts) elastic += part.elastic;

@@ -12,6 +12,7 @@
 //
 // A simulator holds one term per rule it integrates with: the rule of its objective, and for
 // static solves a fitted rule whose Hessian preconditions the full quadrature's (simulator.hpp).
+#include <optional>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -64,7 +65,9 @@ private:
   MatrixX GinvPhiT_;    // K x P
   MatrixX A_vol_;       // K x K, Phi^T diag(w lambda) Phi
   VectorX lambda_;      // P
-  Eigen::LDLT<MatrixX> G_ldlt_;
+  // optional: a default-constructed LDLT leaves its status uninitialised, and moving a term
+  // without a pressure space copied it (UndefinedBehaviorSanitizer: invalid ComputationInfo)
+  std::optional<Eigen::LDLT<MatrixX>> G_ldlt_;
 };
 
 }  // namespace freeform::sim
