@@ -73,7 +73,10 @@ void inf_sup(const ff::modes::ModeSet& ms, long m, int max_degree) {
     Kdev.selfadjointView<Eigen::Lower>().rankUpdate(E.transpose());
   }
   const Eigen::LLT<ff::MatrixX> K(Kdev);  // reads the lower triangle
-  ff::require(K.info() == Eigen::Success,
+  // a rigid motion makes Kdev singular in exact arithmetic; rounding can still leave every pivot
+  // positive (a sanitized, non-native build factored it), so tiny pivots count as singular too
+  const Eigen::VectorXd pivots = K.matrixLLT().diagonal().cwiseAbs2();
+  ff::require(K.info() == Eigen::Success && pivots.minCoeff() > 1e-12 * pivots.maxCoeff(),
               "the modes' small-strain stiffness is singular (free-boundary modes have rigid motions): give a mode file built with held regions");
   const ff::modes::PressureSpace frame =
       ms.pressure.empty() ? ff::modes::pressure_frame(X, vol) : ms.pressure;
