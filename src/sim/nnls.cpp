@@ -239,7 +239,6 @@ int nnls_gram(const Eigen::MatrixXd& G, const Eigen::VectorXd& h, Eigen::VectorX
   // the warm start's positive entries join one at a time (their order does not change the solution)
   VectorXd start = x;
   x.setZero();
-  VectorXd ignore;
   for (long j = 0; j < n; ++j)
     if (start(j) > 0) {
       VectorXd g(factor.size());
