@@ -63,6 +63,46 @@ TEST(NeoHookean, RestIsStressFreeAndDerivativesMatchFiniteDifferences) {
   }
 }
 
+// Near rest the energy is O(mu |H|^2) while the textbook form adds O(mu) terms that cancel;
+// the density must keep its accuracy relative to the strain energy, not to the modulus
+// (the 1:100 thin plate of test_hard_cases.cpp failed its line search on that rounding).
+// References: the textbook form in long double, and linear elasticity at tiny strains.
+TEST(NeoHookean, SmallStrainsKeepTheirAccuracyRelativeToTheStrainEnergy) {
+  const double E = 1.5e11, nu = 0.3;
+  const sim::NeoHookean nh{E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))};
+  using Mat3L = Eigen::Matrix<long double, 3, 3>;
+  std::mt19937 gen(11);
+  std::normal_distribution<double> n(0, 1);
+  for (int trial = 0; trial < 5; ++trial) {
+    sim::Mat3 H0;
+    for (int i = 0; i < 9; ++i) H0.data()[i] = n(gen);
+    // textbook Psi and P at F = I + H in long double (rounding ~1e-19 mu: 3e-13 of Psi at |H| = 1e-3)
+    const sim::Mat3 H = 1e-3 * H0;
+    const Mat3L F = Mat3L::Identity() + H.cast<long double>();
+    const long double lb = nh.lambda_bar(), g = nh.gamma(), mu = nh.mu;
+    const long double J = F.determinant();
+    Mat3L cof;
+    cof.col(0) = F.col(1).cross(F.col(2));
+    cof.col(1) = F.col(2).cross(F.col(0));
+    cof.col(2) = F.col(0).cross(F.col(1));
+    const long double psi_ref = 0.5L * (lb * (J - g) * (J - g) + mu * F.squaredNorm() - lb * (1 - g) * (1 - g) - 3 * mu);
+    const Mat3L P_ref = mu * F + lb * (J - g) * cof;
+    const double psi = nh.energy_of_displacement(H);
+    const sim::Mat3 P = nh.stress_of_displacement(H);
+    // double's rounding of the textbook form is ~1e-16 mu, 1e-12 to 1e-11 of Psi here
+    EXPECT_LT(std::abs(psi - double(psi_ref)), 1e-12 * std::abs(double(psi_ref))) << trial << ": " << (psi - double(psi_ref)) / double(psi_ref);
+    EXPECT_LT((P - P_ref.cast<double>()).norm(), 1e-12 * P_ref.cast<double>().norm()) << trial;
+
+    // at |H| = 1e-8 the density is linear elasticity to relative O(|H|)
+    const sim::Mat3 h = 1e-8 * H0;
+    const sim::Mat3 strain = 0.5 * (h + h.transpose());
+    const double psi_linear = 0.5 * nh.lambda * strain.trace() * strain.trace() + nh.mu * strain.squaredNorm();
+    const sim::Mat3 P_linear = nh.lambda * strain.trace() * sim::Mat3::Identity() + 2 * nh.mu * strain;
+    EXPECT_NEAR(nh.energy_of_displacement(h) / psi_linear, 1.0, 1e-6) << trial;
+    EXPECT_LT((nh.stress_of_displacement(h) - P_linear).norm(), 1e-6 * P_linear.norm()) << trial;
+  }
+}
+
 // the reduced objective's gradient and Hessian against central differences
 TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
   for (const char* volumetric : {"projected", "pointwise"}) {  // the two elastic code paths

@@ -18,11 +18,38 @@ struct NeoHookean {
   double lambda_bar() const { return lambda + mu; }
   double gamma() const { return 1.0 + mu / lambda_bar(); }
 
-  double energy(const Mat3& F) const {
-    const double lb = lambda_bar(), g = gamma();
-    const double e0 = lb * (1 - g) * (1 - g) + 3 * mu;
-    const double J = F.determinant();
-    return 0.5 * (lb * (J - g) * (J - g) + mu * F.squaredNorm() - e0);
+  // Psi and P from the displacement gradient H = F - I. The form at the top of this file adds O(mu)
+  // terms that cancel to the O(mu |H|^2) energy (mu tr(F^T F) - 3 mu, and mu F - mu cof F in
+  // P), so it carries a rounding error of about eps mu per point whatever the strain: on the
+  // 1:100 thin plate (E = 1.5e11) that error summed over 1e5 points outweighed the decrease of a
+  // Newton step near the answer, and the line search failed on one CPU and not on another.
+  // With d = J - 1 = tr H + i2(H) + det H and lambda_bar (1 - gamma) = -mu:
+  //   Psi = 1/2 lambda_bar d^2 - mu (i2(H) + det H) + 1/2 mu |H|^2,
+  //   P   = mu (H + H^T - tr(H) I - cof H) + lambda_bar d cof F,   cof F = I + tr(H) I - H^T + cof H,
+  // every term O(|H|) or smaller, so the error is eps relative to the strain's own terms.
+
+  /// Psi(I + H).
+  double energy_of_displacement(const Mat3& H) const {
+    const double d = volume_change(H);
+    return 0.5 * lambda_bar() * d * d - mu * (second_invariant(H) + H.determinant()) + 0.5 * mu * H.squaredNorm();
+  }
+
+  /// P(I + H).
+  Mat3 stress_of_displacement(const Mat3& H) const {
+    const Mat3 cofH = cofactor(H);
+    const Mat3 small = H + H.transpose() - H.trace() * Mat3::Identity() - cofH;  // mu-part: F - cof F
+    return mu * small + (lambda_bar() * volume_change(H)) * (Mat3::Identity() - small + H);
+  }
+
+  double energy(const Mat3& F) const { return energy_of_displacement(F - Mat3::Identity()); }
+
+  /// J - 1 at F = I + H, without the cancellation of det(F) - 1.
+  static double volume_change(const Mat3& H) { return H.trace() + second_invariant(H) + H.determinant(); }
+
+  /// The sum of H's principal 2 x 2 minors.
+  static double second_invariant(const Mat3& H) {
+    return H(0, 0) * H(1, 1) - H(0, 1) * H(1, 0) + H(1, 1) * H(2, 2) - H(1, 2) * H(2, 1) + H(0, 0) * H(2, 2) -
+           H(0, 2) * H(2, 0);
   }
 
   /// dJ/dF = cofactor matrix (columns f1 x f2, f2 x f0, f0 x f1).
@@ -35,9 +62,7 @@ struct NeoHookean {
   }
 
   /// First Piola-Kirchhoff stress P = dPsi/dF.
-  Mat3 stress(const Mat3& F) const {
-    return mu * F + lambda_bar() * (F.determinant() - gamma()) * cofactor(F);
-  }
+  Mat3 stress(const Mat3& F) const { return stress_of_displacement(F - Mat3::Identity()); }
 
   /// d^2 J / dvec(F)^2: block (s, t) is d(cofactor column s)/d(column t).
   static Mat9 determinant_hessian(const Mat3& F) {

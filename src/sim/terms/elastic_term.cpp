@@ -131,13 +131,13 @@ void ElasticTerm::structured_hessian(const std::vector<Mat3>& Fs, const std::vec
 
 double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project) const {
   const long P = points_.size();
-  // F_p = I + Z B_p point by point, and the gradient sum_p w_p P_p B_p^T accumulated while B_p
+  // H_p = F_p - I = Z B_p point by point (the density takes H: neo_hookean.hpp), and the gradient sum_p w_p P_p B_p^T accumulated while B_p
   // is in cache: the wide B (4n x 3P) is read once per pass instead of once by a GEMM for Z B
   // and three times by GEMVs for the gradient. The 3-wide products are lazy (coefficient-wise,
   // vectorised): Eigen's GEMM path would pack its operands at every call (docs/benchmarks.md).
   const MatrixX Zt = Zc.transpose();  // 4n x 3
-  auto deformation = [&](long p) -> Mat3 {
-    return Mat3::Identity() + Zt.transpose().lazyProduct(points_.B.middleCols<3>(3 * p));
+  auto displacement_gradient = [&](long p) -> Mat3 {
+    return Zt.transpose().lazyProduct(points_.B.middleCols<3>(3 * p));
   };
   // Points in fixed chunks, in parallel when there are several (the full quadrature's B streams
   // from memory, 64 MB on the beam at m = 32); each chunk sums its own energy, gradient and Y,
@@ -174,17 +174,20 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
   if (!mixed) {
     for_chunks([&](Part& part, long begin, long end) {
       for (long p = begin; p < end; ++p) {
-        const Mat3 F = deformation(p);
+        const Mat3 H = displacement_gradient(p);
         const double w = rule_.weights(p);
         const NeoHookean& nh = material_[size_t(p)];
-        part.elastic += w * nh.energy(F);
-        if (grad) add_stress(part, p, w * nh.stress(F));
-        if (hess && project) hessians[size_t(p)] = w * nh.projected_hessian(F);
-        if (hess && !project) {
+        part.elastic += w * nh.energy_of_displacement(H);
+        if (grad) add_stress(part, p, w * nh.stress_of_displacement(H));
+        if (!hess) continue;
+        const Mat3 F = Mat3::Identity() + H;
+        if (project) hessians[size_t(p)] = w * nh.projected_hessian(F);
+        else {
           Fs[size_t(p)] = F;
           cofs[size_t(p)] = NeoHookean::cofactor(F);
           rank_one(p) = w * nh.lambda_bar();
-          curvature(p) = w * nh.lambda_bar() * (F.determinant() - nh.gamma());
+          // lambda_bar (J - gamma) = lambda_bar (J - 1) - mu
+          curvature(p) = w * (nh.lambda_bar() * NeoHookean::volume_change(H) - nh.mu);
         }
       }
     });
@@ -200,18 +203,19 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
     // B is in cache; the full quadrature's streams twice from memory: 1.7x the pointwise gradient,
     // against 1.8x with Y, ffbench_sim --volumetric-cost).
     const bool fused = hess != nullptr;
-    VectorX J(P);
+    VectorX dJ_rest(P);  // J - 1
     for_chunks([&](Part& part, long begin, long end) {
       if (fused) part.Y.setZero(K, 3 * N4_);  // a point adds phi_qk vec(w_q dJ_q/dZ) to row k (contiguous axpys)
       VectorX dJ(fused ? N4_ : 0);
       for (long p = begin; p < end; ++p) {
-        const Mat3& F = Fs[size_t(p)] = deformation(p);
-        J(p) = F.determinant();
+        const Mat3 H = displacement_gradient(p);
+        const Mat3& F = Fs[size_t(p)] = Mat3::Identity() + H;
+        dJ_rest(p) = NeoHookean::volume_change(H);
         cofs[size_t(p)] = NeoHookean::cofactor(F);
         const double w = rule_.weights(p);
-        part.elastic += w * deviatoric_[size_t(p)].energy(F);
+        part.elastic += w * deviatoric_[size_t(p)].energy_of_displacement(H);
         if (!fused) continue;
-        if (grad) add_stress(part, p, w * deviatoric_[size_t(p)].stress(F));
+        if (grad) add_stress(part, p, w * deviatoric_[size_t(p)].stress_of_displacement(H));
         const Mat3 wc = w * cofs[size_t(p)];
         const auto Bp = points_.B.middleCols<3>(3 * p);
         for (int rr = 0; rr < 3; ++rr) {  // row rr of w_q dJ_q/dZ = w_q cof_q B_q^T
@@ -220,9 +224,10 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
         }
       }
     });
-    const VectorX pi = phi_ * (GinvPhiT_ * rule_.weights.cwiseProduct(J));
-    const VectorX r = rule_.weights.cwiseProduct(lambda_).cwiseProduct((pi.array() - 1.0).matrix());
-    extra = 0.5 * r.dot(pi - VectorX::Ones(P));
+    // pi - 1 is the projection of J - 1 (the space holds the constants)
+    const VectorX pi_rest = phi_ * (GinvPhiT_ * rule_.weights.cwiseProduct(dJ_rest));
+    const VectorX r = rule_.weights.cwiseProduct(lambda_).cwiseProduct(pi_rest);
+    extra = 0.5 * r.dot(pi_rest);
     const VectorX t = GinvPhiT_ * r;
     const VectorX ptil = phi_ * t;
     RowMatrixX Y;
@@ -236,11 +241,12 @@ double ElasticTerm::evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX
         for (long p = begin; p < end; ++p) {
           const Mat3& F = Fs[size_t(p)];
           const double w = rule_.weights(p);
-          if (grad && !fused) add_stress(part, p, w * (deviatoric_[size_t(p)].stress(F) + ptil(p) * cofs[size_t(p)]));
+          if (grad && !fused)
+            add_stress(part, p, w * (deviatoric_[size_t(p)].stress_of_displacement(F - Mat3::Identity()) + ptil(p) * cofs[size_t(p)]));
           if (hess) {
             // d^2 Psi_dev + ptil d^2 J (Psi_dev: lambda_bar = mu, gamma = 2)
             const double mu = deviatoric_[size_t(p)].mu;
-            const double c = mu * (J(p) - 2.0) + ptil(p);
+            const double c = mu * (dJ_rest(p) - 1.0) + ptil(p);
             rank_one(p) = w * mu;
             curvature(p) = w * c;
             if (project) {
