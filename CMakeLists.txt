@@ -12,10 +12,11 @@ option(FREEFORM_BUILD_APPS "Build ffbuild, ffsim and the benchmarks" ON)
 # the host's vector units. The flag is PUBLIC so that code linking FreeForm is compiled the same
 # way (Eigen's fixed-size types must agree on alignment across the library boundary).
 option(FREEFORM_NATIVE "Optimise for this machine's CPU (-march=native); turn off for portable binaries" ON)
-set(FREEFORM_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined (the CI's second build)")
+set(FREEFORM_SANITIZE "" CACHE STRING "Sanitizers for the parsers, the mode-file loader, the simulator and the tools, e.g. address,undefined (the CI's second build)")
 option(FREEFORM_FUZZ "Build the libFuzzer harnesses in tests/fuzz (needs clang)" OFF)
 if(FREEFORM_SANITIZE)
-  add_compile_options(-fsanitize=${FREEFORM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # every program links the sanitizer runtimes (ASan's allocator sees every allocation); the units
+  # instrumented are listed below at FREEFORM_SANITIZED_SOURCES
   add_link_options(-fsanitize=${FREEFORM_SANITIZE})
 endif()
 if(FREEFORM_FUZZ)
@@ -106,6 +107,24 @@ if(FREEFORM_NATIVE)
 endif()
 # CGAL asks for -frounding-math for its exact predicates
 set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
+# What the sanitized build instruments: every parser (meshes, clouds, splats, PLY, build configs,
+# scenes, HDF5 files and the CLI tools), the mode-file loader and the simulator with its terms and
+# cubature. The mode build's numerics, CGAL's meshing and the FEM reference run uninstrumented:
+# instrumenting them took most of the sanitized build and made their tests 17x slower
+# (docs/robustness.md, "Sanitizers").
+set(FREEFORM_SANITIZED_SOURCES
+  src/io/build_config.cpp src/io/hdf5_util.cpp src/io/mode_file.cpp src/io/ply_file.cpp
+  src/io/trajectory_file.cpp src/io/surface_output.cpp
+  src/geometry/mesh_reader.cpp src/geometry/point_cloud.cpp src/geometry/gaussian_splats.cpp
+  src/geometry/input_geometry.cpp
+  src/scene/scene.cpp src/fem/fem_scene.cpp
+  src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
+  src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/simulator.cpp
+  apps/ffbuild.cpp apps/ffsim.cpp apps/ffref.cpp apps/ffcompare.cpp)
+if(FREEFORM_SANITIZE)
+  set_property(SOURCE ${FREEFORM_SANITIZED_SOURCES} APPEND PROPERTY COMPILE_OPTIONS
+               -fsanitize=${FREEFORM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+endif()
 
 if(FREEFORM_BUILD_APPS)
   find_package(CLI11 REQUIRED)
