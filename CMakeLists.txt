@@ -18,6 +18,10 @@ if(FREEFORM_SANITIZE)
   # every program links the sanitizer runtimes (ASan's allocator sees every allocation); the units
   # instrumented are listed below at FREEFORM_SANITIZED_SOURCES
   add_link_options(-fsanitize=${FREEFORM_SANITIZE})
+  # Eigen takes glibc's malloc as aligned except under AddressSanitizer, where it aligns by hand:
+  # with instrumented and plain units in one program, memory one allocates the other freed with
+  # the wrong call (ASan: bad-free in ~TriangleMesh). Every unit aligns by hand instead.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=0)
 endif()
 if(FREEFORM_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
@@ -69,14 +73,18 @@ add_library(freeform SHARED
   src/geometry/alpha_wrap.cpp
   src/geometry/input_geometry.cpp
   src/geometry/volume_recovery.cpp
-  src/io/ply_file.cpp
+  src/formats/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp
   src/modes/build_modes.cpp
   src/io/build_config.cpp
-  src/io/hdf5_util.cpp
+  src/formats/hdf5_util.cpp
   src/io/mode_file.cpp
   src/sim/fitted_cubature.cpp
   src/sim/terms/elastic_term.cpp
+  src/sim/terms/penalty_term.cpp
+  src/sim/terms/ground_contact_term.cpp
+  src/sim/newton_solver.cpp
+  src/sim/cubature_choice.cpp
   src/sim/simulator.cpp
   src/scene/scene.cpp
   src/io/trajectory_file.cpp
@@ -113,13 +121,15 @@ set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.
 # instrumenting them took most of the sanitized build and made their tests 17x slower
 # (docs/robustness.md, "Sanitizers").
 set(FREEFORM_SANITIZED_SOURCES
-  src/io/build_config.cpp src/io/hdf5_util.cpp src/io/mode_file.cpp src/io/ply_file.cpp
+  src/io/build_config.cpp src/formats/hdf5_util.cpp src/io/mode_file.cpp src/formats/ply_file.cpp
   src/io/trajectory_file.cpp src/io/surface_output.cpp
   src/geometry/mesh_reader.cpp src/geometry/point_cloud.cpp src/geometry/gaussian_splats.cpp
   src/geometry/input_geometry.cpp
   src/scene/scene.cpp src/fem/fem_scene.cpp
   src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
-  src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/simulator.cpp
+  src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/terms/penalty_term.cpp
+  src/sim/terms/ground_contact_term.cpp src/sim/newton_solver.cpp src/sim/cubature_choice.cpp
+  src/sim/simulator.cpp
   apps/ffbuild.cpp apps/ffsim.cpp apps/ffref.cpp apps/ffcompare.cpp)
 if(FREEFORM_SANITIZE)
   set_property(SOURCE ${FREEFORM_SANITIZED_SOURCES} APPEND PROPERTY COMPILE_OPTIONS

@@ -18,6 +18,7 @@ add_executable(freeform_tests
   test_locking.cpp
   test_inputs.cpp
   test_hard_cases.cpp
+  test_contact.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -37,3 +38,6 @@ add_test(NAME installed_package_consumer
 
 # No numbered development history in the code, tests, scripts and docs (scripts/check_structure.sh).
 add_test(NAME structure_no_numbered_history COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_structure.sh)
+# Every #include points down the pipeline's layers (scripts/check_layers.py, docs/design.md).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME structure_layers_point_down COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py)

@@ -9,7 +9,7 @@
 #include <random>
 
 #include "freeform/geometry/alpha_wrap.hpp"
-#include "freeform/io/ply_file.hpp"
+#include "freeform/formats/ply_file.hpp"
 #include "freeform/scene/scene.hpp"
 
 using namespace freeform;
@@ -32,15 +32,15 @@ Points sphere_points(long n, double radius, Points* normals = nullptr) {
   return p;
 }
 
-io::PlyFile point_ply(const Points& p, io::PlyFormat format, io::PlyType type) {
-  io::PlyFile ply;
+formats::PlyFile point_ply(const Points& p, formats::PlyFormat format, formats::PlyType type) {
+  formats::PlyFile ply;
   ply.format = format;
   ply.header_lines = {"comment written by the FreeForm tests"};
-  io::PlyElement v;
+  formats::PlyElement v;
   v.name = "vertex";
   v.count = p.rows();
   for (const char* n : {"x", "y", "z"}) v.properties.push_back({n, type});
-  v.properties.push_back({"red", io::PlyType::UInt8});
+  v.properties.push_back({"red", formats::PlyType::UInt8});
   v.values.resize(4);
   v.list_offsets.resize(4);
   v.list_items.resize(4);
@@ -54,19 +54,19 @@ io::PlyFile point_ply(const Points& p, io::PlyFormat format, io::PlyType type) {
 
 /// Flat Gaussians tangent to a sphere (as a trained splat of a ball has): scale
 /// (s, s, s/20) in log form, rotation taking z to the normal, opacity logit 2.
-io::PlyFile sphere_splats(long n, double radius, bool with_rest) {
+formats::PlyFile sphere_splats(long n, double radius, bool with_rest) {
   Points normals;
   const Points c = sphere_points(n, radius, &normals);
-  io::PlyFile ply;
-  ply.format = io::PlyFormat::BinaryLittleEndian;
-  io::PlyElement v;
+  formats::PlyFile ply;
+  ply.format = formats::PlyFormat::BinaryLittleEndian;
+  formats::PlyElement v;
   v.name = "vertex";
   v.count = n;
   std::vector<std::string> names = {"x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"};
   if (with_rest)
     for (int k = 0; k < 9; ++k) names.push_back("f_rest_" + std::to_string(k));
   for (const char* s : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"}) names.push_back(s);
-  for (const auto& name : names) v.properties.push_back({name, io::PlyType::Float32});
+  for (const auto& name : names) v.properties.push_back({name, formats::PlyType::Float32});
   v.values.assign(names.size(), std::vector<double>(size_t(n), 0.0));
   v.list_offsets.resize(names.size());
   v.list_items.resize(names.size());
@@ -112,18 +112,18 @@ std::string error_of(F&& f) {
 TEST(PlyFile, EveryEncodingAndTypeRoundTrips) {
   fft::TempDir dir;
   const Points p = fft::random_points(50, {-1, -2, -3}, {1, 2, 3});
-  for (auto format : {io::PlyFormat::Ascii, io::PlyFormat::BinaryLittleEndian, io::PlyFormat::BinaryBigEndian})
-    for (auto type : {io::PlyType::Float32, io::PlyType::Float64}) {
+  for (auto format : {formats::PlyFormat::Ascii, formats::PlyFormat::BinaryLittleEndian, formats::PlyFormat::BinaryBigEndian})
+    for (auto type : {formats::PlyType::Float32, formats::PlyType::Float64}) {
       const std::string file = dir.file("p.ply");
-      io::write_ply_file(file, point_ply(p, format, type));
+      formats::write_ply_file(file, point_ply(p, format, type));
       const geometry::PointCloud c = geometry::read_point_cloud(file);
       ASSERT_EQ(c.positions.rows(), p.rows());
-      const double tol = type == io::PlyType::Float32 ? 1e-6 : 1e-15;
+      const double tol = type == formats::PlyType::Float32 ? 1e-6 : 1e-15;
       EXPECT_LT((c.positions - p).cwiseAbs().maxCoeff(), tol * 4) << int(format) << " " << int(type);
       EXPECT_EQ(c.layout.elements[0].values[3][17], 17.0);  // the uchar column survives
       EXPECT_EQ(c.layout.header_lines.size(), 1u);
       // written back in its own layout: the same bytes
-      io::write_ply_file(dir.file("q.ply"), c.layout);
+      formats::write_ply_file(dir.file("q.ply"), c.layout);
       std::ifstream a(file, std::ios::binary), b(dir.file("q.ply"), std::ios::binary);
       const std::string sa((std::istreambuf_iterator<char>(a)), {}), sb((std::istreambuf_iterator<char>(b)), {});
       EXPECT_EQ(sa, sb) << int(format) << " " << int(type);
@@ -137,7 +137,7 @@ TEST(PlyFile, ListsAndOtherElementsAreSkippedAndKept) {
              "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\n"
              "element face 4\nproperty list uchar int vertex_indices\nend_header\n"
              "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n");
-  const io::PlyFile ply = io::read_ply_file(dir.file("tet.ply"));
+  const formats::PlyFile ply = formats::read_ply_file(dir.file("tet.ply"));
   ASSERT_NE(ply.find("face"), nullptr);
   EXPECT_EQ(ply.find("face")->list_offsets[0].back(), 12);
   EXPECT_EQ(geometry::classify_input(dir.file("tet.ply")), geometry::InputKind::Mesh);
@@ -165,7 +165,7 @@ TEST(PointCloud, SharedFilesReadInBothEncodings) {
   EXPECT_EQ(geometry::read_point_cloud(kitten).positions.rows(), 5210);
   const auto c = geometry::read_point_cloud(noodle);
   EXPECT_EQ(c.positions.rows(), 22341);
-  EXPECT_EQ(c.layout.find("vertex")->properties[6].type, io::PlyType::UInt8);  // red
+  EXPECT_EQ(c.layout.find("vertex")->properties[6].type, formats::PlyType::UInt8);  // red
   EXPECT_EQ(geometry::classify_input(noodle), geometry::InputKind::PointCloud);
 }
 
@@ -241,14 +241,14 @@ TEST(Splats, RoundTripByIdentityReproducesTheFile) {
   fft::TempDir dir;
   for (bool rest : {false, true}) {
     const std::string file = dir.file(rest ? "full.ply" : "reduced.ply");
-    io::write_ply_file(file, sphere_splats(500, 0.3, rest));
+    formats::write_ply_file(file, sphere_splats(500, 0.3, rest));
     ASSERT_EQ(geometry::classify_input(file), geometry::InputKind::Splats);
     const geometry::GaussianSplats s = geometry::read_splats(file);
     Eigen::MatrixX3d F(3 * s.size(), 3);
     for (long i = 0; i < s.size(); ++i) F.middleRows<3>(3 * i).setIdentity();
-    const io::PlyFile out = geometry::deformed_splats(s, s.centres, F);
-    const io::PlyElement& a = *s.layout.find("vertex");
-    const io::PlyElement& b = *out.find("vertex");
+    const formats::PlyFile out = geometry::deformed_splats(s, s.centres, F);
+    const formats::PlyElement& a = *s.layout.find("vertex");
+    const formats::PlyElement& b = *out.find("vertex");
     ASSERT_EQ(a.properties.size(), b.properties.size());
     for (size_t p = 0; p < a.properties.size(); ++p) {
       EXPECT_EQ(a.properties[p].name, b.properties[p].name);
@@ -264,16 +264,16 @@ TEST(Splats, RoundTripByIdentityReproducesTheFile) {
 
 TEST(Splats, CovarianceMapsAsFSigmaFt) {
   fft::TempDir dir;
-  io::write_ply_file(dir.file("s.ply"), sphere_splats(64, 0.3, false));
+  formats::write_ply_file(dir.file("s.ply"), sphere_splats(64, 0.3, false));
   const geometry::GaussianSplats s = geometry::read_splats(dir.file("s.ply"));
   const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Matrix3d stretch = Eigen::Vector3d(2.0, 0.5, 1.5).asDiagonal();
   for (const Eigen::Matrix3d& Fi : {Eigen::Matrix3d(2.0 * Eigen::Matrix3d::Identity()), Q, Eigen::Matrix3d(Q * stretch)}) {
     Eigen::MatrixX3d F(3 * s.size(), 3);
     for (long i = 0; i < s.size(); ++i) F.middleRows<3>(3 * i) = Fi;
-    const io::PlyFile out = geometry::deformed_splats(s, s.centres, F);
+    const formats::PlyFile out = geometry::deformed_splats(s, s.centres, F);
     const std::string file = dir.file("out.ply");
-    io::write_ply_file(file, out);
+    formats::write_ply_file(file, out);
     const geometry::GaussianSplats d = geometry::read_splats(file);
     for (long i = 0; i < s.size(); ++i) {
       const Eigen::Matrix3d want = Fi * geometry::splat_covariance(s, i) * Fi.transpose();
@@ -302,7 +302,7 @@ TEST(Splats, CovarianceMapsAsFSigmaFt) {
 TEST(Volume, SplatsOfABallFillTheBall) {
   fft::TempDir dir;
   const double R = 0.3;
-  io::write_ply_file(dir.file("ball.ply"), sphere_splats(3000, R, false));
+  formats::write_ply_file(dir.file("ball.ply"), sphere_splats(3000, R, false));
   const auto g = geometry::read_input_geometry(dir.file("ball.ply"));
   const geometry::RecoveredVolume w = geometry::recover_volume(g, {});
   const double exact = 4.0 / 3.0 * kPi * R * R * R;
@@ -374,7 +374,7 @@ TEST(BadInput, EveryKindIsAClearError) {
 TEST(Inputs, SplatObjectBuildsSimulatesAndWritesItsLayout) {
   // a splat ball held at its bottom under gravity, through the library: build -> scene -> files
   fft::TempDir dir;
-  io::write_ply_file(dir.file("ball.ply"), sphere_splats(2000, 0.3, true));
+  formats::write_ply_file(dir.file("ball.ply"), sphere_splats(2000, 0.3, true));
   modes::BuildSettings b;
   b.input = dir.file("ball.ply");
   b.modes = 6;
@@ -394,7 +394,7 @@ TEST(Inputs, SplatObjectBuildsSimulatesAndWritesItsLayout) {
   EXPECT_EQ(r.not_converged, 0);
   const std::string last = dir.file("out/splats/object_00003.ply");
   ASSERT_TRUE(std::filesystem::exists(last));
-  const io::PlyFile in = io::read_ply_header(dir.file("ball.ply")), out = io::read_ply_file(last);
+  const formats::PlyFile in = formats::read_ply_header(dir.file("ball.ply")), out = formats::read_ply_file(last);
   ASSERT_EQ(out.find("vertex")->properties.size(), in.find("vertex")->properties.size());
   const geometry::GaussianSplats d = geometry::read_splats(last), s0 = geometry::read_splats(dir.file("ball.ply"));
   EXPECT_TRUE(d.centres.allFinite() && d.scales.allFinite());

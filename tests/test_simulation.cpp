@@ -113,7 +113,10 @@ TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
     sim::Simulator S(free_modes(), o);
     S.add_held(geometry::Region::half_space({1, 0, 0}, 0.1));  // penalty (free-boundary modes)
     Points ground_samples = fft::random_points(50, {0, 0, 0}, {2, 0.5, 0.5});
-    S.set_ground({0, 1, 0}, 0.05, ground_samples);
+    sim::GroundContact ground;  // a wide barrier band: gaps 0.3-0.8 m, about half of them within it
+    ground.offset = -0.3;
+    ground.distance = 0.5;
+    S.set_ground(ground, ground_samples);
     std::mt19937 gen(5);
     std::normal_distribution<double> n(0, 0.02);
     sim::HandleMatrix Z(3, 4 * S.handles());
@@ -374,7 +377,7 @@ TEST(Trajectory, ReadableBeforeTheFirstFrame) {
   EXPECT_EQ(io::read_trajectory(dir.file("t.h5")).time.size(), 1);
 }
 
-// a box dropped on the ground comes to rest on it: penetration bounded, motion damped
+// a box dropped on the ground comes to rest on it without crossing it, its motion damped
 TEST(Simulator, GroundContactStopsAFallingBox) {
   modes::BuildSettings s;
   s.input = "box:0.5x0.5x0.5";
@@ -395,8 +398,8 @@ TEST(Simulator, GroundContactStopsAFallingBox) {
     ASSERT_TRUE(r.converged) << i << ": " << r.message;
     lowest = std::min(lowest, sk.positions(S.state()).col(1).minCoeff());
   }
-  EXPECT_LT(lowest, -0.15);   // it did fall to the floor
-  EXPECT_GT(lowest, -0.25);   // and did not pass through it (penetration < 5 cm)
+  EXPECT_LT(lowest, -0.19);   // it did fall to the floor
+  EXPECT_GT(lowest, -0.2);    // and did not pass through it
   EXPECT_LT(S.kinetic_energy(), 0.05 * 500 * 0.125 * 9.81 * 0.2);  // implicit Euler damps the bounce
 }
 

@@ -16,19 +16,19 @@ const char* kPos[] = {"x", "y", "z"};
 const char* kNormal[] = {"nx", "ny", "nz"};
 }  // namespace
 
-bool is_splat_layout(const io::PlyFile& ply) {
-  const io::PlyElement* v = ply.find("vertex");
-  const io::PlyElement* f = ply.find("face");
+bool is_splat_layout(const formats::PlyFile& ply) {
+  const formats::PlyElement* v = ply.find("vertex");
+  const formats::PlyElement* f = ply.find("face");
   if (!v || (f && f->count > 0)) return false;
   for (const char* n : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
     if (v->find(n) < 0) return false;
   return true;
 }
 
-GaussianSplats splats_from_ply(io::PlyFile ply, const std::string& source) {
+GaussianSplats splats_from_ply(formats::PlyFile ply, const std::string& source) {
   require(is_splat_layout(ply), "'" + source + "' is not a Gaussian splat PLY: its vertex element needs opacity, "
                                 "scale_0..2 and rot_0..3 (the 3DGS layout)");
-  const io::PlyElement& v = *ply.find("vertex");
+  const formats::PlyElement& v = *ply.find("vertex");
   require(v.count > 0, "splat file '" + source + "' has no Gaussians");
   GaussianSplats s;
   const long n = v.count;
@@ -63,7 +63,7 @@ GaussianSplats splats_from_ply(io::PlyFile ply, const std::string& source) {
   return s;
 }
 
-GaussianSplats read_splats(const std::string& path) { return splats_from_ply(io::read_ply_file(path), path); }
+GaussianSplats read_splats(const std::string& path) { return splats_from_ply(formats::read_ply_file(path), path); }
 
 void scale_splats(GaussianSplats& splats, double factor) {
   splats.centres *= factor;
@@ -113,10 +113,10 @@ void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::M
   if (quaternion.dot(reference_quaternion) < 0) quaternion = -quaternion;
 }
 
-io::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, const Eigen::MatrixX3d& gradients) {
+formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, const Eigen::MatrixX3d& gradients) {
   require(centres.rows() == s.size() && gradients.rows() == 3 * s.size(), "internal: splat count changed on output");
-  io::PlyFile ply = s.layout;
-  io::PlyElement& v = *ply.find("vertex");
+  formats::PlyFile ply = s.layout;
+  formats::PlyElement& v = *ply.find("vertex");
   const bool normals = v.find("nx") >= 0 && v.find("ny") >= 0 && v.find("nz") >= 0;
   std::vector<double>* pos[3];
   std::vector<double>* sc[3];

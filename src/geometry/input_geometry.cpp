@@ -31,9 +31,9 @@ const Points& InputGeometry::points() const {
 InputKind classify_input(const std::string& path) {
   if (is_point_text_file(path)) return InputKind::PointCloud;
   if (lowercase_extension(path) != ".ply") return InputKind::Mesh;
-  const io::PlyFile header = io::read_ply_header(path);
+  const formats::PlyFile header = formats::read_ply_header(path);
   if (is_splat_layout(header)) return InputKind::Splats;
-  const io::PlyElement* faces = header.find("face");
+  const formats::PlyElement* faces = header.find("face");
   return faces && faces->count > 0 ? InputKind::Mesh : InputKind::PointCloud;
 }
 

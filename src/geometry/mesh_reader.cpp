@@ -18,7 +18,7 @@
 #include "freeform/core/error.hpp"
 #include "freeform/core/path.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
-#include "freeform/io/ply_file.hpp"
+#include "freeform/formats/ply_file.hpp"
 
 namespace freeform::geometry {
 
@@ -35,12 +35,12 @@ struct PositionHash {
 namespace {
 /// Counts in a header that the file cannot hold are refused before assimp allocates from them
 /// (fuzz_mesh found an OFF header asking for 66 GB). OFF: "nv nf ne" after the keyword, each
-/// vertex and face needs at least 2 bytes; PLY: the full layout check of io/ply_file.hpp.
+/// vertex and face needs at least 2 bytes; PLY: the full layout check of formats/ply_file.hpp.
 void check_header_counts(const std::string& path) {
   const std::string ext = lowercase_extension(path);
   const double size = double(std::filesystem::file_size(path));
   if (ext == ".ply") {
-    io::read_ply_file(path);
+    formats::read_ply_file(path);
     return;
   }
   if (ext != ".off") return;

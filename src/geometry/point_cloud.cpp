@@ -9,7 +9,7 @@
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/path.hpp"
-#include "freeform/io/atomic_file.hpp"
+#include "freeform/formats/atomic_file.hpp"
 
 namespace freeform::geometry {
 
@@ -73,8 +73,8 @@ PointCloud read_xyz(const std::string& path) {
 }
 }  // namespace
 
-PointCloud point_cloud_from_ply(io::PlyFile ply, const std::string& source) {
-  const io::PlyElement* v = ply.find("vertex");
+PointCloud point_cloud_from_ply(formats::PlyFile ply, const std::string& source) {
+  const formats::PlyElement* v = ply.find("vertex");
   require(v != nullptr, "PLY file '" + source + "' has no 'vertex' element");
   require(v->count > 0, "PLY file '" + source + "' has no vertices");
   const auto& x = v->column("x", source);
@@ -102,8 +102,8 @@ PointCloud read_point_cloud(const std::string& path) {
   if (is_point_text_file(path)) return read_xyz(path);
   require(lowercase_extension(path) == ".ply",
           "'" + path + "' is not a point cloud format FreeForm reads (.ply, .xyz, .pts, .txt)");
-  io::PlyFile ply = io::read_ply_file(path);
-  const io::PlyElement* faces = ply.find("face");
+  formats::PlyFile ply = formats::read_ply_file(path);
+  const formats::PlyElement* faces = ply.find("face");
   require(faces == nullptr || faces->count == 0, "PLY file '" + path + "' has faces: read it as a mesh");
   return point_cloud_from_ply(std::move(ply), path);
 }
@@ -114,7 +114,7 @@ void write_point_cloud(const std::string& path, const PointCloud& cloud, const P
   require(positions.rows() == cloud.positions.rows(), "internal: point count changed on output");
   const bool with_normals = cloud.normals.rows() > 0 && normals.rows() == positions.rows();
   if (cloud.text_format) {
-    io::AtomicOutput target(path);
+    formats::AtomicOutput target(path);
     {
       std::ofstream out(target.temp_path());
       require(out.good(), "cannot write '" + path + "'");
@@ -130,8 +130,8 @@ void write_point_cloud(const std::string& path, const PointCloud& cloud, const P
     target.commit();
     return;
   }
-  io::PlyFile ply = cloud.layout;
-  io::PlyElement& v = *ply.find("vertex");
+  formats::PlyFile ply = cloud.layout;
+  formats::PlyElement& v = *ply.find("vertex");
   const char* axes[] = {"x", "y", "z"};
   const char* naxes[] = {"nx", "ny", "nz"};
   for (int d = 0; d < 3; ++d) {
@@ -142,7 +142,7 @@ void write_point_cloud(const std::string& path, const PointCloud& cloud, const P
       for (long r = 0; r < positions.rows(); ++r) n[size_t(r)] = normals(r, d);
     }
   }
-  io::write_ply_file(path, ply);
+  formats::write_ply_file(path, ply);
 }
 
 }  // namespace freeform::geometry

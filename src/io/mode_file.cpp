@@ -9,12 +9,15 @@
 #include <sstream>
 #include <vector>
 
-#include "freeform/io/atomic_file.hpp"
+#include "freeform/formats/atomic_file.hpp"
 #include "freeform/io/build_config.hpp"
 #include "freeform/version.hpp"
-#include "io/hdf5_util.hpp"
+#include "formats/hdf5_util.hpp"
 
 namespace freeform::io {
+
+namespace h5 = formats::h5;
+using formats::AtomicOutput;
 
 namespace {
 

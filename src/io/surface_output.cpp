@@ -9,9 +9,11 @@
 #include <limits>
 
 #include "freeform/core/error.hpp"
-#include "freeform/io/atomic_file.hpp"
+#include "freeform/formats/atomic_file.hpp"
 
 namespace freeform::io {
+
+using formats::AtomicOutput;
 
 namespace {
 template <typename Body>

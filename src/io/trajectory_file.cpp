@@ -1,10 +1,13 @@
 #include "freeform/io/trajectory_file.hpp"
 
 #include "freeform/core/error.hpp"
-#include "freeform/io/atomic_file.hpp"
-#include "io/hdf5_util.hpp"
+#include "freeform/formats/atomic_file.hpp"
+#include "formats/hdf5_util.hpp"
 
 namespace freeform::io {
+
+namespace h5 = formats::h5;
+using formats::AtomicOutput;
 
 namespace {
 h5::Handle extendible(hid_t parent, const std::string& name, int rank, const hsize_t* tail, hid_t type) {

@@ -12,7 +12,7 @@
 #include "freeform/core/timer.hpp"
 #include "freeform/geometry/input_geometry.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
-#include "freeform/io/ply_file.hpp"
+#include "freeform/formats/ply_file.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
@@ -130,6 +130,12 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       ground.offset = g.number("offset", 0.0);
       ground.stiffness = g.number("stiffness", 0.0);
       require(ground.stiffness >= 0, g.where("stiffness") + " must be >= 0 (0: automatic)");
+      ground.distance = g.number("distance", 0.0);
+      require(ground.distance >= 0, g.where("distance") + " must be >= 0 (0: automatic)");
+      ground.friction = g.number("friction", 0.0);
+      require(ground.friction >= 0, g.where("friction") + " must be >= 0");
+      ground.slip_velocity = g.number("slip_velocity", 0.0);
+      require(ground.slip_velocity >= 0, g.where("slip_velocity") + " must be >= 0 (0: automatic)");
       g.finish();
       s.ground = ground;
     }
@@ -303,7 +309,7 @@ void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const s
     Eigen::MatrixX3d F(3 * p.size(), 3);
     for (long k = 0; k < p.size(); ++k) F.middleRows<3>(3 * k) = R * p.deformation_gradient(Z, k);
     fs::create_directories(fs::path(out_dir) / "splats");
-    io::write_ply_file((fs::path(out_dir) / "splats" / (stem + ".ply")).string(),
+    formats::write_ply_file((fs::path(out_dir) / "splats" / (stem + ".ply")).string(),
                        geometry::deformed_splats(run.cloud.splats, x, F));
     return;
   }
@@ -411,7 +417,18 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       for (long k = 0; k < picked.rows(); ++k) picked.row(k) = samples.row(k * stride);
       const Eigen::Vector3d n = o.rest_rotation.transpose() * scene.ground->normal.normalized();
       const double d = scene.ground->offset / scene.ground->normal.norm() - scene.ground->normal.normalized().dot(o.rest_translation);
-      run.sim->set_ground(n, d, picked, scene.ground->stiffness);
+      sim::GroundContact contact;
+      contact.normal = n;
+      contact.offset = d;
+      contact.stiffness = scene.ground->stiffness;
+      contact.distance = scene.ground->distance;
+      contact.friction = scene.ground->friction;
+      contact.slip_velocity = scene.ground->slip_velocity;
+      try {
+        run.sim->set_ground(contact, picked);
+      } catch (const Error& e) {
+        throw Error("objects[" + std::to_string(i) + "] (" + o.modes + "): " + e.what() + " (in the object's rest frame)");
+      }
     }
     Points probe_rest(0, 3);
     if (!o.probes.empty()) probe_rest = read_probe_file(o.probes);

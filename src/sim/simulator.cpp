@@ -5,12 +5,19 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
 #include "freeform/modes/pressure_space.hpp"
+#include "freeform/sim/cubature_choice.hpp"
+#include "freeform/sim/newton_solver.hpp"
 #include "freeform/sim/terms/elastic_term.hpp"
+#include "freeform/sim/terms/ground_contact_term.hpp"
+#include "freeform/sim/terms/inertia_term.hpp"
+#include "freeform/sim/terms/load_term.hpp"
+#include "freeform/sim/terms/penalty_term.hpp"
 
 namespace freeform::sim {
 
@@ -27,16 +34,6 @@ std::vector<long> points_in(const Points& X, const geometry::Region& region) {
   return out;
 }
 
-struct Penalty {
-  SkinnedPoints points;  // a only
-  VectorX stiffness;     // per point (N/m)
-  MatrixX S;             // sum k a a^T (4n x 4n)
-  RigidMotion motion;
-  bool explicit_target = false;
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-};
-
 struct Driven {
   long handle = 0;  // column block 4 * handle of Z
   RigidMotion motion;
@@ -45,25 +42,6 @@ struct Driven {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
-/// The fitted rule a mode file stores (/cubature) as a cubature over its quadrature points.
-Cubature stored_fitted_rule(const modes::ModeSet& ms, const Points& quad_points) {
-  Cubature c;
-  c.coarsening = 0;
-  c.fitted = true;
-  c.source = ms.cubature.source;
-  c.weights = ms.cubature.weights;
-  c.positions.resize(long(c.source.size()), 3);
-  for (size_t i = 0; i < c.source.size(); ++i) c.positions.row(long(i)) = quad_points.row(c.source[i]);
-  return c;
-}
-
-struct Ground {
-  bool active = false;
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
-  double offset = 0;
-  SkinnedPoints samples;
-  double stiffness = 0;
-};
 }  // namespace
 
 struct Simulator::Impl {
@@ -89,15 +67,14 @@ struct Simulator::Impl {
   const ElasticTerm* hessian_term = nullptr;    // the one whose Hessian it factors (null: the objective's)
   modes::PressureSpace stored_pressure;  // the mode file's (/pressure), empty in older files
   long stored_pressure_modes = 0;        // the file's m, for which /pressure has the default degree
-  MatrixX mass;       // M_A
-  VectorX gravity_moment;  // sum rho V a_q
-  HandleMatrix pull_term;  // sum f_i a_i^T (3 x 4n), at load fraction 1
-  HandleMatrix point_force_term;  // sum f_i a_i^T of set_point_forces (3 x 4n), not scaled by the load
-  std::vector<Simulator::EnergyTerm> engine_terms;
-  std::vector<Penalty> penalties;
+  // the objective's other terms (sim/terms/): E = elastic + inertia + loads + penalties + ground + the engine's
+  InertiaTerm inertia_term;  // dynamics only
+  LoadTerm loads;
+  std::vector<PenaltyTerm> penalties;
   std::vector<Driven> driven;
   std::vector<char> driven_handle_claimed;
-  Ground ground;
+  GroundContactTerm ground;
+  std::vector<Simulator::EnergyTerm> engine_terms;
   std::vector<std::string> notes;
 
   HandleMatrix Z, V, Z_tilde;
@@ -106,13 +83,7 @@ struct Simulator::Impl {
   double load = 1;       // current load fraction (static) or 1
   bool inertia = true;
 
-  Eigen::LLT<MatrixX> factor;
-  bool have_factor = false;
-  // L-BFGS corrections to a kept factorisation (dynamics): the (s, y) pairs of the Newton steps
-  // taken since it was computed, oldest first (Nocedal and Wright, algorithm 7.4, with H0 the
-  // kept Hessian instead of a scaled identity)
-  std::vector<VectorX> qn_s, qn_y;
-  std::vector<double> qn_rho;
+  NewtonSolver newton_solver;
 
   // ----- objective -----
   /// The objective at Zc: the elastic energy of `term` (default: the objective's own rule) plus
@@ -123,47 +94,11 @@ struct Simulator::Impl {
     const double elastic_energy = e.evaluate(Zc, grad, hess, project);
     if (elastic_out) *elastic_out = elastic_energy;
     double E = elastic_energy;
-    // inertia: 1/(2h^2) sum_r (Z - Zt)_r M (Z - Zt)_r^T
-    if (inertia) {
-      const double ih2 = 1.0 / (options.time_step * options.time_step);
-      const HandleMatrix D = Zc - Z_tilde;
-      const HandleMatrix DM = D * mass;
-      E += 0.5 * ih2 * (DM.cwiseProduct(D)).sum();
-      if (grad) *grad += ih2 * DM;
-      if (hess)
-        for (int r = 0; r < 3; ++r) hess->block(r * N4, r * N4, N4, N4) += ih2 * mass;
-    }
-    // gravity and pulls: linear
-    HandleMatrix L = load * (options.gravity * gravity_moment.transpose() + pull_term) + point_force_term;
-    E -= L.cwiseProduct(Zc).sum();
-    if (grad) *grad -= L;
-    // penalties
-    for (const Penalty& pen : penalties) {
-      const auto [R, t] = pen.explicit_target ? std::pair{pen.R, pen.t} : pen.motion.at(inertia ? time : load, !inertia);
-      for (long i = 0; i < pen.points.size(); ++i) {
-        const Eigen::Vector3d X = pen.points.rest.row(i).transpose();
-        const Eigen::Vector3d d = X + Zc * pen.points.a.col(i) - (R * X + t);
-        E += 0.5 * pen.stiffness(i) * d.squaredNorm();
-        if (grad) *grad += pen.stiffness(i) * d * pen.points.a.col(i).transpose();
-      }
-      if (hess)
-        for (int r = 0; r < 3; ++r) hess->block(r * N4, r * N4, N4, N4) += pen.S;
-    }
-    // ground: one-sided quadratic penalty on the gap
-    if (ground.active) {
-      for (long i = 0; i < ground.samples.size(); ++i) {
-        const Eigen::Vector3d x = ground.samples.position(Zc, i);
-        const double gap = ground.normal.dot(x) - ground.offset;
-        if (gap >= 0) continue;
-        E += 0.5 * ground.stiffness * gap * gap;
-        const auto a = ground.samples.a.col(i);
-        if (grad) *grad += ground.stiffness * gap * ground.normal * a.transpose();
-        if (hess)
-          for (int r = 0; r < 3; ++r)
-            for (int rr = 0; rr < 3; ++rr)
-              hess->block(r * N4, rr * N4, N4, N4).noalias() += ground.stiffness * ground.normal(r) * ground.normal(rr) * a * a.transpose();
-      }
-    }
+    if (inertia) E += inertia_term.evaluate(Zc, Z_tilde, grad, hess);
+    E += loads.evaluate(Zc, load, grad);
+    // penalty targets move with the time in dynamics, with the load fraction in static solves
+    for (const PenaltyTerm& pen : penalties) E += pen.evaluate(Zc, inertia ? time : load, !inertia, grad, hess);
+    if (ground.active()) E += ground.evaluate(Zc, grad, hess);
     for (const Simulator::EnergyTerm& term : engine_terms) {
       HandleMatrix g;
       if (grad) g.setZero(3, N4);
@@ -196,244 +131,29 @@ struct Simulator::Impl {
       if (!driven_handle_claimed[size_t(h - m)]) Zc.middleCols<4>(4 * h).setZero();
   }
 
-  static VectorX as_vector(const HandleMatrix& G) {
-    // y[r * N4 + c] = G(r, c)
-    VectorX y(G.size());
-    for (long r = 0; r < 3; ++r) y.segment(r * G.cols(), G.cols()) = G.row(r).transpose();
-    return y;
-  }
-  static HandleMatrix as_matrix(const VectorX& y, long N4) {
-    HandleMatrix G(3, N4);
-    for (long r = 0; r < 3; ++r) G.row(r) = y.segment(r * N4, N4).transpose();
-    return G;
-  }
-
-  bool refactor(const std::vector<char>& fixed, StepReport& report) {
-    MatrixX H;
-    for (int attempt = 0; attempt < 3; ++attempt) {
-      evaluate(Z, nullptr, &H, attempt >= 1, nullptr, hessian_term);
-      for (size_t i = 0; i < fixed.size(); ++i)
-        if (fixed[i]) {
-          H.row(long(i)).setZero();
-          H.col(long(i)).setZero();
-          H(long(i), long(i)) = 1.0;
-        }
-      if (attempt == 2) H.diagonal().array() += 1e-8 * H.diagonal().cwiseAbs().maxCoeff();
-      factor.compute(H);
-      ++report.factorizations;
-      qn_s.clear();
-      qn_y.clear();
-      qn_rho.clear();
-      if (factor.info() == Eigen::Success) { have_factor = true; return true; }
-    }
-    have_factor = false;
-    return false;
-  }
-
-  /// Zeroes the entries of held and driven handle coefficients (`fixed`, as from fixed_mask()).
-  static void zero_fixed(HandleMatrix& M, const std::vector<char>& fixed) {
-    const long cols = M.cols();
-    for (size_t i = 0; i < fixed.size(); ++i)
-      if (fixed[i]) M(long(i) / cols, long(i) % cols) = 0;
-  }
-
-  /// H^-1 g for the kept factorisation H0 with the L-BFGS pairs on top (two-loop recursion).
-  VectorX inverse_hessian_times(VectorX q) const {
-    const size_t k = qn_s.size();
-    std::vector<double> a(k);
-    for (size_t i = k; i-- > 0;) {
-      a[i] = qn_rho[i] * qn_s[i].dot(q);
-      q -= a[i] * qn_y[i];
-    }
-    VectorX r = factor.solve(q);
-    for (size_t i = 0; i < k; ++i) r += (a[i] - qn_rho[i] * qn_y[i].dot(r)) * qn_s[i];
-    return r;
-  }
-
-  void clear_pairs() {
-    qn_s.clear();
-    qn_y.clear();
-    qn_rho.clear();
-  }
-
-  /// Adds the pair of a step s with gradient change y when it has positive curvature.
-  void remember_step(const HandleMatrix& step, const HandleMatrix& gradient_change) {
-    const int keep = options.solver.quasi_newton_pairs;
-    if (keep <= 0) return;
-    VectorX sv = as_vector(step), yv = as_vector(gradient_change);
-    const double sy = sv.dot(yv);
-    if (!(sy > 1e-12 * sv.norm() * yv.norm())) return;  // no curvature information (or NaN)
-    if (int(qn_s.size()) == keep) {
-      qn_s.erase(qn_s.begin());
-      qn_y.erase(qn_y.begin());
-      qn_rho.erase(qn_rho.begin());
-    }
-    qn_s.push_back(std::move(sv));
-    qn_y.push_back(std::move(yv));
-    qn_rho.push_back(1.0 / sy);
-  }
-
-  // Watchdog step (Chamberlain, Powell, Lemarechal and Pedersen 1982; Nocedal and Wright
-  // section 15.6), tried when the full Newton step D from Z raised the energy. Where part of the
-  // body is orders of magnitude stiffer than the rest, D turns that part along the tangent of
-  // its rotation and so stretches it by the square of the angle; the energy rises, and plain
-  // backtracking then creeps (dozens of short steps, linear convergence). Instead Z + D is
-  // taken provisionally and one Newton step is made from there, with the Hessian of the stretched
-  // state; if that lands below E(Z) + Armijo (`bound`), both steps are kept, else nothing
-  // changes (the factorisation at Z is restored) and the caller backtracks as usual.
-  HandleMatrix G_watch;
-  bool watchdog(const std::vector<char>& fixed, const HandleMatrix& D, HandleMatrix G_trial, double bound,
-                StepReport& report, HandleMatrix& Z_out, double& E_out) {
-    if (!options.solver.watchdog) return false;
-    const HandleMatrix Z0 = Z;
-    const Eigen::LLT<MatrixX> factor0 = factor;
-    const auto s0 = qn_s, y0 = qn_y;
-    const auto rho0 = qn_rho;
-    Z = Z0 + D;
-    bool ok = false;
-    if (refactor(fixed, report)) {
-      zero_fixed(G_trial, fixed);
-      HandleMatrix Dw = as_matrix(-factor.solve(as_vector(G_trial)), N4);
-      zero_fixed(Dw, fixed);
-      G_watch.resize(3, N4);
-      for (double beta : {1.0, 0.5, 0.25}) {
-        const HandleMatrix Zw = Z + beta * Dw;
-        const double Ew = evaluate(Zw, &G_watch, nullptr, false);
-        if (std::isfinite(Ew) && Ew <= bound) {
-          Z_out = Zw;
-          E_out = Ew;
-          ok = true;
-          break;
-        }
-      }
-    }
-    Z = Z0;
-    if (!ok) {
-      factor = factor0;
-      qn_s = s0;
-      qn_y = y0;
-      qn_rho = rho0;
-      have_factor = true;
-    }
-    ++report.watchdog_steps;
-    if (ok) ++report.watchdog_accepted;
-    return ok;
-  }
-
   /// Newton on the objective from Z. `tolerance` (relative to L; 0: the solver settings'),
   /// `keep_factor`: keep the first factorisation while it contracts fast, as dynamics does.
   StepReport newton(double tolerance = 0, bool keep_factor = false) {
-    StepReport report;
-    const std::vector<char> fixed = fixed_mask();
     apply_driven(Z);
-    const bool reuse = keep_factor || (inertia && options.solver.reuse_hessian);
-    if (!reuse) have_factor = false;
-    HandleMatrix G(3, N4);
-    double E = evaluate(Z, &G, nullptr, false);
-    auto clear_fixed = [&](HandleMatrix& M) { zero_fixed(M, fixed); };
-    clear_fixed(G);
-    report.initial_gradient_norm = G.norm();
-    double previous_gnorm = report.initial_gradient_norm;
+    NewtonObjective f;
+    f.value = [this](const HandleMatrix& Zc, HandleMatrix* grad) { return evaluate(Zc, grad, nullptr, false); };
+    f.hessian = [this](const HandleMatrix& Zc, MatrixX& H, bool project, bool model) {
+      evaluate(Zc, nullptr, &H, project, nullptr, model ? hessian_term : nullptr);
+    };
+    // the largest move over the objective's cubature points
+    f.largest_move = [this](const HandleMatrix& D) { return (D * elastic.points().a).colwise().norm().maxCoeff(); };
+    if (ground.active()) f.max_step = [this](const HandleMatrix& Zc, const HandleMatrix& D) { return ground.max_step(Zc, D); };
+    f.fixed = fixed_mask();
     const double relative = tolerance > 0                  ? tolerance
                             : options.solver.tolerance > 0 ? options.solver.tolerance
                                                            : (inertia ? kDynamicTolerance : kStaticTolerance);
-    const double tol = relative * length;
-    bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
-    for (int it = 0; it < options.solver.max_iterations; ++it) {
-      bool fresh = !have_factor;  // the factorisation is of the Hessian at this Z
-      if (!have_factor && !refactor(fixed, report)) {
-        report.message = "the Hessian could not be factored (not positive definite even after projection)";
-        break;
-      }
-      auto direction = [&] {
-        HandleMatrix d = as_matrix(-inverse_hessian_times(as_vector(G)), N4);
-        clear_fixed(d);
-        return d;
-      };
-      HandleMatrix D = direction();
-      double move = (D * elastic.points().a).colwise().norm().maxCoeff();
-      if (move <= tol) {  // converged, whatever the age of the factorisation
-        // the last correction is still taken (one solve, no evaluation): a warm start that is
-        // already within tolerance (the predictor in step()) would otherwise carry its error on
-        Z += D;
-        report.converged = true;
-        report.iterations = it;
-        break;
-      }
-      double slope = G.cwiseProduct(D).sum();
-      if (stale || (slope >= 0 && reuse)) {  // slow or no descent with a kept Hessian: refactor
-        hessian_term = nullptr;  // with the objective's own Hessian from now on
-        if (!refactor(fixed, report)) break;
-        fresh = true;
-        D = direction();
-        move = (D * elastic.points().a).colwise().norm().maxCoeff();
-        slope = G.cwiseProduct(D).sum();
-        stale = false;
-      }
-      double alpha = 1.0, E_new = E;
-      HandleMatrix Z_new, G_new(3, N4);
-      bool accepted = false, gradient_at_new = false, watched = false;
-      for (int ls = 0; ls < 40; ++ls) {
-        Z_new = Z + alpha * D;
-        // the full step is accepted almost always: get its gradient in the same pass
-        E_new = evaluate(Z_new, ls == 0 ? &G_new : nullptr, nullptr, false);
-        if (std::isfinite(E_new) && E_new <= E + 1e-4 * alpha * slope) { accepted = true; gradient_at_new = ls == 0; break; }
-        if (ls == 0 && fresh && std::isfinite(E_new) && G_new.allFinite() &&
-            watchdog(fixed, D, G_new, E + 1e-4 * slope, report, Z_new, E_new)) {
-          accepted = gradient_at_new = watched = true;
-          G_new = G_watch;
-          break;
-        }
-        alpha *= 0.5;
-      }
-      if (!accepted) {
-        if (reuse && report.factorizations == 0) { have_factor = false; continue; }
-        // rounding floor: the step no longer changes the energy measurably
-        if (std::abs(E_new - E) <= 1e-13 * std::max(1.0, std::abs(E)) && alpha * move <= 1e3 * tol) {
-          report.converged = true;
-          report.iterations = it + 1;
-          break;
-        }
-        std::ostringstream msg;
-        msg << "line search found no decrease at iteration " << it << " (gradient norm " << G.norm()
-            << "); try a smaller time step or more load steps";
-        report.message = msg.str();
-        report.iterations = it + 1;
-        break;
-      }
-      const bool have_gradient = gradient_at_new;
-      const HandleMatrix step = Z_new - Z;
-      const double step_move = (step * elastic.points().a).colwise().norm().maxCoeff();
-      const HandleMatrix G_old = G;
-      Z = Z_new;
-      E = E_new;
-      report.energy_history.push_back(E);
-      if (have_gradient) G = G_new;
-      else evaluate(Z, &G, nullptr, false);
-      clear_fixed(G);
-      if (reuse && !watched) remember_step(step, G - G_old);
-      const double gnorm = G.norm();
-      // keep a reused factorisation only while Newton contracts fast
-      if (!reuse) have_factor = false;
-      else if (!gradient_at_new || watched || gnorm > 0.5 * previous_gnorm) stale = true;
-      previous_gnorm = gnorm;
-      report.iterations = it + 1;
-      if (step_move <= tol) { report.converged = true; break; }
-    }
-    if (!report.converged && report.message.empty()) {
-      std::ostringstream msg;
-      msg << "Newton did not converge in " << options.solver.max_iterations << " iterations (gradient norm "
-          << G.norm() << " from " << report.initial_gradient_norm << "); raise solver.max_iterations, use more load steps "
-          << "or a smaller time step";
-      report.message = msg.str();
-    }
-    report.gradient_norm = G.norm();
-    report.energy = E;  // the objective at the final Z, kept up to date by the line search
+    const bool reuse = keep_factor || (inertia && options.solver.reuse_hessian);
+    StepReport report = newton_solver.minimise(f, Z, relative * length, reuse);
     report.elastic_energy = elastic_only(Z);
     return report;
   }
 
-  double kinetic() const { return 0.5 * ((V * mass).cwiseProduct(V)).sum(); }
+  double kinetic() const { return inertia_term.kinetic(V); }
 
   double elastic_only(const HandleMatrix& Zc) const {
     double e = 0;
@@ -476,20 +196,17 @@ struct Simulator::Impl {
   }
 
   /// Penalty springs on the quadrature points in `region`, stiffness factor (lambda + 2 mu) V / h_q^2 each.
-  Penalty make_penalty(const geometry::Region& region, const std::string& what) const {
+  PenaltyTerm make_penalty(const geometry::Region& region, const std::string& what) const {
     const auto ids = points_in(quad_points, region);
     require(!ids.empty(), what + " region " + region.describe() + " contains no material of the mode file");
-    Penalty pen;
     Points X(long(ids.size()), 3);
-    pen.stiffness.resize(long(ids.size()));
+    VectorX stiffness(long(ids.size()));
     for (size_t i = 0; i < ids.size(); ++i) {
       X.row(long(i)) = quad_points.row(ids[i]);
       const double lame = quad_lame(ids[i], 0) + 2 * quad_lame(ids[i], 1);
-      pen.stiffness(long(i)) = options.solver.penalty_factor * lame * quad_volumes(ids[i]) / (quad_spacing * quad_spacing);
+      stiffness(long(i)) = options.solver.penalty_factor * lame * quad_volumes(ids[i]) / (quad_spacing * quad_spacing);
     }
-    pen.points = skin_points(X, basis.evaluate(X, m, false), false);
-    pen.S = pen.points.a * pen.stiffness.asDiagonal() * pen.points.a.transpose();
-    return pen;
+    return PenaltyTerm(skin_points(X, basis.evaluate(X, m, false), false), std::move(stiffness));
   }
 };
 
@@ -516,77 +233,23 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   s.driven_handle_claimed.assign(size_t(ms.basis.driven_handles()), 0);
   s.inertia = !options.is_static;
 
-  // cubature for the elastic energy
-  const std::string& method = options.cubature;
-  require(method == "auto" || method == "fitted" || method == "grid" || method == "full",
-          "cubature must be auto, fitted, grid or full (got '" + method + "')");
-  require(options.cubature_points >= 0, "cubature_points must be >= 0");
-  // a size covering the quadrature is the quadrature; static solves default to it (accuracy runs)
-  std::string chosen = method != "auto" ? method : options.is_static ? (options.cubature_points > 0 ? "grid" : "full") : "fitted";
-  if (options.cubature_points >= s.quad_points.rows()) chosen = "full";
+  // cubature for the elastic energy (cubature_choice.hpp)
   const std::vector<NeoHookean> quad_material = quadrature_materials(ms);
-  CubatureFitSettings fs = options.cubature_fit;
-  if (options.cubature_points > 0) fs.max_points = options.cubature_points;
-  const double grid_spacing = ms.quadrature.spacing > 0 ? ms.quadrature.spacing : s.quad_spacing;
-  CubatureFitSettings stored_settings;
-  stored_settings.tolerance = ms.cubature.tolerance;
-  const bool stored_rule_fits = !ms.cubature.empty() && ms.cubature.modes == s.m && fs == stored_settings;
-  if (chosen == "fitted" && stored_rule_fits) {
-    // the rule ffbuild fitted for exactly these modes and settings
-    s.cubature = stored_fitted_rule(ms, s.quad_points);
-    s.cubature_report.points = s.cubature.size();
-    s.cubature_report.training_residual = ms.cubature.training_residual;
-    s.cubature_report.validation_residual = ms.cubature.validation_residual;
-    s.cubature_report.from_mode_file = true;
-    logger()->info("fitted cubature from the mode file: {} points, force residual {:.2e} (validation {:.2e})",
-                   s.cubature.size(), ms.cubature.training_residual, ms.cubature.validation_residual);
-  } else if (chosen == "fitted") {
-    s.cubature = fit_cubature(s.quad_points, s.quad_volumes, s.quad_density, quad_material, s.basis, s.m, s.length, fs,
-                              &s.cubature_report);
-    if (s.cubature_report.full_quadrature)
-      logger()->info("cubature: a fitted rule would keep over a quarter of the {} quadrature points; the quadrature is used",
-                     s.cubature.size());
-    else
-      logger()->info("fitted cubature: {} points from {} candidates, {} training poses, force residual {:.2e} "
-                     "(validation {:.2e}), {:.2f} s",
-                     s.cubature_report.points, s.cubature_report.candidates, s.cubature_report.poses,
-                     s.cubature_report.training_residual, s.cubature_report.validation_residual, s.cubature_report.seconds);
-  } else {
-    const long wanted = chosen == "full" ? s.quad_points.rows() : options.cubature_points;
-    s.cubature = select_cubature(s.quad_points, s.quad_volumes, grid_spacing, wanted);
-  }
-  // the stored rule and a fresh fit alike: a poor rule is said, not hidden. One that misses over a
-  // fifth of the forces is broken (a stagnated fit: 0.87 moved a cloud's handles 20x too far;
-  // the worst kept rule of the input table, 0.06, is only warned about), and the automatic choice
-  // takes the quadrature itself instead (exact, slower); "fitted" keeps it as asked
-  if (chosen == "fitted") {
-    std::string note = cubature_fit_warning(s.cubature_report, fs.tolerance);
-    const double broken = 0.2;
-    if (!note.empty() && method == "auto" && s.cubature_report.validation_residual > broken) {
-      s.cubature = select_cubature(s.quad_points, s.quad_volumes, grid_spacing, s.quad_points.rows());
-      s.cubature_report.points = s.cubature.size();
-      s.cubature_report.full_quadrature = true;
-      note += "; cubature auto uses the full quadrature instead (" + std::to_string(s.cubature.size()) + " points)";
-    }
-    if (!note.empty()) {
-      s.notes.push_back(note);
-      logger()->warn("{}", note);
-    }
-  }
+  CubatureRequest request;
+  request.method = options.cubature;
+  request.points = options.cubature_points;
+  request.fit = options.cubature_fit;
+  request.is_static = options.is_static;
+  CubatureChoice choice = choose_cubature(ms, s.m, quad_material, request);
+  s.cubature = std::move(choice.rule);
+  s.cubature_report = choice.report;
+  for (std::string& note : choice.notes) s.notes.push_back(std::move(note));
   s.elastic = s.make_elastic_term(s.cubature, quad_material);
-  // a static solve on the full quadrature starts from the stored rule's answer when the file has
-  // a sound rule for these modes (docs/simulation.md, "Static solves")
-  CubatureFitReport stored_report;
-  stored_report.points = long(ms.cubature.source.size());
-  stored_report.training_residual = ms.cubature.training_residual;
-  stored_report.validation_residual = ms.cubature.validation_residual;
-  if (options.is_static && method == "auto" && chosen == "full" && stored_rule_fits &&
-      cubature_fit_warning(stored_report, ms.cubature.tolerance).empty())
-    s.fitted_start = s.make_elastic_term(stored_fitted_rule(ms, s.quad_points), quad_material);
+  if (choice.static_start.size() > 0) s.fitted_start = s.make_elastic_term(choice.static_start, quad_material);
 
   // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
-  s.mass.setZero(s.N4, s.N4);
-  s.gravity_moment.setZero(s.N4);
+  MatrixX mass = MatrixX::Zero(s.N4, s.N4);
+  VectorX gravity_moment = VectorX::Zero(s.N4);
   const long chunk = 4096;
   for (long start = 0; start < s.quad_points.rows(); start += chunk) {
     const long len = std::min(chunk, s.quad_points.rows() - start);
@@ -596,20 +259,25 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
     s.weight_bound = start == 0 ? bound : s.weight_bound.cwiseMax(bound);
     const SkinnedPoints sp = skin_points(X, hw, false);
     const VectorX rv = s.quad_density.segment(start, len).cwiseProduct(s.quad_volumes.segment(start, len));
-    s.mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
-    s.gravity_moment.noalias() += sp.a * rv;
+    mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
+    gravity_moment.noalias() += sp.a * rv;
   }
-  s.pull_term.setZero(3, s.N4);
-  s.point_force_term.setZero(3, s.N4);
   s.Z.setZero(3, s.N4);
   s.V.setZero(3, s.N4);
   s.Z_tilde = s.Z;
   if (!options.initial_velocity.isZero()) {
     // the handle velocity whose skinned velocity field best matches v0 (mass-weighted)
-    const Eigen::LDLT<MatrixX> ldlt(s.mass);
-    const VectorX c = ldlt.solve(s.gravity_moment);
+    const Eigen::LDLT<MatrixX> ldlt(mass);
+    const VectorX c = ldlt.solve(gravity_moment);
     s.V = options.initial_velocity * c.transpose();
   }
+  s.inertia_term = InertiaTerm(std::move(mass), options.time_step);
+  s.loads = LoadTerm(options.gravity, std::move(gravity_moment));
+  NewtonSettings newton;
+  newton.max_iterations = options.solver.max_iterations;
+  newton.quasi_newton_pairs = options.solver.quasi_newton_pairs;
+  newton.watchdog = options.solver.watchdog;
+  s.newton_solver = NewtonSolver(newton);
 }
 
 Simulator::~Simulator() = default;
@@ -620,13 +288,13 @@ bool Simulator::add_held(const geometry::Region& region) {
   const double tol = 1e-9 * s.length;
   for (const auto& h : s.basis.regions.held)
     if (same_region(h, region, tol)) return true;
-  Penalty pen = s.make_penalty(region, "held");
+  PenaltyTerm pen = s.make_penalty(region, "held");
   s.penalties.push_back(std::move(pen));
   const std::string note = "held region " + region.describe() + " is not built into the mode file: held by penalties on " +
-                           std::to_string(s.penalties.back().points.size()) + " points (factor " + std::to_string(s.options.solver.penalty_factor) + ")";
+                           std::to_string(s.penalties.back().size()) + " points (factor " + std::to_string(s.options.solver.penalty_factor) + ")";
   s.notes.push_back(note);
   logger()->warn("{}", note);
-  s.have_factor = false;
+  s.newton_solver.forget_factor();
   return false;
 }
 
@@ -645,14 +313,14 @@ std::pair<int, bool> Simulator::add_driven(const geometry::Region& region, const
     }
   // penalty fallback: an id past the exact ones
   const size_t before = s.penalties.size();
-  Penalty pen = s.make_penalty(region, "driven");
-  pen.motion = motion;
+  PenaltyTerm pen = s.make_penalty(region, "driven");
+  pen.set_motion(motion);
   s.penalties.push_back(std::move(pen));
   const std::string note = "driven region " + region.describe() + " is not built into the mode file: driven by penalties on " +
-                           std::to_string(s.penalties.back().points.size()) + " points";
+                           std::to_string(s.penalties.back().size()) + " points";
   s.notes.push_back(note);
   logger()->warn("{}", note);
-  s.have_factor = false;
+  s.newton_solver.forget_factor();
   return {int(1000 + before), false};
 }
 
@@ -660,10 +328,7 @@ void Simulator::set_driven_target(int id, const Eigen::Matrix3d& R, const Eigen:
   Impl& s = *impl_;
   if (id >= 1000) {
     require(size_t(id - 1000) < s.penalties.size(), "unknown driven id " + std::to_string(id));
-    auto& p = s.penalties[size_t(id - 1000)];
-    p.explicit_target = true;
-    p.R = R;
-    p.t = t;
+    s.penalties[size_t(id - 1000)].set_target(R, t);
     return;
   }
   require(id >= 0 && size_t(id) < s.driven.size(), "unknown driven id " + std::to_string(id));
@@ -676,7 +341,7 @@ void Simulator::add_pull(const Points& points, const Eigen::Vector3d& force) {
   Impl& s = *impl_;
   require(points.rows() > 0, "a pull needs at least one point");
   const SkinnedPoints sp = skin_points(points, s.basis.evaluate(points, s.m, false), false);
-  s.pull_term += (force / double(points.rows())) * sp.a.rowwise().sum().transpose();
+  s.loads.add_pull(sp, VectorX::Constant(points.rows(), 1.0 / double(points.rows())), force);
 }
 
 void Simulator::add_pull(const geometry::Region& region, const Eigen::Vector3d& force) {
@@ -692,42 +357,62 @@ void Simulator::add_pull(const geometry::Region& region, const Eigen::Vector3d& 
   }
   share /= share.sum();
   const SkinnedPoints sp = skin_points(X, s.basis.evaluate(X, s.m, false), false);
-  s.pull_term += force * (sp.a * share).transpose();
+  s.loads.add_pull(sp, share, force);
 }
 
 void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness) {
+  GroundContact contact;
+  contact.normal = normal;
+  contact.offset = offset;
+  contact.stiffness = stiffness;
+  set_ground(contact, samples);
+}
+
+void Simulator::set_ground(GroundContact contact, const Points& samples) {
   Impl& s = *impl_;
-  require(normal.norm() > 0, "the ground normal must be nonzero");
-  s.ground.active = true;
-  s.ground.normal = normal.normalized();
-  s.ground.offset = offset / normal.norm();
-  s.ground.samples = skin_points(samples, s.basis.evaluate(samples, s.m, false), false);
-  if (stiffness <= 0) {
-    // a stiff spring per sample: (lambda + 2 mu) times the object's size, shared among the samples
-    const double lame = (s.quad_lame.col(0) + 2 * s.quad_lame.col(1)).mean();
-    stiffness = 1e2 * lame * s.length / std::max<double>(1.0, std::sqrt(double(samples.rows())));
+  // automatic settings, in the object's own scale: a barrier that starts a thousandth of its size
+  // from the plane; a stiffness at which a tenth of the samples carry the object's weight (under
+  // the scene's gravity, at least 9.81 m/s^2) at half that distance, where -b' = (ln 2 + 1/2) dhat,
+  // so a resting object settles inside the band, neither at its edge (where the barrier is soft)
+  // nor pressed to the plane; and slip slower than 1e-5 L/s counted as sticking
+  if (contact.distance <= 0) contact.distance = 1e-3 * s.length;
+  if (contact.stiffness <= 0) {
+    const double mass = s.quad_density.cwiseProduct(s.quad_volumes).sum();
+    const double g = std::max(s.options.gravity.norm(), 9.81);
+    contact.stiffness = mass * g / (0.1 * (std::log(2.0) + 0.5) * contact.distance);
   }
-  s.ground.stiffness = stiffness;
-  s.have_factor = false;
+  if (contact.slip_velocity <= 0) contact.slip_velocity = 1e-5 * s.length;
+  s.ground = GroundContactTerm(contact, skin_points(samples, s.basis.evaluate(samples, s.m, false), false), s.Z);
+  s.newton_solver.forget_factor();
+}
+
+Eigen::Vector3d Simulator::ground_force() const {
+  return impl_->ground.active() ? impl_->ground.force(impl_->Z) : Eigen::Vector3d::Zero();
+}
+
+double Simulator::ground_gap() const {
+  return impl_->ground.active() ? impl_->ground.lowest_gap(impl_->Z) : std::numeric_limits<double>::infinity();
 }
 
 void Simulator::set_point_forces(const SkinnedPoints& points, const Points& forces) {
   Impl& s = *impl_;
-  s.point_force_term.setZero(3, s.N4);
-  if (forces.rows() == 0) return;  // removed
+  if (forces.rows() == 0) {  // removed
+    s.loads.set_point_forces(points, forces);
+    return;
+  }
   require(forces.rows() == points.size() && forces.cols() == 3,
           "set_point_forces: one force (3 components) per skinned point (got " + std::to_string(forces.rows()) + " for " +
               std::to_string(points.size()) + " points)");
   require(points.a.rows() == s.N4,
           "set_point_forces: the points were skinned for another handle count (use this simulator's skin())");
   require(forces.allFinite(), "set_point_forces: the forces must be finite");
-  s.point_force_term.noalias() = forces.transpose() * points.a.transpose();
+  s.loads.set_point_forces(points, forces);
 }
 
 void Simulator::add_energy_term(EnergyTerm term) {
   require(static_cast<bool>(term), "add_energy_term: empty function");
   impl_->engine_terms.push_back(std::move(term));
-  impl_->have_factor = false;
+  impl_->newton_solver.forget_factor();
 }
 
 StepReport Simulator::step() {
@@ -738,8 +423,11 @@ StepReport Simulator::step() {
   s.time += s.options.time_step;
   // warm start: the inertial prediction plus the last step's change of velocity (constant
   // acceleration), which saves about one Newton iteration per step on smooth motion
+  if (s.ground.active()) s.ground.begin_step(Z0, s.options.time_step);  // lags friction's normal forces
   s.Z = s.Z_tilde;
   if (s.V_previous.cols() == s.V.cols()) s.Z += s.options.time_step * (s.V - s.V_previous);
+  // a warm start the contact does not admit starts where the last step ended
+  if (s.ground.active() && !std::isfinite(s.ground.evaluate(s.Z, nullptr, nullptr))) s.Z = Z0;
   StepReport r = s.newton();
   s.V_previous = s.V;
   s.V = (s.Z - Z0) / s.options.time_step;
@@ -760,8 +448,9 @@ StepReport Simulator::solve_static(double fraction) {
   require(!s.inertia, "solve_static() is for static simulators (SimulatorOptions::is_static)");
   s.load = fraction;
   s.time = fraction;
+  if (s.ground.active()) s.ground.begin_step(s.Z, 0);
   if (s.fitted_start.empty()) {
-    s.have_factor = false;
+    s.newton_solver.forget_factor();
     return s.newton();
   }
   // Two passes (docs/simulation.md, "Static solves with a stored rule"): Newton on the fitted
@@ -772,9 +461,10 @@ StepReport Simulator::solve_static(double fraction) {
   const HandleMatrix Z0 = s.Z;
   const bool have_correction = s.static_correction.cols() == s.N4 && s.static_correction_load > 0;
   s.objective_term = &s.fitted_start;
-  s.clear_pairs();
+  s.newton_solver.clear_pairs();
   // from the fitted rule's own answer at the last load step (the full quadrature's less the correction)
   if (have_correction) s.Z -= s.static_correction;
+  if (s.ground.active() && !std::isfinite(s.ground.evaluate(s.Z, nullptr, nullptr))) s.Z = Z0;  // not through the ground
   const StepReport start = s.newton(kStaticStartTolerance, true);
   s.objective_term = nullptr;
   const HandleMatrix Z_fitted = s.Z;
@@ -784,14 +474,15 @@ StepReport Simulator::solve_static(double fraction) {
     // last load step; that difference grows about in proportion to the load (one Newton
     // iteration fewer per load step on the beam)
     if (have_correction) s.Z += (fraction / s.static_correction_load) * s.static_correction;
+    if (s.ground.active() && !std::isfinite(s.ground.evaluate(s.Z, nullptr, nullptr))) s.Z = Z_fitted;
   } else {
     s.Z = Z0;  // a failed start is dropped: the full quadrature's Newton from where this step began
   }
-  s.have_factor = false;
-  s.clear_pairs();
+  s.newton_solver.forget_factor();
+  s.newton_solver.clear_pairs();
   StepReport r = s.newton(0, start.converged);
   s.hessian_term = nullptr;
-  s.clear_pairs();
+  s.newton_solver.clear_pairs();
   if (start.converged && r.converged) {
     s.static_correction = s.Z - Z_fitted;
     s.static_correction_load = fraction;
@@ -813,7 +504,7 @@ void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
   impl_->V = velocity;
   impl_->V_previous.resize(3, 0);  // no acceleration to extrapolate from a state set by hand
   impl_->static_correction.resize(3, 0);
-  impl_->have_factor = false;
+  impl_->newton_solver.forget_factor();
 }
 SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
   std::vector<char> uncovered;
@@ -853,7 +544,7 @@ long Simulator::static_start_points() const { return impl_->fitted_start.rule().
 const CubatureFitReport& Simulator::cubature_report() const { return impl_->cubature_report; }
 double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z); }
 double Simulator::kinetic_energy() const { return impl_->kinetic(); }
-const MatrixX& Simulator::reduced_mass() const { return impl_->mass; }
+const MatrixX& Simulator::reduced_mass() const { return impl_->inertia_term.mass(); }
 double Simulator::objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) {
   if (gradient) gradient->resize(3, impl_->N4);
   return impl_->evaluate(Z, gradient, hessian, project);

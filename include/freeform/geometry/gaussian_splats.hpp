@@ -6,7 +6,7 @@
 #include <string>
 
 #include "freeform/core/types.hpp"
-#include "freeform/io/ply_file.hpp"
+#include "freeform/formats/ply_file.hpp"
 
 namespace freeform::geometry {
 
@@ -15,18 +15,18 @@ struct GaussianSplats {
   Points scales;                                       ///< N x 3 standard deviations, exp(scale_i)
   Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> rotations;  ///< unit (w, x, y, z)
   VectorX opacity;                                     ///< sigmoid(opacity logit), in (0, 1)
-  io::PlyFile layout;                                  ///< the file as read, for writing back
+  formats::PlyFile layout;                                  ///< the file as read, for writing back
   long size() const { return centres.rows(); }
 };
 
 /// True when the PLY's vertex element has the splat properties (opacity, scale_0..2, rot_0..3)
 /// and there is no face element.
-bool is_splat_layout(const io::PlyFile& ply);
+bool is_splat_layout(const formats::PlyFile& ply);
 
 /// Reads a splat PLY. Throws freeform::Error for missing properties and for Gaussians with
 /// non-finite values or a zero quaternion (the message gives the row).
 GaussianSplats read_splats(const std::string& path);
-GaussianSplats splats_from_ply(io::PlyFile ply, const std::string& source);
+GaussianSplats splats_from_ply(formats::PlyFile ply, const std::string& source);
 
 /// Multiplies centres and scales by `factor` (a change of units).
 void scale_splats(GaussianSplats& splats, double factor);
@@ -48,6 +48,6 @@ void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::M
 /// normals (if any) mapped by the cofactor of F_i; opacity and the spherical-harmonics
 /// coefficients are kept (view-dependent colour is not rotated; docs/formats.md).
 /// `gradients` holds F_i as rows 3i..3i+2.
-io::PlyFile deformed_splats(const GaussianSplats& splats, const Points& centres, const Eigen::MatrixX3d& gradients);
+formats::PlyFile deformed_splats(const GaussianSplats& splats, const Points& centres, const Eigen::MatrixX3d& gradients);
 
 }  // namespace freeform::geometry

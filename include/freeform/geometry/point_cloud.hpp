@@ -4,7 +4,7 @@
 #include <string>
 
 #include "freeform/core/types.hpp"
-#include "freeform/io/ply_file.hpp"
+#include "freeform/formats/ply_file.hpp"
 
 namespace freeform::geometry {
 
@@ -12,7 +12,7 @@ struct PointCloud {
   Points positions;                 ///< N x 3
   Points normals;                   ///< N x 3, or 0 rows when the file has none
   bool text_format = false;         ///< read from XYZ text (written back as XYZ)
-  io::PlyFile layout;               ///< the PLY it came from, for writing back in its layout
+  formats::PlyFile layout;               ///< the PLY it came from, for writing back in its layout
 };
 
 /// True for the plain-text point formats (.xyz, .pts, .txt, .xyzn).
@@ -23,7 +23,7 @@ bool is_point_text_file(const std::string& path);
 /// message gives the row).
 PointCloud read_point_cloud(const std::string& path);
 /// A point cloud from an already-read PLY (its "vertex" element).
-PointCloud point_cloud_from_ply(io::PlyFile ply, const std::string& source);
+PointCloud point_cloud_from_ply(formats::PlyFile ply, const std::string& source);
 
 /// Multiplies positions by `scale` (normals are unchanged).
 void scale_point_cloud(PointCloud& cloud, double scale);

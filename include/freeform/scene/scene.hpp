@@ -52,7 +52,10 @@ struct Scene {
   struct Ground {
     Eigen::Vector3d normal = Eigen::Vector3d::UnitY();
     double offset = 0;
-    double stiffness = 0;
+    double stiffness = 0;      ///< barrier stiffness kappa (N/m); 0: automatic
+    double distance = 0;       ///< barrier distance dhat (m); 0: 1e-3 of each object's size
+    double friction = 0;       ///< Coulomb coefficient mu
+    double slip_velocity = 0;  ///< below it a contact sticks (m/s); 0: 1e-5 of each object's size per second
   };
   std::optional<Ground> ground;
   sim::SolverSettings solver;

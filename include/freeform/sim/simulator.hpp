@@ -19,7 +19,9 @@
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/fitted_cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"
+#include "freeform/sim/newton_solver.hpp"
 #include "freeform/sim/reduced_model.hpp"
+#include "freeform/sim/terms/ground_contact_term.hpp"
 
 namespace freeform::sim {
 
@@ -65,20 +67,6 @@ struct SimulatorOptions {
   SolverSettings solver;
 };
 
-/// What one time step or load step did.
-struct StepReport {
-  int iterations = 0;
-  int factorizations = 0;
-  int watchdog_steps = 0, watchdog_accepted = 0;  ///< watchdog steps tried and kept (simulator.cpp)
-  bool converged = false;
-  double gradient_norm = 0, initial_gradient_norm = 0;
-  double energy = 0;          ///< total incremental potential at the end
-  double elastic_energy = 0;  ///< J
-  double kinetic_energy = 0;  ///< J
-  std::string message;        ///< why it did not converge, with a hint
-  std::vector<double> energy_history;  ///< total energy after each Newton iteration
-};
-
 class Simulator {
 public:
   Simulator(const modes::ModeSet& modes, const SimulatorOptions& options);
@@ -97,8 +85,18 @@ public:
   void add_pull(const Points& points, const Eigen::Vector3d& force);
   /// A total force (N) spread over the quadrature points in `region`.
   void add_pull(const geometry::Region& region, const Eigen::Vector3d& force);
-  /// Ground plane {x : n.x >= offset} with a one-sided quadratic penalty on `samples` (rest points).
+  /// Ground plane {x : n . x >= c} in contact with `samples` (rest points of the surface), by a
+  /// barrier no sample crosses and Coulomb friction (terms/ground_contact_term.hpp). Zero settings
+  /// are automatic: distance 1e-3 L, a stiffness at which a tenth of the samples carry the weight
+  /// at half that distance, slip velocity 1e-5 L/s.
+  /// Throws when a sample starts at or below the plane.
+  void set_ground(GroundContact contact, const Points& samples);
+  /// The same, frictionless, with the given stiffness (0: automatic).
   void set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness = 0);
+  /// The total force of the ground on the object at the current state (N, object frame).
+  Eigen::Vector3d ground_force() const;
+  /// The smallest gap between the ground's samples and the plane (m; infinity without ground).
+  double ground_gap() const;
 
   /// Forces (N, one row per point) at skinned points (from skin()) that act from now on until
   /// set again; no forces (zero rows) removes them. For forces an engine computes every frame (its own

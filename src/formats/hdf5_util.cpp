@@ -1,6 +1,6 @@
-#include "io/hdf5_util.hpp"
+#include "formats/hdf5_util.hpp"
 
-namespace freeform::io::h5 {
+namespace freeform::formats::h5 {
 
 void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
@@ -169,4 +169,4 @@ long read_long_attribute(hid_t object, const std::string& name, const std::strin
   return v;
 }
 
-}  // namespace freeform::io::h5
+}  // namespace freeform::formats::h5

@@ -8,7 +8,7 @@
 #include "freeform/core/error.hpp"
 #include "freeform/core/types.hpp"
 
-namespace freeform::io::h5 {
+namespace freeform::formats::h5 {
 
 class Handle {
 public:
@@ -55,4 +55,4 @@ double read_double_attribute(hid_t object, const std::string& name, const std::s
 long read_long_attribute(hid_t object, const std::string& name, const std::string& where);
 bool has_attribute(hid_t object, const std::string& name);
 
-}  // namespace freeform::io::h5
+}  // namespace freeform::formats::h5

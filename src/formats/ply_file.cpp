@@ -1,7 +1,7 @@
-// PLY reading and writing that keeps the file's layout (include/freeform/io/ply_file.hpp).
+// PLY reading and writing that keeps the file's layout (include/freeform/formats/ply_file.hpp).
 // Every count in a header is checked against the bytes the file has before anything is
 // allocated, so a corrupted header is an error, never a huge allocation or a long read.
-#include "freeform/io/ply_file.hpp"
+#include "freeform/formats/ply_file.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -13,9 +13,9 @@
 #include <sstream>
 
 #include "freeform/core/error.hpp"
-#include "freeform/io/atomic_file.hpp"
+#include "freeform/formats/atomic_file.hpp"
 
-namespace freeform::io {
+namespace freeform::formats {
 
 namespace {
 
@@ -382,4 +382,4 @@ void write_ply_file(const std::string& path, const PlyFile& ply) {
   target.commit();
 }
 
-}  // namespace freeform::io
+}  // namespace freeform::formats

@@ -7,7 +7,7 @@
 
 #include "freeform/core/error.hpp"
 
-namespace freeform::io {
+namespace freeform::formats {
 
 class AtomicOutput {
 public:
@@ -42,4 +42,4 @@ private:
   bool committed_ = false;
 };
 
-}  // namespace freeform::io
+}  // namespace freeform::formats

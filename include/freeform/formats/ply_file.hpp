@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace freeform::io {
+namespace freeform::formats {
 
 enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
 enum class PlyFormat { Ascii, BinaryLittleEndian, BinaryBigEndian };
@@ -57,4 +57,4 @@ void write_ply_file(const std::string& path, const PlyFile& ply);
 
 const char* ply_type_name(PlyType type);
 
-}  // namespace freeform::io
+}  // namespace freeform::formats

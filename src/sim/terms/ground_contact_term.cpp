@@ -1,0 +1,178 @@
+// Definitions behind sim/terms/ground_contact_term.hpp.
+#include "freeform/sim/terms/ground_contact_term.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "freeform/core/error.hpp"
+
+namespace freeform::sim {
+
+namespace {
+// IPC's log barrier and its derivatives, 0 < d < dhat
+double barrier(double d, double dh) { return -(d - dh) * (d - dh) * std::log(d / dh); }
+double barrier_slope(double d, double dh) { return -2 * (d - dh) * std::log(d / dh) - (d - dh) * (d - dh) / d; }
+double barrier_curvature(double d, double dh) {
+  return -2 * std::log(d / dh) - 4 * (d - dh) / d + (d - dh) * (d - dh) / (d * d);
+}
+}  // namespace
+
+GroundContactTerm::GroundContactTerm(const GroundContact& contact, SkinnedPoints samples, const HandleMatrix& Z)
+    : contact_(contact), samples_(std::move(samples)) {
+  require(contact.normal.allFinite() && contact.normal.norm() > 0, "the ground normal must be nonzero");
+  require(std::isfinite(contact.offset), "the ground offset must be finite");
+  require(contact.stiffness > 0 && std::isfinite(contact.stiffness), "the contact stiffness must be positive");
+  require(contact.distance > 0 && std::isfinite(contact.distance), "the contact distance must be positive");
+  require(contact.friction >= 0 && std::isfinite(contact.friction), "the friction coefficient must be >= 0");
+  require(contact.friction == 0 || contact.slip_velocity > 0, "friction needs a positive slip velocity");
+  require(samples_.size() > 0, "ground contact needs at least one surface sample");
+  n_ = contact.normal.normalized();
+  c_ = contact.offset / contact.normal.norm();
+  // two tangent directions orthonormal to n
+  const Eigen::Vector3d helper = std::abs(n_.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  tangents_.col(0) = n_.cross(helper).normalized();
+  tangents_.col(1) = n_.cross(tangents_.col(0));
+  weights_ = VectorX::Constant(samples_.size(), 1.0 / double(samples_.size()));
+  for (long i = 0; i < samples_.size(); ++i) {
+    const Eigen::Vector3d x = samples_.position(Z, i);
+    const double gap = n_.dot(x) - c_;
+    if (!(gap > 0)) {
+      std::ostringstream msg;
+      msg << "the object starts " << (gap < 0 ? "below" : "on") << " the ground: its surface point (" << x.x() << ", "
+          << x.y() << ", " << x.z() << ") is " << -gap << " m below the plane n . x >= " << c_
+          << "; move the object or the ground (contact needs a positive gap at the start)";
+      throw Error(msg.str());
+    }
+  }
+  begin_step(Z, 0);
+}
+
+void GroundContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
+  start_ = samples_.positions(Z);
+  eps_ = contact_.friction > 0 ? contact_.slip_velocity * time_step : 0;
+  lagged_normal_.setZero(samples_.size());
+  for (long i = 0; i < samples_.size(); ++i) {
+    const double d = n_.dot(start_.row(i).transpose()) - c_;
+    if (d > 0 && d < contact_.distance)
+      lagged_normal_(i) = -contact_.stiffness * weights_(i) * barrier_slope(d, contact_.distance);
+  }
+}
+
+bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& energy, Eigen::Vector3d& gradient_x,
+                                     Eigen::Matrix3d* coefficient) const {
+  const double dh = contact_.distance;
+  const double d = n_.dot(x) - c_;
+  if (!(d > 0)) {
+    energy = std::numeric_limits<double>::infinity();
+    return false;
+  }
+  const bool touching = d < dh;
+  const bool rubbing = eps_ > 0 && lagged_normal_(i) > 0;
+  if (!touching && !rubbing) return false;
+  energy = 0;
+  gradient_x.setZero();
+  if (coefficient) coefficient->setZero();
+  if (touching) {
+    const double kw = contact_.stiffness * weights_(i);
+    energy += kw * barrier(d, dh);
+    gradient_x += kw * barrier_slope(d, dh) * n_;
+    if (coefficient) *coefficient += kw * barrier_curvature(d, dh) * (n_ * n_.transpose());
+  }
+  if (rubbing) {
+    const double scale = contact_.friction * lagged_normal_(i);
+    const Eigen::Vector2d u = tangents_.transpose() * (x - start_.row(i).transpose());
+    const double y = u.norm(), eps = eps_;
+    double f0, f1_over_y;
+    Eigen::Matrix2d H2;
+    if (y >= eps) {
+      f0 = y;
+      f1_over_y = 1 / y;
+      H2 = f1_over_y * (Eigen::Matrix2d::Identity() - u * u.transpose() / (y * y));
+    } else {
+      f0 = -y * y * y / (3 * eps * eps) + y * y / eps + eps / 3;
+      f1_over_y = -y / (eps * eps) + 2 / eps;
+      // IPC's friction Hessian: f1/y I - u u^T / (eps^2 y), eigenvalues f1/y and 2 (1 - y/eps) / eps
+      H2 = f1_over_y * Eigen::Matrix2d::Identity();
+      if (y > 0) H2 -= u * u.transpose() / (eps * eps * y);
+    }
+    energy += scale * f0;
+    gradient_x += scale * f1_over_y * (tangents_ * u);
+    if (coefficient) *coefficient += scale * (tangents_ * H2 * tangents_.transpose());
+  }
+  return true;
+}
+
+double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const {
+  const long N4 = samples_.a.rows();
+  double E = 0;
+  std::vector<long> active;
+  std::vector<Eigen::Vector3d> grads;
+  std::vector<Eigen::Matrix3d> coefs;
+  for (long i = 0; i < samples_.size(); ++i) {
+    double e = 0;
+    Eigen::Vector3d g;
+    Eigen::Matrix3d c;
+    if (!sample_terms(i, samples_.position(Z, i), e, g, hessian ? &c : nullptr)) {
+      if (std::isinf(e)) return e;
+      continue;
+    }
+    E += e;
+    active.push_back(i);
+    grads.push_back(g);
+    if (hessian) coefs.push_back(c);
+  }
+  if (active.empty() || (!gradient && !hessian)) return E;
+  // the active samples' a, and their terms, as matrices: one product per coefficient pair
+  const long k = long(active.size());
+  MatrixX A(N4, k);
+  for (long j = 0; j < k; ++j) A.col(j) = samples_.a.col(active[size_t(j)]);
+  if (gradient) {
+    Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, k);
+    for (long j = 0; j < k; ++j) G.col(j) = grads[size_t(j)];
+    gradient->noalias() += G * A.transpose();
+  }
+  if (hessian) {
+    VectorX c(k);
+    for (int r = 0; r < 3; ++r)
+      for (int rr = r; rr < 3; ++rr) {
+        for (long j = 0; j < k; ++j) c(j) = coefs[size_t(j)](r, rr);
+        if (c.isZero(0)) continue;
+        const MatrixX block = A * c.asDiagonal() * A.transpose();
+        hessian->block(r * N4, rr * N4, N4, N4) += block;
+        if (rr != r) hessian->block(rr * N4, r * N4, N4, N4) += block;  // c_i is symmetric
+      }
+  }
+  return E;
+}
+
+double GroundContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {
+  double alpha = 1;
+  for (long i = 0; i < samples_.size(); ++i) {
+    const double approach = -n_.dot(D * samples_.a.col(i));  // gap lost per unit step
+    if (approach <= 0) continue;
+    const double gap = n_.dot(samples_.position(Z, i)) - c_;
+    alpha = std::min(alpha, 0.9 * gap / approach);
+  }
+  return alpha;
+}
+
+Eigen::Vector3d GroundContactTerm::force(const HandleMatrix& Z) const {
+  Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  for (long i = 0; i < samples_.size(); ++i) {
+    double e = 0;
+    Eigen::Vector3d g;
+    if (sample_terms(i, samples_.position(Z, i), e, g, nullptr)) total -= g;
+  }
+  return total;
+}
+
+double GroundContactTerm::lowest_gap(const HandleMatrix& Z) const {
+  double lowest = std::numeric_limits<double>::infinity();
+  for (long i = 0; i < samples_.size(); ++i) lowest = std::min(lowest, n_.dot(samples_.position(Z, i)) - c_);
+  return lowest;
+}
+
+}  // namespace freeform::sim
