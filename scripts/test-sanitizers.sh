@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The test suite again on a build with AddressSanitizer and UndefinedBehaviorSanitizer (GCC;
-# build-asan/): all but the accuracy studies, or every test with --all. Any report fails the run
+# The test suite again on a build with AddressSanitizer and UndefinedBehaviorSanitizer over the
+# parsers, the mode-file loader, the simulator and the tools (GCC; build-asan/; CMakeLists.txt
+# lists the units): all but the accuracy studies, or every test with --all. Any report fails the run
 # (-fno-sanitize-recover=all, halt_on_error).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,10 +14,9 @@ cmake --build build-asan --parallel "$(nproc)" --target freeform_tests
 export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-# Sanitized, the suite runs about 17x slower than plain (Eigen's inlined kernels are all
-# instrumented): the whole of it took over 90 minutes on CI's two cores. CI therefore skips the
-# accuracy and convergence studies, each 6.8 s or more plain; they rerun, at larger sizes, the code the
-# kept tests run (docs/robustness.md lists which test covers what). `--all` runs every test.
+# CI skips the accuracy and convergence studies, each 6.8 s or more plain; they rerun, at larger
+# sizes, the code the kept tests run (docs/robustness.md lists which test covers what). `--all`
+# runs every test.
 # The installed-package consumer is the plain build's job.
 skip='installed_package_consumer'
 if [[ "${1:-}" != "--all" ]]; then

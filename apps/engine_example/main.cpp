@@ -1,8 +1,8 @@
 // An engine's use of FreeForm through the installed package only (find_package(FreeForm)):
 // load a mode file (or build one), drive one end like a robot gripper by setting its target
 // every frame, push the middle with a force the engine computes every frame, keep the bar above
-// a floor with an energy term of the engine's own, step, and read deformed positions of
-// arbitrary points.
+// a floor with an energy term of the engine's own and above FreeForm's ground (a contact barrier
+// with friction), step, and read deformed positions of arbitrary points and the ground's force.
 //   engine_example [modes.h5]
 #include <freeform/freeform.hpp>
 #include <freeform/sim/simulator.hpp>
@@ -57,6 +57,11 @@ int main(int argc, char** argv) {
     }
     return E;
   });
+  // FreeForm's own ground a little lower, on the same corners: no corner ever crosses it
+  ff::sim::GroundContact ground;
+  ground.offset = -0.1;
+  ground.friction = 0.5;
+  sim.set_ground(ground, corners);
   const auto middle = sim.skin(probe.topRows(1));
   for (int frame = 1; frame <= 60; ++frame) {
     // a push on the middle the engine computes every frame (here: growing sideways)
@@ -75,8 +80,10 @@ int main(int argc, char** argv) {
     if (frame % 20 == 0) {
       const ff::Points x = probes.positions(sim.state());
       const Eigen::Vector3d expected = R * probe.row(1).transpose() + t_world;
-      std::printf("frame %d: middle (%.4f, %.4f, %.4f), gripper point off its target by %.2e m, %d Newton iterations\n",
-                  frame, x(0, 0), x(0, 1), x(0, 2), (x.row(1).transpose() - expected).norm(), report.iterations);
+      std::printf("frame %d: middle (%.4f, %.4f, %.4f), gripper point off its target by %.2e m, %d Newton iterations, "
+                  "ground force %.3g N\n",
+                  frame, x(0, 0), x(0, 1), x(0, 2), (x.row(1).transpose() - expected).norm(), report.iterations,
+                  sim.ground_force().y());
       if ((x.row(1).transpose() - expected).norm() > 1e-9) return 1;
     }
   }

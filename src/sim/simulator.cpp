@@ -156,9 +156,7 @@ struct Simulator::Impl {
   double kinetic() const { return inertia_term.kinetic(V); }
 
   double elastic_only(const HandleMatrix& Zc) const {
-    double e = 0;
-    evaluate(Zc, nullptr, nullptr, false, &e);
-    return e;
+    return (objective_term ? *objective_term : elastic).evaluate(Zc, nullptr, nullptr, false);
   }
 
   /// The pressure space of the locking-free volumetric term (pressure_space.hpp) when the
@@ -427,7 +425,7 @@ StepReport Simulator::step() {
   s.Z = s.Z_tilde;
   if (s.V_previous.cols() == s.V.cols()) s.Z += s.options.time_step * (s.V - s.V_previous);
   // a warm start the contact does not admit starts where the last step ended
-  if (s.ground.active() && !std::isfinite(s.ground.evaluate(s.Z, nullptr, nullptr))) s.Z = Z0;
+  if (s.ground.active() && !(s.ground.lowest_gap(s.Z) > 0)) s.Z = Z0;
   StepReport r = s.newton();
   s.V_previous = s.V;
   s.V = (s.Z - Z0) / s.options.time_step;
@@ -464,7 +462,7 @@ StepReport Simulator::solve_static(double fraction) {
   s.newton_solver.clear_pairs();
   // from the fitted rule's own answer at the last load step (the full quadrature's less the correction)
   if (have_correction) s.Z -= s.static_correction;
-  if (s.ground.active() && !std::isfinite(s.ground.evaluate(s.Z, nullptr, nullptr))) s.Z = Z0;  // not through the ground
+  if (s.ground.active() && !(s.ground.lowest_gap(s.Z) > 0)) s.Z = Z0;  // not through the ground
   const StepReport start = s.newton(kStaticStartTolerance, true);
   s.objective_term = nullptr;
   const HandleMatrix Z_fitted = s.Z;
@@ -474,7 +472,7 @@ StepReport Simulator::solve_static(double fraction) {
     // last load step; that difference grows about in proportion to the load (one Newton
     // iteration fewer per load step on the beam)
     if (have_correction) s.Z += (fraction / s.static_correction_load) * s.static_correction;
-    if (s.ground.active() && !std::isfinite(s.ground.evaluate(s.Z, nullptr, nullptr))) s.Z = Z_fitted;
+    if (s.ground.active() && !(s.ground.lowest_gap(s.Z) > 0)) s.Z = Z_fitted;
   } else {
     s.Z = Z0;  // a failed start is dropped: the full quadrature's Newton from where this step began
   }

@@ -36,6 +36,7 @@ GroundContactTerm::GroundContactTerm(const GroundContact& contact, SkinnedPoints
   tangents_.col(0) = n_.cross(helper).normalized();
   tangents_.col(1) = n_.cross(tangents_.col(0));
   weights_ = VectorX::Constant(samples_.size(), 1.0 / double(samples_.size()));
+  rest_gaps_ = samples_.rest * n_ - VectorX::Constant(samples_.size(), c_);
   for (long i = 0; i < samples_.size(); ++i) {
     const Eigen::Vector3d x = samples_.position(Z, i);
     const double gap = n_.dot(x) - c_;
@@ -107,28 +108,30 @@ bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& e
 
 double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const {
   const long N4 = samples_.a.rows();
-  double E = 0;
-  std::vector<long> active;
-  std::vector<Eigen::Vector3d> grads;
-  std::vector<Eigen::Matrix3d> coefs;
+  // the gaps of all samples in one product (n^T Z a); positions, in one product too, only of the
+  // samples that touch (gap below dhat) or rub (friction from the step's start)
+  const VectorX d = gaps(Z);
+  std::vector<long> near;
   for (long i = 0; i < samples_.size(); ++i) {
-    double e = 0;
-    Eigen::Vector3d g;
-    Eigen::Matrix3d c;
-    if (!sample_terms(i, samples_.position(Z, i), e, g, hessian ? &c : nullptr)) {
-      if (std::isinf(e)) return e;
-      continue;
-    }
-    E += e;
-    active.push_back(i);
-    grads.push_back(g);
-    if (hessian) coefs.push_back(c);
+    if (!(d(i) > 0)) return std::numeric_limits<double>::infinity();
+    if (d(i) < contact_.distance || (eps_ > 0 && lagged_normal_(i) > 0)) near.push_back(i);
   }
-  if (active.empty() || (!gradient && !hessian)) return E;
-  // the active samples' a, and their terms, as matrices: one product per coefficient pair
-  const long k = long(active.size());
+  if (near.empty()) return 0;
+  const long k = long(near.size());
   MatrixX A(N4, k);
-  for (long j = 0; j < k; ++j) A.col(j) = samples_.a.col(active[size_t(j)]);
+  for (long j = 0; j < k; ++j) A.col(j) = samples_.a.col(near[size_t(j)]);
+  const Eigen::Matrix<double, 3, Eigen::Dynamic> displacement = Z * A;
+  double E = 0;
+  std::vector<Eigen::Vector3d> grads(size_t(k), Eigen::Vector3d::Zero());
+  std::vector<Eigen::Matrix3d> coefs(hessian ? size_t(k) : 0, Eigen::Matrix3d::Zero());
+  for (long j = 0; j < k; ++j) {
+    const long i = near[size_t(j)];
+    double e = 0;
+    const Eigen::Vector3d x = samples_.rest.row(i).transpose() + displacement.col(j);
+    if (sample_terms(i, x, e, grads[size_t(j)], hessian ? &coefs[size_t(j)] : nullptr)) E += e;
+  }
+  if (!gradient && !hessian) return E;
+  // the near samples' terms as matrices: one product per coefficient pair
   if (gradient) {
     Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, k);
     for (long j = 0; j < k; ++j) G.col(j) = grads[size_t(j)];
@@ -150,29 +153,30 @@ double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient
 
 double GroundContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {
   double alpha = 1;
-  for (long i = 0; i < samples_.size(); ++i) {
-    const double approach = -n_.dot(D * samples_.a.col(i));  // gap lost per unit step
-    if (approach <= 0) continue;
-    const double gap = n_.dot(samples_.position(Z, i)) - c_;
-    alpha = std::min(alpha, 0.9 * gap / approach);
-  }
+  const Eigen::RowVectorXd approach = -(n_.transpose() * D) * samples_.a;  // gap lost per unit step
+  const VectorX d = gaps(Z);
+  for (long i = 0; i < samples_.size(); ++i)
+    if (approach(i) > 0) alpha = std::min(alpha, 0.9 * d(i) / approach(i));
   return alpha;
 }
 
 Eigen::Vector3d GroundContactTerm::force(const HandleMatrix& Z) const {
   Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  const Points X = samples_.positions(Z);
   for (long i = 0; i < samples_.size(); ++i) {
     double e = 0;
     Eigen::Vector3d g;
-    if (sample_terms(i, samples_.position(Z, i), e, g, nullptr)) total -= g;
+    if (sample_terms(i, X.row(i).transpose(), e, g, nullptr)) total -= g;
   }
   return total;
 }
 
 double GroundContactTerm::lowest_gap(const HandleMatrix& Z) const {
-  double lowest = std::numeric_limits<double>::infinity();
-  for (long i = 0; i < samples_.size(); ++i) lowest = std::min(lowest, n_.dot(samples_.position(Z, i)) - c_);
-  return lowest;
+  return gaps(Z).minCoeff();
+}
+
+VectorX GroundContactTerm::gaps(const HandleMatrix& Z) const {
+  return rest_gaps_ + ((n_.transpose() * Z) * samples_.a).transpose();
 }
 
 }  // namespace freeform::sim

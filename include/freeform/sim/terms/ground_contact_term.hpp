@@ -59,12 +59,16 @@ private:
   bool sample_terms(long i, const Eigen::Vector3d& x, double& energy, Eigen::Vector3d& force,
                     Eigen::Matrix3d* coefficient) const;
 
+  /// n . x_i - c for every sample at Z (one product).
+  VectorX gaps(const HandleMatrix& Z) const;
+
   GroundContact contact_;
   Eigen::Vector3d n_ = Eigen::Vector3d::UnitY();
   double c_ = 0;
   Eigen::Matrix<double, 3, 2> tangents_;
   SkinnedPoints samples_;
   VectorX weights_;
+  VectorX rest_gaps_;       // n . X_i - c
   double eps_ = 0;          // v_slip h of the current step (0: no friction)
   VectorX lagged_normal_;   // lambda_i at the step's start
   Points start_;            // x_i at the step's start
