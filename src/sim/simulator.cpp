@@ -446,7 +446,6 @@ StepReport Simulator::solve_static(double fraction) {
   require(!s.inertia, "solve_static() is for static simulators (SimulatorOptions::is_static)");
   s.load = fraction;
   s.time = fraction;
-  if (s.ground.active()) s.ground.begin_step(s.Z, 0);
   if (s.fitted_start.empty()) {
     s.newton_solver.forget_factor();
     return s.newton();

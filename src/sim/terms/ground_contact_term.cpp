@@ -35,7 +35,7 @@ GroundContactTerm::GroundContactTerm(const GroundContact& contact, SkinnedPoints
   const Eigen::Vector3d helper = std::abs(n_.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   tangents_.col(0) = n_.cross(helper).normalized();
   tangents_.col(1) = n_.cross(tangents_.col(0));
-  weights_ = VectorX::Constant(samples_.size(), 1.0 / double(samples_.size()));
+  weight_ = 1.0 / double(samples_.size());
   rest_gaps_ = samples_.rest * n_ - VectorX::Constant(samples_.size(), c_);
   for (long i = 0; i < samples_.size(); ++i) {
     const Eigen::Vector3d x = samples_.position(Z, i);
@@ -58,7 +58,7 @@ void GroundContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   for (long i = 0; i < samples_.size(); ++i) {
     const double d = n_.dot(start_.row(i).transpose()) - c_;
     if (d > 0 && d < contact_.distance)
-      lagged_normal_(i) = -contact_.stiffness * weights_(i) * barrier_slope(d, contact_.distance);
+      lagged_normal_(i) = -contact_.stiffness * weight_ * barrier_slope(d, contact_.distance);
   }
 }
 
@@ -77,7 +77,7 @@ bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& e
   gradient_x.setZero();
   if (coefficient) coefficient->setZero();
   if (touching) {
-    const double kw = contact_.stiffness * weights_(i);
+    const double kw = contact_.stiffness * weight_;
     energy += kw * barrier(d, dh);
     gradient_x += kw * barrier_slope(d, dh) * n_;
     if (coefficient) *coefficient += kw * barrier_curvature(d, dh) * (n_ * n_.transpose());

@@ -67,7 +67,7 @@ private:
   double c_ = 0;
   Eigen::Matrix<double, 3, 2> tangents_;
   SkinnedPoints samples_;
-  VectorX weights_;
+  double weight_ = 0;       // w_i, the same for every sample: 1 / N
   VectorX rest_gaps_;       // n . X_i - c
   double eps_ = 0;          // v_slip h of the current step (0: no friction)
   VectorX lagged_normal_;   // lambda_i at the step's start
