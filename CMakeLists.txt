@@ -62,6 +62,7 @@ add_library(freeform SHARED
   src/eigen/dense_eigen.cpp
   src/modes/skinning_basis.cpp
   src/modes/pressure_space.cpp
+  src/modes/eigen_clusters.cpp
   src/sim/neo_hookean.cpp
   src/sim/reduced_model.cpp
   src/sim/cubature.cpp

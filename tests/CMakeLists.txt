@@ -7,6 +7,7 @@ add_executable(freeform_tests
   test_rkpm.cpp
   test_quadrature.cpp
   test_assembly_eigen.cpp
+  test_eigen_clusters.cpp
   test_boundary_modes.cpp
   test_mode_file.cpp
   test_ffbuild_cli.cpp

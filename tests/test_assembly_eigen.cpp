@@ -5,6 +5,7 @@
 #include "freeform/assembly/weight_hessian.hpp"
 #include "freeform/eigen/arpack_shift_invert.hpp"
 #include "freeform/eigen/dense_eigen.hpp"
+#include "freeform/modes/eigen_clusters.hpp"
 
 using namespace freeform;
 
@@ -137,8 +138,10 @@ TEST(BuildModes, FreeBoundaryPipeline) {
   // constant first mode: weight = 1/sqrt(total mass) everywhere
   const double c = 1.0 / std::sqrt(1000.0 * 2.0);
   EXPECT_LT((ms.weights.col(0).array() - c).abs().maxCoeff(), 1e-8);
-  // eigenvalues ascending
-  for (long j = 1; j < ms.eigen.eigenvalues.size(); ++j) EXPECT_GE(ms.eigen.eigenvalues(j), ms.eigen.eigenvalues(j - 1));
+  // eigenvalues ascending, except within a cluster of equal ones (ordered by the cluster rule)
+  const VectorX& lambda = ms.eigen.eigenvalues;
+  for (long j = 1; j < lambda.size(); ++j)
+    if (std::abs(lambda(j) - lambda(j - 1)) > modes::kClusterTolerance * lambda(j)) EXPECT_GE(lambda(j), lambda(j - 1)) << j;
   // W^T diag(rho V) W = I at the quadrature points too (the same quadrature as M)
   const MatrixX WtMW = ms.weights.transpose() * ms.materials.density.cwiseProduct(ms.quadrature.volumes).asDiagonal() * ms.weights;
   EXPECT_LT((WtMW - MatrixX::Identity(10, 10)).cwiseAbs().maxCoeff(), 1e-10);

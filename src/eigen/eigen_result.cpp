@@ -24,6 +24,11 @@ void finish_eigen_result(const SparseMatrix& Hw, const SparseMatrix& M, EigenRes
     C.col(j).cwiseAbs().maxCoeff(&at);
     if (C(at, j) < 0) C.col(j) *= -1;
   }
+  compute_residuals(Hw, M, r);
+}
+
+void compute_residuals(const SparseMatrix& Hw, const SparseMatrix& M, EigenResult& r) {
+  const MatrixX& C = r.vectors;
   const MatrixX HC = Hw * C, MC2 = M * C;
   // normalised by the matrices' 1-norms (max column sum), as LAPACK's backward errors are, so
   // the constant mode (lambda = 0, Hw v ~ rounding) gets a meaningful figure too

@@ -17,6 +17,7 @@
 #include "freeform/eigen/dense_eigen.hpp"
 #include "freeform/eigen/sparse_cholesky.hpp"
 #include "freeform/geometry/mesh_solid.hpp"
+#include "freeform/modes/eigen_clusters.hpp"
 
 namespace freeform::modes {
 
@@ -319,8 +320,9 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
   const double density_scale = wm.sum() / out.quadrature.total_volume();
   const double lambda_scale = stiffness_scale / density_scale / (out.bounding_length * out.bounding_length);
   const double sigma = -1e-2 * lambda_scale;
-  // one eigenpair past m tells whether m cuts a cluster; more are needed only to extend m
-  const int extra = int(std::min<long>(s.complete_clusters ? 6 : 1, Ka - 1 - s.modes));
+  // Six eigenpairs past m: a cluster that m cuts must be whole for its basis to be fixed
+  // (eigen_clusters.hpp), and --complete-clusters extends m to its end.
+  const int extra = int(std::min<long>(6, Ka - 1 - s.modes));
   const int nev = s.modes + std::max(0, extra);
   const bool dense = s.eigensolver == "dense" || (s.eigensolver == "auto" && Ka < 400);
   eigen::ArpackOptions aopt;
@@ -328,25 +330,41 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
   out.eigen = dense ? eigen::solve_dense(mats.hessian, mats.mass, std::min<int>(nev, int(Ka)))
                     : eigen::solve_arpack_shift_invert(mats.hessian, mats.mass, nev, sigma, aopt);
   out.eigen.sigma = dense ? 0.0 : sigma;
-  // a cut inside a cluster of (near-)equal eigenvalues returns an arbitrary mix of the cluster
   int m = s.modes;
-  auto same = [&](int a, int b) {
-    const double la = out.eigen.eigenvalues(a), lb = out.eigen.eigenvalues(b);
-    return std::abs(la - lb) <= 1e-6 * std::max({std::abs(la), std::abs(lb), 1e-6 * lambda_scale});
-  };
-  if (m < out.eigen.eigenvalues.size() && same(m - 1, m)) {
-    int end = m;
-    while (end < out.eigen.eigenvalues.size() && same(end - 1, end)) ++end;
-    if (s.complete_clusters && end < out.eigen.eigenvalues.size()) {
-      log->info("eigen: m = {} cuts a cluster of equal eigenvalues; extended to m = {} (--complete-clusters)", m, end);
-      m = end;
-    } else {
-      std::ostringstream w;
-      w << "m = " << m << " cuts a cluster of equal eigenvalues (lambda_" << m - 1 << " = " << out.eigen.eigenvalues(m - 1)
-        << ", lambda_" << m << " = " << out.eigen.eigenvalues(m)
-        << "): the last modes are an arbitrary mix of the cluster; use --complete-clusters or another --modes";
-      out.warnings.push_back(w.str());
-      log->warn("{}", w.str());
+  {
+    const long computed = out.eigen.eigenvalues.size();
+    std::vector<EigenCluster> clusters = find_eigen_clusters(out.eigen.eigenvalues, 1e-6 * lambda_scale);
+    // the last cluster may go on past the computed eigenpairs unless every pair was computed
+    const bool all_computed = computed == Ka;
+    const bool last_open = !clusters.empty() && clusters.back().end == computed && !all_computed;
+    const std::vector<EigenCluster> whole(clusters.begin(), clusters.end() - (last_open ? 1 : 0));
+    const ClusterBasisReport fixed =
+        fix_mode_bases(active, out.quadrature.points, wm, whole, mats.hessian, mats.mass, out.eigen);
+    for (const EigenCluster& c : fixed.unresolved) {
+      std::string w = fmt::format("modes {} .. {} (a cluster of equal eigenvalues) are not told apart by the cluster "
+                                  "rule: their mix depends on the machine's rounding", c.begin, c.end - 1);
+      out.warnings.push_back(w);
+      log->warn("{}", w);
+    }
+    if (fixed.rotated_clusters > 0)
+      log->info("eigen: {} cluster(s) of equal eigenvalues, each basis fixed by the geometry (docs/design.md)",
+                fixed.rotated_clusters);
+    for (const EigenCluster& c : clusters) {
+      if (!(c.begin < m && c.end > m)) continue;
+      const bool is_whole = !(last_open && &c == &clusters.back());
+      if (s.complete_clusters && is_whole) {
+        log->info("eigen: m = {} cuts a cluster of equal eigenvalues; extended to m = {} (complete_clusters)", m, c.end);
+        m = int(c.end);
+      } else {
+        std::string w = fmt::format(
+            "m = {} cuts a cluster of equal eigenvalues (lambda_{} .. lambda_{} = {:.6g}): {}; the result depends on "
+            "how the loads meet the cluster's modes; set complete_clusters or another m",
+            m, c.begin, c.end - 1, out.eigen.eigenvalues(m - 1),
+            is_whole ? "the modes kept are the cluster rule's first ones, the same on every machine"
+                     : "the cluster goes on past the computed modes, so the modes kept are a machine-dependent mix");
+        out.warnings.push_back(w);
+        log->warn("{}", w);
+      }
     }
   }
   out.eigen.eigenvalues.conservativeResize(m);

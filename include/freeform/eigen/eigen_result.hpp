@@ -8,7 +8,8 @@
 namespace freeform::eigen {
 
 struct EigenResult {
-  VectorX eigenvalues;    ///< m, ascending (1/s^2 when Hw is in Pa and M in kg/m^3)
+  VectorX eigenvalues;    ///< m, ascending (1/s^2 when Hw is in Pa and M in kg/m^3); the mode build orders
+                          ///< each cluster of equal ones by its rule instead (modes/eigen_clusters.hpp)
   MatrixX vectors;        ///< K x m, M-orthonormal columns (C^T M C = I)
   VectorX residuals;      ///< m: |Hw v - lambda M v| / ((|Hw|_1 + |lambda| |M|_1) |v|), a backward error
   double orthonormality_error = 0;  ///< max |C^T M C - I|
@@ -23,5 +24,8 @@ struct EigenResult {
 /// Re-orthonormalises the columns of `C` in the M inner product (C <- C R^{-1}, C^T M C = R^T R),
 /// makes the largest-magnitude entry of each column positive, and computes residuals.
 void finish_eigen_result(const SparseMatrix& Hw, const SparseMatrix& M, EigenResult& r);
+
+/// Recomputes r.residuals and r.orthonormality_error for r.vectors and r.eigenvalues.
+void compute_residuals(const SparseMatrix& Hw, const SparseMatrix& M, EigenResult& r);
 
 }  // namespace freeform::eigen
