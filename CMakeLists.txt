@@ -63,6 +63,10 @@ add_library(freeform SHARED
   src/modes/skinning_basis.cpp
   src/modes/pressure_space.cpp
   src/modes/eigen_clusters.cpp
+  src/modes/underresolved_kernels.cpp
+  src/modes/spurious_modes.cpp
+  src/modes/driven_handles.cpp
+  src/modes/mode_spectrum.cpp
   src/sim/neo_hookean.cpp
   src/sim/reduced_model.cpp
   src/sim/cubature.cpp

@@ -13,11 +13,11 @@
 #include "freeform/core/hash.hpp"
 #include "freeform/core/log.hpp"
 #include "freeform/core/timer.hpp"
-#include "freeform/eigen/arpack_shift_invert.hpp"
-#include "freeform/eigen/dense_eigen.hpp"
-#include "freeform/eigen/sparse_cholesky.hpp"
 #include "freeform/geometry/mesh_solid.hpp"
-#include "freeform/modes/eigen_clusters.hpp"
+#include "freeform/modes/driven_handles.hpp"
+#include "freeform/modes/mode_spectrum.hpp"
+#include "freeform/modes/spurious_modes.hpp"
+#include "freeform/modes/underresolved_kernels.hpp"
 
 namespace freeform::modes {
 
@@ -224,59 +224,15 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
   out.basis.regions = regions;
   rkpm::BasisAtPoints basis =
       rkpm::evaluate_rkpm_basis(out.basis.kernels, out.quadrature.points, out.basis.basis_options, &out.moment);
-  {
-    // A node whose support only grazes the body (the window's tail on a few points of a thin
-    // arm) has a shape function that varies faster over the body than the quadrature can
-    // resolve: Rayleigh length l_k = (sum V Psi_k^2 / sum V |grad Psi_k|^2)^(1/2) below h_q / pi
-    // (a grid of spacing h_q resolves waves of length 2 h_q at best). Such functions add
-    // nothing the quadrature sees but Rayleigh quotients up to 2e8 times the median (the
-    // anchor), which made the zero-mode test below (relative to the spectrum's top) flag the
-    // anchor's true lowest mode as spurious and refine every point 8x. They are dropped and the
-    // basis re-evaluated at the points they covered (any node subset with invertible moment
-    // matrices still reproduces linear fields); elsewhere the shape functions do not change.
+  // kernels the quadrature cannot resolve (underresolved_kernels.hpp)
+  if (s.drop_underresolved_kernels) {
     const long K0 = out.basis.kernels.size();
-    std::vector<double> mass(size_t(K0), 0.0), stiff(size_t(K0), 0.0);
-    for (long p = 0; p < basis.rows; ++p) {
-      const double v = out.quadrature.volumes(p);
-      for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e) {
-        mass[size_t(basis.col[size_t(e)])] += v * basis.value[size_t(e)] * basis.value[size_t(e)];
-        stiff[size_t(basis.col[size_t(e)])] += v * basis.gradient[size_t(e)].squaredNorm();
-      }
-    }
-    const double min_length = s.quad_spacing / 3.14159265358979323846;
-    std::vector<char> keep(size_t(K0), 1);
-    long dropped = 0;
-    for (long k = 0; k < K0 && s.drop_underresolved_kernels; ++k)
-      if (mass[size_t(k)] < min_length * min_length * stiff[size_t(k)]) keep[size_t(k)] = 0, ++dropped;
-    out.underresolved_kernels = dropped;
-    if (dropped > 0) {
+    out.underresolved_kernels =
+        drop_kernels(resolved_kernels(basis, out.quadrature.volumes, s.quad_spacing), out.quadrature.points,
+                     out.basis.basis_options, out.basis.kernels, basis, out.moment);
+    if (out.underresolved_kernels > 0)
       log->info("basis: {} of {} kernels dropped: their support meets the body too thinly for the quadrature to "
-                "resolve (Rayleigh length below h_q / pi)", dropped, K0);
-      std::vector<int> renumbered;
-      out.basis.kernels = out.basis.kernels.subset(keep, &renumbered);
-      std::vector<long> affected;  // points a dropped node covered, ascending
-      for (long p = 0; p < basis.rows; ++p)
-        for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e)
-          if (!keep[size_t(basis.col[size_t(e)])]) { affected.push_back(p); break; }
-      Points Xa(long(affected.size()), 3);
-      for (size_t i = 0; i < affected.size(); ++i) Xa.row(long(i)) = out.quadrature.points.row(affected[i]);
-      rkpm::MomentStats again;
-      const rkpm::BasisAtPoints redo = rkpm::evaluate_rkpm_basis(out.basis.kernels, Xa, out.basis.basis_options, &again);
-      if (again.max_condition > out.moment.max_condition) {
-        out.moment = again;
-        out.moment.worst_point = affected[size_t(again.worst_point)];
-      }
-      // a re-evaluated row covers the same nodes as the old row less the dropped ones
-      basis.keep_columns(renumbered, out.basis.kernels.size());
-      for (size_t i = 0; i < affected.size(); ++i) {
-        const long b = basis.row_start[size_t(affected[i])], r = redo.row_start[i];
-        require(basis.row_start[size_t(affected[i]) + 1] - b == redo.row_start[i + 1] - r &&
-                    std::equal(redo.col.begin() + r, redo.col.begin() + redo.row_start[i + 1], basis.col.begin() + b),
-                "internal: re-evaluated basis row " + std::to_string(affected[i]) + " covers other nodes");
-        std::copy(redo.value.begin() + r, redo.value.begin() + redo.row_start[i + 1], basis.value.begin() + b);
-        std::copy(redo.gradient.begin() + r, redo.gradient.begin() + redo.row_start[i + 1], basis.gradient.begin() + b);
-      }
-    }
+                "resolve (Rayleigh length below h_q / pi)", out.underresolved_kernels, K0);
   }
   apply_blend(regions, out.quadrature.points, basis);
   stage("basis");
@@ -311,65 +267,18 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
   log->info("assembly: Hw and M are {} x {} with {} nonzeros each", mats.hessian.rows(), mats.hessian.cols(),
             mats.hessian.nonZeros());
 
-  // 4. eigenmodes: the shift sits below the spectrum, at 1% of the lowest nonzero eigenvalue's scale
+  // 4. eigenmodes (mode_spectrum.hpp), with each cluster's basis fixed (eigen_clusters.hpp)
   const long Ka = active.cols;
-  require(s.modes <= Ka - 1 || (s.eigensolver == "dense" && s.modes <= Ka),
-          "--modes " + std::to_string(s.modes) + " needs more kernels than the " + std::to_string(Ka) +
-              " in the basis; lower --modes or decrease --kernel-spacing");
-  const double stiffness_scale = wh.sum() / out.quadrature.total_volume();
-  const double density_scale = wm.sum() / out.quadrature.total_volume();
-  const double lambda_scale = stiffness_scale / density_scale / (out.bounding_length * out.bounding_length);
-  const double sigma = -1e-2 * lambda_scale;
-  // Six eigenpairs past m: a cluster that m cuts must be whole for its basis to be fixed
-  // (eigen_clusters.hpp), and --complete-clusters extends m to its end.
-  const int extra = int(std::min<long>(6, Ka - 1 - s.modes));
-  const int nev = s.modes + std::max(0, extra);
-  const bool dense = s.eigensolver == "dense" || (s.eigensolver == "auto" && Ka < 400);
-  eigen::ArpackOptions aopt;
-  aopt.tolerance = s.eigen_tolerance;
-  out.eigen = dense ? eigen::solve_dense(mats.hessian, mats.mass, std::min<int>(nev, int(Ka)))
-                    : eigen::solve_arpack_shift_invert(mats.hessian, mats.mass, nev, sigma, aopt);
-  out.eigen.sigma = dense ? 0.0 : sigma;
-  int m = s.modes;
-  {
-    const long computed = out.eigen.eigenvalues.size();
-    std::vector<EigenCluster> clusters = find_eigen_clusters(out.eigen.eigenvalues, 1e-6 * lambda_scale);
-    // the last cluster may go on past the computed eigenpairs unless every pair was computed
-    const bool all_computed = computed == Ka;
-    const bool last_open = !clusters.empty() && clusters.back().end == computed && !all_computed;
-    const std::vector<EigenCluster> whole(clusters.begin(), clusters.end() - (last_open ? 1 : 0));
-    const ClusterBasisReport fixed =
-        fix_mode_bases(active, out.quadrature.points, wm, whole, mats.hessian, mats.mass, out.eigen);
-    for (const EigenCluster& c : fixed.unresolved) {
-      std::string w = fmt::format("modes {} .. {} (a cluster of equal eigenvalues) are not told apart by the cluster "
-                                  "rule: their mix depends on the machine's rounding", c.begin, c.end - 1);
-      out.warnings.push_back(w);
-      log->warn("{}", w);
-    }
-    if (fixed.rotated_clusters > 0)
-      log->info("eigen: {} cluster(s) of equal eigenvalues, each basis fixed by the geometry (docs/design.md)",
-                fixed.rotated_clusters);
-    for (const EigenCluster& c : clusters) {
-      if (!(c.begin < m && c.end > m)) continue;
-      const bool is_whole = !(last_open && &c == &clusters.back());
-      if (s.complete_clusters && is_whole) {
-        log->info("eigen: m = {} cuts a cluster of equal eigenvalues; extended to m = {} (complete_clusters)", m, c.end);
-        m = int(c.end);
-      } else {
-        std::string w = fmt::format(
-            "m = {} cuts a cluster of equal eigenvalues (lambda_{} .. lambda_{} = {:.6g}): {}; the result depends on "
-            "how the loads meet the cluster's modes; set complete_clusters or another m",
-            m, c.begin, c.end - 1, out.eigen.eigenvalues(m - 1),
-            is_whole ? "the modes kept are the cluster rule's first ones, the same on every machine"
-                     : "the cluster goes on past the computed modes, so the modes kept are a machine-dependent mix");
-        out.warnings.push_back(w);
-        log->warn("{}", w);
-      }
-    }
-  }
-  out.eigen.eigenvalues.conservativeResize(m);
-  out.eigen.vectors.conservativeResize(Eigen::NoChange, m);
-  out.eigen.residuals.conservativeResize(m);
+  SpectrumRequest request;
+  request.modes = s.modes;
+  request.eigensolver = s.eigensolver;
+  request.tolerance = s.eigen_tolerance;
+  request.complete_clusters = s.complete_clusters;
+  request.lambda_scale = spectrum_scale(wh, wm, out.bounding_length);
+  Spectrum spectrum = solve_mode_spectrum(mats, active, out.quadrature.points, wm, request);
+  out.eigen = std::move(spectrum.eigen);
+  out.warnings.insert(out.warnings.end(), spectrum.warnings.begin(), spectrum.warnings.end());
+  const long m = out.eigen.eigenvalues.size();
   stage("eigensolve");
   const double worst_residual = out.eigen.residuals.maxCoeff();
   log->info("eigen: {} modes by {}, lambda {:.6g} .. {:.6g} 1/s^2, max residual {:.2e}, |C^T M C - I| {:.2e}", m,
@@ -381,36 +290,12 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
     log->warn("{}", w);
   }
   require(out.eigen.vectors.allFinite() && out.eigen.eigenvalues.allFinite(), "the eigen-solve produced non-finite values");
-  {
-    // Spurious zero-energy modes: a free basis has exactly one zero eigenvalue (the constant
-    // weight, rigid and affine motion), a boundary-aware one none. More are weight fields the
-    // quadrature cannot see (peaks at isolated points), a sign of under-integration; zero means
-    // below 1e-11 of the largest diagonal ratio H_ii / M_ii (round-off of the spectrum's top).
-    double top = 0;
-    for (long i = 0; i < mats.hessian.rows(); ++i) top = std::max(top, mats.hessian.coeff(i, i) / mats.mass.coeff(i, i));
-    long zero = 0;
-    for (long k = 0; k < out.eigen.eigenvalues.size(); ++k) zero += std::abs(out.eigen.eigenvalues(k)) <= 1e-11 * top;
-    out.spurious_modes = std::max(0L, zero - (regions.empty() ? 1L : 0L));
-    log->debug("eigen: lambda_0 / top = {:.3e}", out.eigen.eigenvalues(0) / top);
-  }
+  out.spurious_modes = count_spurious_modes(mats.hessian, mats.mass, out.eigen.eigenvalues, regions.empty() ? 1 : 0);
 
-  // 5. driven handles: harmonic completion of the 0/1 profile in the blended space
+  // 5. driven handles (driven_handles.hpp)
   const long nd = long(regions.driven.size());
-  MatrixX driven_active(Ka, nd);
-  if (nd > 0) {
-    MatrixX rhs = MatrixX::Zero(Ka, nd);
-    for (long p = 0; p < active.rows; ++p) {
-      for (long r = 0; r < nd; ++r) {
-        Eigen::Vector3d gb;
-        regions.driven_profile(size_t(r), out.quadrature.points.row(p).transpose(), &gb);
-        if (gb.isZero()) continue;
-        for (long e = active.row_start[size_t(p)]; e < active.row_start[size_t(p + 1)]; ++e)
-          rhs(active.col[size_t(e)], r) -= wh(p) * active.gradient[size_t(e)].dot(gb);
-      }
-    }
-    driven_active = eigen::solve_spd(mats.hessian, rhs);
-    stage("driven");
-  }
+  const MatrixX driven_active = driven_handle_coefficients(regions, active, out.quadrature.points, wh, mats.hessian);
+  if (nd > 0) stage("driven");
 
   // 6. coefficients over all kernels (zero rows for left-out ones) and weights at the quadrature points
   out.basis.coefficients = MatrixX::Zero(K, m);
