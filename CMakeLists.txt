@@ -84,6 +84,7 @@ add_library(freeform SHARED
   src/io/build_config.cpp
   src/formats/hdf5_util.cpp
   src/io/mode_file.cpp
+  src/pipeline/build.cpp
   src/sim/fitted_cubature.cpp
   src/sim/terms/elastic_term.cpp
   src/sim/terms/penalty_term.cpp
@@ -115,9 +116,17 @@ target_link_libraries(freeform
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL assimp::assimp HDF5::HDF5 PkgConfig::ARPACK PkgConfig::XXHASH PNG::PNG
           ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 target_compile_options(freeform PRIVATE -Wall -Wextra)
+# -march=native is FreeForm's own (the library, its tools and tests), not a consumer's: a program
+# that links FreeForm chooses its own architecture. Eigen's alignment is part of the layout of
+# every FreeForm type with fixed-size Eigen members, and it follows the architecture (16 bytes
+# for SSE, 32 for AVX), so it is pinned for FreeForm and everything that links it; a consumer
+# built without AVX lays those types out as the library does (test installed_package_consumer).
+set(FREEFORM_ARCH_FLAGS "")
 if(FREEFORM_NATIVE)
-  target_compile_options(freeform PUBLIC -march=native)
+  set(FREEFORM_ARCH_FLAGS -march=native)
 endif()
+target_compile_options(freeform PRIVATE ${FREEFORM_ARCH_FLAGS})
+target_compile_definitions(freeform PUBLIC EIGEN_MAX_ALIGN_BYTES=32 EIGEN_MAX_STATIC_ALIGN_BYTES=32)
 # CGAL asks for -frounding-math for its exact predicates
 set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 # What the sanitized build instruments: every parser (meshes, clouds, splats, PLY, build configs,
@@ -157,6 +166,9 @@ if(FREEFORM_BUILD_APPS)
   target_link_libraries(ffbench_sim PRIVATE FreeForm::freeform CLI11::CLI11)
   add_executable(ffbench_locking apps/ffbench_locking.cpp)
   target_link_libraries(ffbench_locking PRIVATE FreeForm::freeform CLI11::CLI11)
+  foreach(tool ffbuild ffsim ffref ffcompare ffbench_build ffbench_sim ffbench_locking)
+    target_compile_options(${tool} PRIVATE ${FREEFORM_ARCH_FLAGS})
+  endforeach()
   install(TARGETS ffbuild ffsim ffref ffcompare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 

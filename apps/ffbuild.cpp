@@ -6,7 +6,7 @@
 #include <iostream>
 
 #include "freeform/freeform.hpp"
-#include "freeform/sim/fitted_cubature.hpp"
+#include "freeform/pipeline/build.hpp"
 
 namespace ff = freeform;
 
@@ -89,20 +89,7 @@ int main(int argc, char** argv) {
 
   return ff::cli::guarded([&] {
     ff::Stopwatch total;
-    ff::modes::ModeSet ms = ff::modes::build_modes(settings);
-    if (settings.fit_cubature) {
-      // the dynamics cubature for these modes, once here instead of at every ffsim start
-      const auto report = ff::sim::store_fitted_cubature(ms);
-      ms.timings.emplace_back("cubature", report.seconds);
-      if (report.full_quadrature)
-        log->info("cubature: a fitted rule would keep over a quarter of the quadrature; stored the quadrature itself ({:.2f} s)",
-                  report.seconds);
-      else
-        log->info("cubature: {} points fitted for the {} modes (force residual {:.2e}, validation {:.2e}) in {:.2f} s",
-                  report.points, ms.basis.modes(), report.training_residual, report.validation_residual, report.seconds);
-      const std::string note = ff::sim::cubature_fit_warning(report, ms.cubature.tolerance);
-      if (!note.empty()) log->warn("{}", note);
-    }
+    ff::modes::ModeSet ms = ff::pipeline::build(settings);
     ff::Stopwatch write_clock;
     if (!no_xdmf && xdmf.empty()) xdmf = std::filesystem::path(output).replace_extension(".xdmf").string();
     ms.timings.emplace_back("write", 0.0);

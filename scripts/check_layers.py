@@ -17,6 +17,7 @@ LAYERS = {
     "modes": 6,        # the build of the skinning modes
     "sim": 7,          # the reduced simulator and its terms
     "io": 8,           # mode file, build config, trajectory, surface output
+    "pipeline": 8,     # the whole build in one call: modes and their cubature
     "scene": 9,        # scenes and the run loop
     "fem": 10,         # the FEM reference, of scenes too
 }

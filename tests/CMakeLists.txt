@@ -23,6 +23,7 @@ add_executable(freeform_tests
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(freeform_tests PRIVATE ${FREEFORM_ARCH_FLAGS})
 target_compile_definitions(freeform_tests PRIVATE
   FREEFORM_SHARED_DATA="${FREEFORM_SHARED_DATA}"
   FREEFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
     s.material = {2e5, 0.4, 1000};
     s.held_regions = {clamp};
     s.driven_regions = {gripper};
-    modes = ff::modes::build_modes(s);
+    modes = ff::pipeline::build(s);  // the modes and their dynamics cubature, as ffbuild writes them
   }
   ff::sim::SimulatorOptions options;
   options.time_step = 1.0 / 60;

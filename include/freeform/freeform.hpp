@@ -14,4 +14,5 @@
 #include "freeform/io/mode_file.hpp"
 #include "freeform/modes/build_modes.hpp"
 #include "freeform/modes/skinning_basis.hpp"
+#include "freeform/pipeline/build.hpp"
 #include "freeform/version.hpp"
