@@ -97,6 +97,7 @@ add_library(freeform SHARED
   src/io/surface_output.cpp
   src/fem/tet_mesh.cpp
   src/fem/mesh_generation.cpp
+  src/fem/p2_element.cpp
   src/fem/fem_solver.cpp
   src/fem/fem_scene.cpp
 )
