@@ -1,6 +1,8 @@
 // Scenes through the FEM reference (fem/fem_scene.hpp).
 #include "freeform/fem/fem_scene.hpp"
 
+#include "freeform/modes/build_modes.hpp"
+
 #include <algorithm>
 #include <filesystem>
 

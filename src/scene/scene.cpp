@@ -17,6 +17,7 @@
 #include "freeform/geometry/triangle_mesh.hpp"
 #include "freeform/formats/ply_file.hpp"
 #include "freeform/io/mode_file.hpp"
+#include "freeform/modes/build_modes.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
 #include "io/json_reader.hpp"

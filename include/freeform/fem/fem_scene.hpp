@@ -6,7 +6,7 @@
 #include <string>
 
 #include "freeform/fem/tet_mesh.hpp"
-#include "freeform/modes/build_modes.hpp"
+#include "freeform/modes/mode_set.hpp"
 #include "freeform/scene/scene.hpp"
 
 namespace freeform::fem {

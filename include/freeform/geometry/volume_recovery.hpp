@@ -7,17 +7,9 @@
 #include <string>
 
 #include "freeform/geometry/input_geometry.hpp"
+#include "freeform/geometry/volume_settings.hpp"
 
 namespace freeform::geometry {
-
-struct VolumeSettings {
-  std::string method = "auto";        ///< auto (mesh if closed, else alpha_wrap), mesh, alpha_wrap
-  double alpha = 0;                   ///< wrap alpha (m); 0: bounding-box diagonal / 50, raised until the wrap is solid
-  double offset = 0;                  ///< wrap offset (m); 0: alpha / 30
-  double min_component_fraction = 0.01;  ///< drop wrapped parts smaller than this fraction of the largest
-  double splat_min_opacity = 0.1;     ///< Gaussians fainter than this (after the sigmoid) are ignored
-  double splat_extent = 2.0;          ///< ellipsoid half-axes in standard deviations
-};
 
 struct RecoveredVolume {
   TriangleMesh boundary;              ///< closed, outward oriented
@@ -29,9 +21,6 @@ struct RecoveredVolume {
   long dropped_components = 0;
   double seconds = 0;
 };
-
-/// Checks the settings (names the option on error).
-void validate(const VolumeSettings& settings);
 
 /// Throws freeform::Error when no solid can be found (a point cloud too sparse even at the
 /// largest alpha tried, every splat below the opacity threshold, method "mesh" on an open mesh),

@@ -3,7 +3,7 @@
 // field, read strictly (an unknown or mistyped key is an error naming its path).
 #include <string>
 
-#include "freeform/modes/build_modes.hpp"
+#include "freeform/modes/build_settings.hpp"
 
 namespace freeform::io {
 

@@ -3,7 +3,7 @@
 // (through the XDMF sidecar) open directly.
 #include <string>
 
-#include "freeform/modes/build_modes.hpp"
+#include "freeform/modes/mode_set.hpp"
 
 namespace freeform::io {
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "freeform/modes/build_modes.hpp"
+#include "freeform/modes/mode_set.hpp"
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/fitted_cubature.hpp"
 

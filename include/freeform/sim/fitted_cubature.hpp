@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "freeform/modes/build_modes.hpp"
+#include "freeform/modes/mode_set.hpp"
 #include "freeform/modes/skinning_basis.hpp"
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"

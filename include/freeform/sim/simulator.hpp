@@ -15,7 +15,7 @@
 
 #include "freeform/geometry/region.hpp"
 #include "freeform/geometry/rigid_motion.hpp"
-#include "freeform/modes/build_modes.hpp"
+#include "freeform/modes/mode_set.hpp"
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/fitted_cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"
