@@ -4,6 +4,7 @@
 #include "test_support.hpp"
 #include "objective_fd.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <random>
 #include <sstream>
@@ -67,6 +68,31 @@ TEST(PressureSpace, ProjectionReproducesTheSpace) {
   EXPECT_GT((project(outside) - outside).cwiseAbs().maxCoeff(), 1e-2);
   // mass is kept: the projection has the same integral
   EXPECT_NEAR(w.dot(project(outside)), w.dot(outside), 1e-9 * std::abs(w.dot(outside)));
+}
+
+// The square beam's equal moments about y and z leave its principal axes to rounding; the frame
+// must be the world axes whatever the order the points come in (before: 24 degrees apart between
+// two builds, with different half extents and pressure spaces).
+TEST(PressureSpace, FrameOfASquareSectionIsTheWorldAxesInAnyPointOrder) {
+  geometry::BoxSolid box(Eigen::Vector3d::Zero(), {5, 1, 1});
+  const auto q = quadrature::build_grid_quadrature(box, {0.0625, 4});
+  const long P = q.points.rows();
+  Points reversed = q.points.colwise().reverse();
+  const VectorX reversed_volumes = q.volumes.reverse();
+  std::mt19937 rng(3);
+  std::vector<long> order(static_cast<size_t>(P));
+  for (long p = 0; p < P; ++p) order[size_t(p)] = p;
+  std::shuffle(order.begin(), order.end(), rng);
+  Points shuffled(P, 3);
+  VectorX shuffled_volumes(P);
+  for (long p = 0; p < P; ++p) shuffled.row(p) = q.points.row(order[size_t(p)]), shuffled_volumes(p) = q.volumes(order[size_t(p)]);
+  const auto a = modes::pressure_frame(q.points, q.volumes);
+  for (const auto& b : {modes::pressure_frame(reversed, reversed_volumes), modes::pressure_frame(shuffled, shuffled_volumes)}) {
+    EXPECT_LT((a.axes - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((b.axes - a.axes).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((b.half_extent - a.half_extent).cwiseAbs().maxCoeff(), 1e-12);
+  }
+  EXPECT_NEAR(a.half_extent(1), a.half_extent(2), 1e-12);
 }
 
 TEST(LockingFree, GradientAndHessianMatchFiniteDifferences) {
