@@ -8,6 +8,7 @@ add_executable(freeform_tests
   test_quadrature.cpp
   test_assembly_eigen.cpp
   test_eigen_clusters.cpp
+  test_build_stages.cpp
   test_boundary_modes.cpp
   test_mode_file.cpp
   test_ffbuild_cli.cpp
