@@ -1,5 +1,5 @@
 // Full-order FEM reference: quadratic tetrahedra, stable Neo-Hookean, Newton (fem/fem_solver.hpp).
-// One unit because the element assembly, the Dirichlet elimination and Newton share the solver's
+// It is one unit: the element assembly, the Dirichlet elimination and Newton share the solver's
 // degree-of-freedom numbering and its kept CHOLMOD analysis; the element itself is p2_element.
 #include "freeform/fem/fem_solver.hpp"
 

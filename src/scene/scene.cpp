@@ -1,5 +1,5 @@
 // Scenes (scene/scene.hpp): the scene JSON read into settings with every error naming its JSON
-// path, and ffsim's run loop over the objects with its outputs. One unit because the reader's
+// path, and ffsim's run loop over the objects with its outputs. It is one unit: the reader's
 // checks and the run loop share the scene's resolved settings and its messages.
 #include "freeform/scene/scene.hpp"
 

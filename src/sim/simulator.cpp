@@ -1,6 +1,6 @@
 // The simulator (sim/simulator.hpp): the objective's terms composed once at set-up, the
 // boundary conditions that choose which terms exist (held, driven, pulled, ground, the engine's),
-// and time and load stepping through the Newton solver. One unit because every public call
+// and time and load stepping through the Newton solver. It is one unit: every public call
 // edits the same composition (Impl); the terms, the solver and the cubature choice are their
 // own units (sim/terms/, newton_solver, cubature_choice).
 #include "freeform/sim/simulator.hpp"
