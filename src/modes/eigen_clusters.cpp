@@ -97,7 +97,8 @@ ClusterBasisReport fix_mode_bases(const rkpm::BasisAtPoints& basis, const Points
   const VectorX projection = C.transpose() * Psi_q;
   for (long j = 0; j < C.cols(); ++j)
     if (projection(j) < 0) C.col(j) *= -1;
-  eigen::compute_residuals(Hw, M, result);
+  // a sign flip leaves residuals and orthonormality as they were; a rotation does not
+  if (report.rotated_clusters > 0) eigen::compute_residuals(Hw, M, result);
   return report;
 }
 

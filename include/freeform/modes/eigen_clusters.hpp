@@ -49,7 +49,7 @@ struct ClusterBasisReport {
 
 /// Replaces the basis of every cluster in `clusters` by the rule above and fixes every mode's
 /// sign, in place (eigenvalues become the Rayleigh quotients of the new vectors, ascending within
-/// a cluster by S; residuals are recomputed). `basis` holds the eigenproblem's shape functions
+/// a cluster by S; residuals are recomputed when a cluster was rotated). `basis` holds the eigenproblem's shape functions
 /// at `points` (with blending applied), `mass_weights` = V rho per point. A cluster must be
 /// complete: pass only clusters that end before the last computed eigenpair.
 ClusterBasisReport fix_mode_bases(const rkpm::BasisAtPoints& basis, const Points& points, const VectorX& mass_weights,
