@@ -55,6 +55,7 @@ configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/freefo
 add_library(freeform SHARED
   src/core/log.cpp
   src/core/hash.cpp
+  src/core/settings_table.cpp
   src/rkpm/rkpm_basis.cpp
   src/quadrature/grid_quadrature.cpp
   src/assembly/weight_hessian.cpp
@@ -67,6 +68,7 @@ add_library(freeform SHARED
   src/modes/spurious_modes.cpp
   src/modes/driven_handles.cpp
   src/modes/mode_spectrum.cpp
+  src/modes/build_settings.cpp
   src/sim/neo_hookean.cpp
   src/sim/reduced_model.cpp
   src/sim/cubature.cpp
@@ -90,6 +92,7 @@ add_library(freeform SHARED
   src/sim/terms/penalty_term.cpp
   src/sim/terms/ground_contact_term.cpp
   src/sim/newton_solver.cpp
+  src/sim/solver_settings.cpp
   src/sim/cubature_choice.cpp
   src/sim/simulator.cpp
   src/scene/scene.cpp
@@ -136,14 +139,14 @@ set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.
 # instrumenting them took most of the sanitized build and made their tests 17x slower
 # (docs/robustness.md, "Sanitizers").
 set(FREEFORM_SANITIZED_SOURCES
-  src/io/build_config.cpp src/formats/hdf5_util.cpp src/io/mode_file.cpp src/formats/ply_file.cpp
+  src/core/settings_table.cpp src/modes/build_settings.cpp src/io/build_config.cpp src/formats/hdf5_util.cpp src/io/mode_file.cpp src/formats/ply_file.cpp
   src/io/trajectory_file.cpp src/io/surface_output.cpp
   src/geometry/mesh_reader.cpp src/geometry/point_cloud.cpp src/geometry/gaussian_splats.cpp
   src/geometry/input_geometry.cpp
   src/scene/scene.cpp src/fem/fem_scene.cpp
   src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
   src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/terms/penalty_term.cpp
-  src/sim/terms/ground_contact_term.cpp src/sim/newton_solver.cpp src/sim/cubature_choice.cpp
+  src/sim/terms/ground_contact_term.cpp src/sim/newton_solver.cpp src/sim/solver_settings.cpp src/sim/cubature_choice.cpp
   src/sim/simulator.cpp
   apps/ffbuild.cpp apps/ffsim.cpp apps/ffref.cpp apps/ffcompare.cpp)
 if(FREEFORM_SANITIZE)

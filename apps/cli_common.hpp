@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/settings_table.hpp"
 #include "freeform/core/log.hpp"
 #include "freeform/scene/scene.hpp"
 
@@ -75,18 +76,45 @@ inline std::optional<int> load_scene(const std::string& path, const SceneOverrid
   return std::nullopt;
 }
 
+/// A flag's text as the value of its setting's table row (numbers whole, nothing trailing).
+template <class S>
+SettingValue setting_value(const SettingField<S>& field, const std::string& text) {
+  const auto bad = [&](const char* what) { return Error(field.flag + " '" + text + "' is not " + what); };
+  try {
+    size_t used = 0;
+    if (field.type == FieldType::Number) {
+      const double v = std::stod(text, &used);
+      if (used == text.size()) return v;
+      throw bad("a number");
+    }
+    if (field.type == FieldType::Integer) {
+      const long v = std::stol(text, &used);
+      if (used == text.size()) return v;
+      throw bad("an integer");
+    }
+  } catch (const std::logic_error&) {  // stod/stol: not a number, or out of range
+    throw bad(field.type == FieldType::Number ? "a number" : "an integer");
+  }
+  return text;
+}
+
 /// Runs `body` (which returns an exit code); a freeform::Error or any other exception is logged
-/// and gives exit code 1.
-template <typename Body>
-int guarded(Body&& body) {
+/// and gives exit code 1. With a settings table, an error that names a setting also names its flag.
+template <typename Body, class S>
+int guarded(const std::vector<SettingField<S>>& table, Body&& body) {
   try {
     return body();
   } catch (const Error& e) {
-    logger()->error("{}", e.what());
+    logger()->error("{}{}", e.what(), flag_hint(table, e.what()));
   } catch (const std::exception& e) {
     logger()->error("unexpected failure: {}", e.what());
   }
   return 1;
+}
+
+template <typename Body>
+int guarded(Body&& body) {
+  return guarded(std::vector<SettingField<int>>{}, std::forward<Body>(body));
 }
 
 }  // namespace freeform::cli

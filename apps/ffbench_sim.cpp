@@ -27,11 +27,11 @@ int volumetric_cost(ff::modes::BuildSettings s, const ff::geometry::Region& held
     if (std::count(cubatures.begin(), cubatures.end(), "fitted")) ff::sim::store_fitted_cubature(modes);
     for (const std::string& rule : cubatures) {
       std::vector<ff::sim::Simulator> sims;
-      for (const char* volumetric : {"pointwise", "projected"}) {
+      for (const auto volumetric : {ff::sim::VolumetricMode::Pointwise, ff::sim::VolumetricMode::Projected}) {
         ff::sim::SimulatorOptions o;
         o.time_step = 1.0 / 60;
         o.gravity = {0, -9.81, 0};
-        o.cubature = rule;
+        o.cubature = ff::parse_option<ff::sim::CubatureMethod>(rule, "--cubature");
         o.solver.volumetric = volumetric;
         sims.emplace_back(modes, o);
         sims.back().add_held(held);
@@ -119,9 +119,9 @@ int main(int argc, char** argv) {
         ff::sim::SimulatorOptions o;
         o.time_step = 1.0 / 60;
         o.gravity = {0, -9.81, 0};
-        o.cubature = rule.substr(0, colon);
+        o.cubature = ff::parse_option<ff::sim::CubatureMethod>(rule.substr(0, colon), "--cubature");
         o.cubature_fit = fit;
-        o.solver.volumetric = volumetric;
+        o.solver.volumetric = ff::parse_option<ff::sim::VolumetricMode>(volumetric, "--volumetric");
         o.solver.tolerance = tolerance;
         o.solver.quasi_newton_pairs = pairs;
         o.solver.watchdog = !no_watchdog;

@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
     log->error("{}", e.what());
     return 2;
   }
-  return ff::cli::guarded([&] {
+  return ff::cli::guarded(ff::fem::fem_settings_table(), [&] {
     const std::string red_dir = (fs::path(out_dir) / "reduced").string(), fem_dir = (fs::path(out_dir) / "fem").string();
     const ff::scene::RunSummary red = ff::scene::run_scene(scene, red_dir);
     double fem_seconds = 0;

@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   auto log = ff::logger();
   ff::scene::Scene scene;
   if (const auto code = ff::cli::load_scene(scene_path, overrides, scene)) return *code;
-  return ff::cli::guarded([&] {
+  return ff::cli::guarded(ff::fem::fem_settings_table(), [&] {
     const ff::fem::FemRunSummary s = ff::fem::run_scene_fem(scene, out_dir, settings);
     log->info("done: {} steps in {:.3f} s ({:.2f} Newton iterations per step), {} quadratic tets, {} free dofs; outputs in {}",
               s.run.steps, s.run.seconds, s.run.newton_per_step, s.elements, s.free_dofs, out_dir);

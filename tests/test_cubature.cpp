@@ -150,7 +150,7 @@ TEST(FittedCubature, StaticSolveStartedOnTheStoredRuleEndsAtTheFullQuadraturesAn
   sim::store_fitted_cubature(ms);
   const auto held = geometry::Region::half_space({1, 0, 0}, 0.05);
   const Points probes = fft::random_points(200, {0, 0, 0}, {2, 0.5, 0.5}, 13);
-  auto solve = [&](const std::string& cubature, long* start_points) {
+  auto solve = [&](sim::CubatureMethod cubature, long* start_points) {
     sim::SimulatorOptions o;
     o.is_static = true;
     o.cubature = cubature;
@@ -159,15 +159,15 @@ TEST(FittedCubature, StaticSolveStartedOnTheStoredRuleEndsAtTheFullQuadraturesAn
     EXPECT_TRUE(S.add_held(held));
     std::vector<Points> frames;
     for (int k = 1; k <= 3; ++k) {
-      EXPECT_TRUE(S.solve_static(k / 3.0).converged) << cubature << " load step " << k;
+      EXPECT_TRUE(S.solve_static(k / 3.0).converged) << option_name(cubature) << " load step " << k;
       frames.push_back(S.skin(probes).positions(S.state()));
     }
     *start_points = S.static_start_points();
     return frames;
   };
   long auto_points = 0, full_points = 0, fitted_points = 0;
-  const auto two_pass = solve("auto", &auto_points), one_pass = solve("full", &full_points),
-             fitted_only = solve("fitted", &fitted_points);
+  const auto two_pass = solve(sim::CubatureMethod::Auto, &auto_points), one_pass = solve(sim::CubatureMethod::Full, &full_points),
+             fitted_only = solve(sim::CubatureMethod::Fitted, &fitted_points);
   EXPECT_EQ(auto_points, long(ms.cubature.source.size()));
   EXPECT_EQ(full_points, 0);
   for (size_t k = 0; k < one_pass.size(); ++k) {
@@ -197,7 +197,7 @@ TEST(FittedCubature, StaticSagConvergesToTheFullQuadratures) {
     return std::tuple{x, e, std::move(S)};
   };
   sim::SimulatorOptions full;
-  full.cubature = "full";
+  full.cubature = sim::CubatureMethod::Full;
   const auto [x_ref, e_ref, S_ref] = solve(full);
   const double umax = (x_ref - probes).rowwise().norm().maxCoeff();
   ASSERT_GT(umax, 0.05);
@@ -206,7 +206,7 @@ TEST(FittedCubature, StaticSagConvergesToTheFullQuadratures) {
   std::vector<long> points;
   for (double tol : {3e-2, 1e-2, 2e-3}) {
     sim::SimulatorOptions o;
-    o.cubature = "fitted";
+    o.cubature = sim::CubatureMethod::Fitted;
     o.cubature_fit.tolerance = tol;
     const auto [x, e, S] = solve(o);
     ASSERT_TRUE(S->cubature().fitted);
@@ -267,13 +267,13 @@ TEST(FittedCubature, APoorRuleIsReportedWhetherFittedOrStored) {
     return false;
   };
   sim::SimulatorOptions o;
-  o.solver.volumetric = "pointwise";  // four points cannot resolve a pressure space
+  o.solver.volumetric = sim::VolumetricMode::Pointwise;  // four points cannot resolve a pressure space
   o.cubature_points = 4;              // far too few for 8 modes: the fit stops at its budget
   const sim::Simulator fresh(ms, o);
   ASSERT_GT(fresh.cubature_report().validation_residual, 10 * o.cubature_fit.tolerance);
   EXPECT_TRUE(poor_note(fresh));
   sim::SimulatorOptions fitted_only = o;
-  fitted_only.cubature = "fitted";
+  fitted_only.cubature = sim::CubatureMethod::Fitted;
   const sim::Simulator poor(ms, fitted_only);
   ms.cubature.source = poor.cubature().source;
   ms.cubature.weights = poor.cubature().weights;
@@ -290,7 +290,7 @@ TEST(FittedCubature, APoorRuleIsReportedWhetherFittedOrStored) {
   EXPECT_EQ(stored.cubature().size(), ms.quadrature.size());
   EXPECT_EQ(fresh.cubature().size(), ms.quadrature.size());
   sim::SimulatorOptions kept = from_file;
-  kept.cubature = "fitted";
+  kept.cubature = sim::CubatureMethod::Fitted;
   const sim::Simulator as_asked(ms, kept);
   EXPECT_EQ(as_asked.cubature().size(), long(ms.cubature.source.size()));
   EXPECT_TRUE(poor_note(as_asked));
@@ -319,8 +319,8 @@ TEST(FittedCubature, SmallBodiesUseTheQuadratureItself) {
 TEST(FittedCubature, ARuleFittedToItsPosesOnlyIsRefitted) {
   const auto ms = held_beam(8);
   sim::SimulatorOptions o;
-  o.cubature = "fitted";
-  o.solver.volumetric = "pointwise";
+  o.cubature = sim::CubatureMethod::Fitted;
+  o.solver.volumetric = sim::VolumetricMode::Pointwise;
   o.cubature_fit.poses = 3;  // far fewer poses than directions: easy to fit, poor on others
   const sim::Simulator S(ms, o);
   const auto& r = S.cubature_report();

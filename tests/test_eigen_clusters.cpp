@@ -66,9 +66,9 @@ TEST(EigenClusters, BeamModesAreTheSameWithEitherEigensolver) {
     s.material = {5e6, 0.45, 1000};
     s.modes = held ? 6 : 16;
     if (held) s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.1)};
-    s.eigensolver = "dense";
+    s.eigensolver = modes::Eigensolver::Dense;
     const auto dense = modes::build_modes(s);
-    s.eigensolver = "arpack";
+    s.eigensolver = modes::Eigensolver::Arpack;
     const auto arpack = modes::build_modes(s);
     ASSERT_EQ(dense.weights.cols(), s.modes);
     ASSERT_EQ(arpack.weights.cols(), s.modes);

@@ -173,12 +173,12 @@ TEST(Volume, ClosedMeshIsItsOwnVolumeAndTheWrapIsClose) {
   const std::string spot = std::string(FREEFORM_SOURCE_DIR) + "/data/meshes/spot.obj";
   const auto g = geometry::read_input_geometry(spot);
   const geometry::RecoveredVolume own = geometry::recover_volume(g, {});
-  EXPECT_EQ(own.method, "mesh");
+  EXPECT_EQ(own.method, geometry::VolumeMethod::Mesh);
   EXPECT_NEAR(own.volume, 0.718259, 1e-5);  // stats.json of the shared data
   geometry::VolumeSettings wrap;
-  wrap.method = "alpha_wrap";
+  wrap.method = geometry::VolumeMethod::AlphaWrap;
   const geometry::RecoveredVolume w = geometry::recover_volume(g, wrap);
-  EXPECT_EQ(w.method, "alpha_wrap");
+  EXPECT_EQ(w.method, geometry::VolumeMethod::AlphaWrap);
   EXPECT_EQ(geometry::count_open_edges(w.boundary), 0);
   // the wrap lies outside the surface by about the offset: volume grows by ~ area x offset
   EXPECT_GT(w.volume, own.volume);
@@ -206,10 +206,10 @@ TEST(Volume, MeshWithHolesRecoversTheClosedOriginal) {
   g.mesh = holed;
   // "mesh" refuses an open mesh and names the option; auto wraps it
   geometry::VolumeSettings as_mesh;
-  as_mesh.method = "mesh";
+  as_mesh.method = geometry::VolumeMethod::Mesh;
   EXPECT_NE(error_of([&] { geometry::recover_volume(g, as_mesh); }).find("volume.method"), std::string::npos);
   const geometry::RecoveredVolume w = geometry::recover_volume(g, {});
-  EXPECT_EQ(w.method, "alpha_wrap");
+  EXPECT_EQ(w.method, geometry::VolumeMethod::AlphaWrap);
   EXPECT_EQ(geometry::count_open_edges(w.boundary), 0);
   EXPECT_LT(std::abs(w.volume / closed - 1.0), 0.04) << w.volume << " vs " << closed;
 }
@@ -381,7 +381,7 @@ TEST(Inputs, SplatObjectBuildsSimulatesAndWritesItsLayout) {
   b.material.youngs = 1e5;
   b.held_regions = {geometry::Region::half_space({0, 0, 1}, -0.25)};
   const modes::ModeSet ms = modes::build_modes(b);
-  EXPECT_EQ(ms.input_kind, "Gaussian splats");
+  EXPECT_EQ(ms.input_kind, geometry::InputKind::Splats);
   EXPECT_EQ(ms.volume_method, "alpha_wrap");
   EXPECT_GT(ms.volume_boundary.F.rows(), 100);
   io::write_mode_file(ms, dir.file("ball.h5"), "");
@@ -444,7 +444,7 @@ TEST(Inputs, SpuriousZeroModesAreFoundAndRefinedAway) {
   const modes::ModeSet fixed = modes::build_modes(b);
   EXPECT_EQ(fixed.spurious_modes, 1);
   ASSERT_FALSE(fixed.warnings.empty());
-  EXPECT_NE(fixed.warnings.back().find("--quad-spacing"), std::string::npos);
+  EXPECT_NE(fixed.warnings.back().find("quadrature.spacing"), std::string::npos);
 }
 
 TEST(FuzzFindings, EachIsNowAClearError) {

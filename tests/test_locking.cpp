@@ -32,7 +32,7 @@ modes::ModeSet held_beam(int m, double E) { return beam(0.45, m, E, true); }
 sim::SimulatorOptions projected(int degree = 2) {
   sim::SimulatorOptions o;
   o.is_static = true;
-  o.solver.volumetric = "projected";
+  o.solver.volumetric = sim::VolumetricMode::Projected;
   o.solver.pressure_degree = degree;
   o.gravity = {0, -9.81, 0};
   return o;
@@ -126,7 +126,7 @@ TEST(LockingFree, RigidMotionCostsNothing) {
 TEST(LockingFree, IdenticalToPointwiseWhenLambdaIsZero) {
   const auto ms = beam(0.0, 6);
   sim::SimulatorOptions pw = projected();
-  pw.solver.volumetric = "pointwise";
+  pw.solver.volumetric = sim::VolumetricMode::Pointwise;
   sim::Simulator A(ms, projected()), B(ms, pw);
   const sim::HandleMatrix Z = random_state(A.handles(), 0.05, 3);
   sim::HandleMatrix Ga, Gb;
@@ -143,7 +143,7 @@ TEST(LockingFree, StaticSolveConvergesQuadraticallyAndIsSofterThanLocked) {
   int iterations[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {
     sim::SimulatorOptions o = projected(-1);
-    if (k == 1) o.solver.volumetric = "pointwise";
+    if (k == 1) o.solver.volumetric = sim::VolumetricMode::Pointwise;
     sim::Simulator S(ms, o);
     ASSERT_TRUE(S.add_held(geometry::Region::half_space({1, 0, 0}, 0.05)));
     for (int step = 1; step <= 4; ++step) {

@@ -85,7 +85,7 @@ TEST(Rkpm, IllConditionedMomentMatrixIsReported) {
   } catch (const Error& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("moment matrix"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("--kernel-radius"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("kernel.radius"), std::string::npos) << msg;
   }
 }
 

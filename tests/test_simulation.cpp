@@ -105,7 +105,7 @@ TEST(NeoHookean, SmallStrainsKeepTheirAccuracyRelativeToTheStrainEnergy) {
 
 // the reduced objective's gradient and Hessian against central differences
 TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
-  for (const char* volumetric : {"projected", "pointwise"}) {  // the two elastic code paths
+  for (const sim::VolumetricMode volumetric : {sim::VolumetricMode::Projected, sim::VolumetricMode::Pointwise}) {  // the two elastic code paths
     sim::SimulatorOptions o;
     o.gravity = {0, -9.81, 0};
     o.use_modes = 6;
@@ -122,9 +122,9 @@ TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
     sim::HandleMatrix Z(3, 4 * S.handles());
     for (long i = 0; i < Z.size(); ++i) Z.data()[i] = n(gen);
     const fft::FdErrors e = fft::objective_fd_errors(S, Z, 5);
-    ASSERT_GT(e.gradient_scale, 1.0) << volumetric;
-    EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale) << volumetric;
-    EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale) << volumetric;
+    ASSERT_GT(e.gradient_scale, 1.0) << option_name(volumetric);
+    EXPECT_LT(e.gradient, 1e-5 * e.gradient_scale) << option_name(volumetric);
+    EXPECT_LT(e.hessian, 1e-5 * e.hessian_scale) << option_name(volumetric);
   }
 }
 
@@ -132,7 +132,7 @@ TEST(Simulator, GradientAndHessianMatchFiniteDifferences) {
 // rotation every point's 9 x 9 Hessian is positive semi-definite, so the projected per-point
 // assembly (an independent code path) must give the same matrix
 TEST(Simulator, StructuredHessianMatchesThePerPointAssemblyUnderRotation) {
-  for (const char* volumetric : {"pointwise", "projected"}) {
+  for (const sim::VolumetricMode volumetric : {sim::VolumetricMode::Pointwise, sim::VolumetricMode::Projected}) {
     sim::SimulatorOptions o;
     o.is_static = true;
     o.solver.volumetric = volumetric;
@@ -144,9 +144,9 @@ TEST(Simulator, StructuredHessianMatchesThePerPointAssemblyUnderRotation) {
     MatrixX exact, projected;
     S.objective(Z, nullptr, &exact, false);
     S.objective(Z, nullptr, &projected, true);
-    ASSERT_GT(exact.norm(), 1.0) << volumetric;
-    EXPECT_LT((exact - projected).cwiseAbs().maxCoeff(), 1e-9 * exact.cwiseAbs().maxCoeff()) << volumetric;
-    EXPECT_LT((exact - exact.transpose()).cwiseAbs().maxCoeff(), 1e-12 * exact.cwiseAbs().maxCoeff()) << volumetric;
+    ASSERT_GT(exact.norm(), 1.0) << option_name(volumetric);
+    EXPECT_LT((exact - projected).cwiseAbs().maxCoeff(), 1e-9 * exact.cwiseAbs().maxCoeff()) << option_name(volumetric);
+    EXPECT_LT((exact - exact.transpose()).cwiseAbs().maxCoeff(), 1e-12 * exact.cwiseAbs().maxCoeff()) << option_name(volumetric);
   }
 }
 
@@ -465,7 +465,7 @@ TEST(Simulator, PointForcesMoveTheCentreOfMassAsImplicitEulerMovesAPointMass) {
   const auto& ms = free_modes();
   sim::SimulatorOptions o;
   o.use_modes = 6;
-  o.cubature = "full";
+  o.cubature = sim::CubatureMethod::Full;
   sim::Simulator S(ms, o);
   const Points at = fft::random_points(7, {0, 0, 0}, {2, 0.5, 0.5}, 21);
   const auto skinned = S.skin(at);

@@ -20,8 +20,8 @@ EigenResult solve_arpack_shift_invert(const SparseMatrix& Hw, const SparseMatrix
                                       const ArpackOptions& options) {
   const a_int n = a_int(Hw.rows());
   require(nev >= 1 && nev < n, "requested " + std::to_string(nev) + " modes but the basis has only " +
-                                   std::to_string(n) + " kernels (ARPACK needs fewer modes than kernels); lower --modes "
-                                   "or decrease --kernel-spacing");
+                                   std::to_string(n) + " kernels (ARPACK needs fewer modes than kernels); lower the setting modes "
+                                   "or decrease kernel.spacing");
   Stopwatch clock;
   const SparseMatrix shifted = (Hw - sigma * M).pruned();
   // A basis of a few thousand kernels with supports of 2-3 spacings makes Hw - sigma M nearly

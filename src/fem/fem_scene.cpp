@@ -16,6 +16,17 @@
 
 namespace freeform::fem {
 
+const std::vector<SettingField<FemSceneSettings>>& fem_settings_table() {
+  using S = FemSceneSettings;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("element_size", "--fem-size", [](S& s) -> auto& { return s.element_size; }, "0 = shortest side / 6",
+                 positive_or_auto(), "tet edge length before quadratic elevation (m)"),
+      setting<S>("tolerance", "--fem-tolerance", [](S& s) -> auto& { return s.tolerance; }, "1e-10", positive(),
+                 "Newton stops when the largest node move is below tolerance x L"),
+  };
+  return table;
+}
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -56,9 +67,9 @@ TetMesh object_tet_mesh(const modes::ModeSet& modes, const scene::SceneObject& o
   }
   const Eigen::Vector3d size = hi - lo;
   const double h = element_size > 0 ? element_size : size.minCoeff() / 6.0;
-  require(std::isfinite(h) && h > 0, "FEM reference: bad element size; set --fem-size");
+  require(std::isfinite(h) && h > 0, "FEM reference: element_size must be positive (or 0 for automatic)");
   require(size.maxCoeff() / h < 2000, "FEM reference: element size " + std::to_string(h) +
-                                          " m is too small for an object of " + std::to_string(size.maxCoeff()) + " m; raise --fem-size");
+                                          " m is too small for an object of " + std::to_string(size.maxCoeff()) + " m; raise element_size");
   if (used_size) *used_size = h;
   if (!is_box) return mesh_closed_surface(surface, h, h / 10.0);
   std::vector<double> planes[3];

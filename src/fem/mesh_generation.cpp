@@ -57,7 +57,7 @@ TetMesh mesh_closed_surface(const geometry::TriangleMesh& surface, double max_si
     }
     cells.push_back(t);
   }
-  require(!cells.empty(), "FEM meshing produced no tetrahedra; lower --fem-size");
+  require(!cells.empty(), "FEM meshing produced no tetrahedra; lower element_size");
   mesh.vertices.resize(long(points.size()), 3);
   for (size_t i = 0; i < points.size(); ++i) mesh.vertices.row(long(i)) = points[i].transpose();
   mesh.tets.resize(long(cells.size()), 4);

@@ -9,21 +9,13 @@
 
 namespace freeform::geometry {
 
-const char* input_kind_name(InputKind kind) {
-  switch (kind) {
-    case InputKind::Mesh: return "mesh";
-    case InputKind::PointCloud: return "point cloud";
-    case InputKind::Splats: return "Gaussian splats";
-  }
-  return "?";
-}
-
 const Points& InputGeometry::points() const {
   static const Points none(0, 3);
   switch (kind) {
     case InputKind::Mesh: return mesh.V;
     case InputKind::PointCloud: return cloud.positions;
     case InputKind::Splats: return splats.centres;
+    case InputKind::Box: break;
   }
   return none;
 }
@@ -38,7 +30,7 @@ InputKind classify_input(const std::string& path) {
 }
 
 InputGeometry read_input_geometry(const std::string& path, double scale) {
-  require(std::isfinite(scale) && scale > 0, "--scale must be a positive number (got " + std::to_string(scale) + ")");
+  require(std::isfinite(scale) && scale > 0, "input_scale must be a positive number (got " + std::to_string(scale) + ")");
   InputGeometry g;
   g.path = path;
   g.kind = classify_input(path);

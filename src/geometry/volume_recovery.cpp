@@ -25,8 +25,6 @@ double diagonal(const Points& p) { return (p.colwise().maxCoeff() - p.colwise().
 }  // namespace
 
 void validate(const VolumeSettings& s) {
-  require(s.method == "auto" || s.method == "mesh" || s.method == "alpha_wrap",
-          "volume.method must be auto, mesh or alpha_wrap (got '" + s.method + "')");
   require(std::isfinite(s.alpha) && s.alpha >= 0, "volume.alpha must be a positive length (or 0 for automatic)");
   require(std::isfinite(s.offset) && s.offset >= 0, "volume.offset must be a positive length (or 0 for automatic)");
   require(s.min_component_fraction >= 0 && s.min_component_fraction < 1, "volume.min_component_fraction must be in [0, 1)");
@@ -63,13 +61,13 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
   if (input.kind == InputKind::Mesh) {
     const long open = count_open_edges(input.mesh);
     if (open == 0) out.input_volume = std::abs(signed_volume(input.mesh));
-    if (s.method == "mesh" || (s.method == "auto" && open == 0)) {
+    if (s.method == VolumeMethod::Mesh || (s.method == VolumeMethod::Auto && open == 0)) {
       require(open == 0, "mesh '" + input.path + "' is not closed (" + std::to_string(open) +
                              " edges are not shared by exactly two triangles): set volume.method to alpha_wrap "
                              "(or auto) to wrap it");
       out.boundary = input.mesh;
       if (signed_volume(out.boundary) < 0) out.boundary.F.col(1).swap(out.boundary.F.col(2));
-      out.method = "mesh";
+      out.method = VolumeMethod::Mesh;
       out.volume = out.input_volume;
       out.seconds = clock.seconds();
       return out;
@@ -77,8 +75,8 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
     if (open > 0)
       log->info("mesh '{}' is not closed ({} edges not shared by exactly two triangles): alpha-wrapping it", input.path, open);
   } else {
-    require(s.method != "mesh", std::string("volume.method 'mesh' needs a mesh input, but '") + input.path + "' is " +
-                                    input_kind_name(input.kind) + ": use auto or alpha_wrap");
+    require(s.method != VolumeMethod::Mesh, std::string("volume.method 'mesh' needs a mesh input, but '") + input.path + "' is " +
+                                    option_name(input.kind) + ": use auto or alpha_wrap");
   }
 
   Points points;
@@ -92,7 +90,7 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
   const Points& extent_points = input.kind == InputKind::Mesh ? input.mesh.V : points;
   const double diag = diagonal(extent_points);
   require(std::isfinite(diag) && diag > 0, "'" + input.path + "' has no extent (all points coincide)");
-  out.method = "alpha_wrap";
+  out.method = VolumeMethod::AlphaWrap;
   out.wrapped_points = input.kind == InputKind::Mesh ? input.mesh.V.rows() : points.rows();
 
   // The automatic alpha starts at diagonal / 50 and doubles while the wrap is a hollow shell

@@ -11,6 +11,25 @@ namespace freeform::io {
 
 using nlohmann::json;
 
+namespace {
+std::vector<material::MaterialOverride> parse_material_overrides(JsonObject& holder, const std::string& key) {
+  const auto& list = holder.raw(key);
+  require(list.is_array(), holder.where(key) + " must be an array");
+  std::vector<material::MaterialOverride> out;
+  for (size_t i = 0; i < list.size(); ++i) {
+    JsonObject o(list[i], holder.where(key) + "[" + std::to_string(i) + "]");
+    material::MaterialOverride mo;
+    mo.region = parse_region(o.object("region"));
+    if (o.has("E")) mo.youngs = o.number("E");
+    if (o.has("nu")) mo.poisson = o.number("nu");
+    if (o.has("rho")) mo.density = o.number("rho");
+    o.finish();
+    out.push_back(mo);
+  }
+  return out;
+}
+}  // namespace
+
 modes::BuildSettings parse_build_config(const std::string& text, const modes::BuildSettings& base,
                                         const std::string& source) {
   json doc;
@@ -22,82 +41,20 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
   modes::BuildSettings s = base;
   try {
     JsonObject root(doc, "");
-    s.input = root.string("input", s.input);
-    s.modes = root.integer("modes", s.modes);
-    s.input_scale = root.number("input_scale", s.input_scale);
-    s.fit_cubature = root.boolean("fit_cubature", s.fit_cubature);
-    if (root.has("volume")) {
-      JsonObject v = root.object("volume");
-      s.volume.method = v.string("method", s.volume.method);
-      s.volume.alpha = v.number("alpha", s.volume.alpha);
-      s.volume.offset = v.number("offset", s.volume.offset);
-      s.volume.min_component_fraction = v.number("min_component_fraction", s.volume.min_component_fraction);
-      s.volume.splat_min_opacity = v.number("splat_min_opacity", s.volume.splat_min_opacity);
-      s.volume.splat_extent = v.number("splat_extent", s.volume.splat_extent);
-      v.finish();
-    }
-    if (root.has("material")) {
-      JsonObject m = root.object("material");
-      s.material.youngs = m.number("E", s.material.youngs);
-      s.material.poisson = m.number("nu", s.material.poisson);
-      s.material.density = m.number("rho", s.material.density);
-      m.finish();
-    }
-    if (root.has("material_overrides")) {
-      const auto& list = root.raw("material_overrides");
-      require(list.is_array(), "material_overrides must be an array");
-      s.material_overrides.clear();
-      for (size_t i = 0; i < list.size(); ++i) {
-        JsonObject o(list[i], "material_overrides[" + std::to_string(i) + "]");
-        material::MaterialOverride mo;
-        mo.region = parse_region(o.object("region"));
-        if (o.has("E")) mo.youngs = o.number("E");
-        if (o.has("nu")) mo.poisson = o.number("nu");
-        if (o.has("rho")) mo.density = o.number("rho");
-        o.finish();
-        s.material_overrides.push_back(mo);
-      }
-    }
-    if (root.has("kernel")) {
-      JsonObject k = root.object("kernel");
-      s.kernel_spacing = k.number("spacing", s.kernel_spacing);
-      s.kernel_radius = k.number("radius", s.kernel_radius);
-      s.kernel_outer_layers = k.integer("outer_layers", s.kernel_outer_layers);
-      s.kernel_jitter = k.number("jitter", s.kernel_jitter);
-      s.kernel_seed = int(k.integer("seed", s.kernel_seed));
-      s.window_sigma = k.number("window_sigma", s.window_sigma);
-      s.max_moment_condition = k.number("max_moment_condition", s.max_moment_condition);
-      s.drop_underresolved_kernels = k.boolean("drop_underresolved", s.drop_underresolved_kernels);
-      k.finish();
-    }
-    if (root.has("quadrature")) {
-      JsonObject q = root.object("quadrature");
-      s.quad_spacing = q.number("spacing", s.quad_spacing);
-      s.quad_cross_samples = q.integer("cross_samples", s.quad_cross_samples);
-      q.finish();
-    }
-    if (root.has("boundary")) {
-      JsonObject b = root.object("boundary");
-      auto regions = [&](const char* key, std::vector<geometry::Region>& out) {
-        if (!b.has(key)) return;
-        const auto& list = b.raw(key);
-        require(list.is_array(), b.where(key) + " must be an array of regions");
-        out.clear();
-        for (size_t i = 0; i < list.size(); ++i)
-          out.push_back(parse_region(JsonObject(list[i], b.where(key) + "[" + std::to_string(i) + "]")));
-      };
-      regions("held", s.held_regions);
-      regions("driven", s.driven_regions);
-      s.blend_width = b.number("blend_width", s.blend_width);
-      b.finish();
-    }
-    if (root.has("eigen")) {
-      JsonObject e = root.object("eigen");
-      s.eigensolver = e.string("solver", s.eigensolver);
-      s.eigen_tolerance = e.number("tolerance", s.eigen_tolerance);
-      s.complete_clusters = e.boolean("complete_clusters", s.complete_clusters);
-      e.finish();
-    }
+    auto regions = [](JsonObject& holder, const std::string& key, std::vector<geometry::Region>& out) {
+      const auto& list = holder.raw(key);
+      require(list.is_array(), holder.where(key) + " must be an array of regions");
+      out.clear();
+      for (size_t i = 0; i < list.size(); ++i)
+        out.push_back(parse_region(JsonObject(list[i], holder.where(key) + "[" + std::to_string(i) + "]")));
+    };
+    read_settings<modes::BuildSettings>(
+        root, modes::build_settings_table(), "", s,
+        [&](const SettingField<modes::BuildSettings>& f, JsonObject& holder, const std::string& name) {
+          if (f.key == "boundary.held") regions(holder, name, s.held_regions);
+          else if (f.key == "boundary.driven") regions(holder, name, s.driven_regions);
+          else if (f.key == "material_overrides") s.material_overrides = parse_material_overrides(holder, name);
+        });
     root.finish();
   } catch (const Error& e) {
     throw Error("config '" + source + "': " + e.what());
@@ -109,7 +66,7 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
 
 modes::BuildSettings read_build_config(const std::string& path, const modes::BuildSettings& base) {
   std::ifstream in(path);
-  require(in.good(), "cannot open config file '" + path + "'; check --config");
+  require(in.good(), "cannot open config file '" + path + "'");
   std::stringstream text;
   text << in.rdbuf();
   modes::BuildSettings s = parse_build_config(text.str(), base, path);
@@ -160,15 +117,8 @@ geometry::Region parse_region_spec(const std::string& spec, const std::string& o
 }
 
 std::string build_config_to_json(const modes::BuildSettings& s) {
-  json j;
-  j["input"] = s.input;
-  j["modes"] = s.modes;
-  j["input_scale"] = s.input_scale;
-  j["fit_cubature"] = s.fit_cubature;
-  j["volume"] = {{"method", s.volume.method}, {"alpha", s.volume.alpha}, {"offset", s.volume.offset},
-                 {"min_component_fraction", s.volume.min_component_fraction},
-                 {"splat_min_opacity", s.volume.splat_min_opacity}, {"splat_extent", s.volume.splat_extent}};
-  j["material"] = {{"E", s.material.youngs}, {"nu", s.material.poisson}, {"rho", s.material.density}};
+  json j = json::object();
+  write_settings(j, modes::build_settings_table(), "", s);
   json overrides = json::array();
   for (const auto& o : s.material_overrides) {
     json e = {{"region", region_to_json(o.region)}};
@@ -178,16 +128,11 @@ std::string build_config_to_json(const modes::BuildSettings& s) {
     overrides.push_back(e);
   }
   j["material_overrides"] = overrides;
-  j["kernel"] = {{"spacing", s.kernel_spacing}, {"radius", s.kernel_radius}, {"outer_layers", s.kernel_outer_layers},
-                 {"jitter", s.kernel_jitter}, {"seed", s.kernel_seed},
-                 {"window_sigma", s.window_sigma}, {"max_moment_condition", s.max_moment_condition},
-                 {"drop_underresolved", s.drop_underresolved_kernels}};
-  j["quadrature"] = {{"spacing", s.quad_spacing}, {"cross_samples", s.quad_cross_samples}};
   json held = json::array(), driven = json::array();
   for (const auto& r : s.held_regions) held.push_back(region_to_json(r));
   for (const auto& r : s.driven_regions) driven.push_back(region_to_json(r));
-  j["boundary"] = {{"held", held}, {"driven", driven}, {"blend_width", s.blend_width}};
-  j["eigen"] = {{"solver", s.eigensolver}, {"tolerance", s.eigen_tolerance}, {"complete_clusters", s.complete_clusters}};
+  j["boundary"]["held"] = held;
+  j["boundary"]["driven"] = driven;
   return j.dump(2);
 }
 

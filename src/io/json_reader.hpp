@@ -4,10 +4,13 @@
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Core>
+#include <functional>
+#include <map>
 #include <set>
 #include <string>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/settings_table.hpp"
 #include "freeform/geometry/region.hpp"
 
 namespace freeform::io {
@@ -38,11 +41,12 @@ public:
     require(has(key), where(key) + " is required");
     return number(key, 0.0);
   }
-  int integer(const std::string& key, int fallback) {
+  long integer(const std::string& key, long fallback) {
     if (!has(key)) return fallback;
     const auto& v = raw(key);
     require(v.is_number_integer(), where(key) + " must be an integer");
-    return v.get<int>();
+    require(v.get<double>() == double(v.get<long>()), where(key) + " is out of range");
+    return v.get<long>();
   }
   bool boolean(const std::string& key, bool fallback) {
     if (!has(key)) return fallback;
@@ -108,6 +112,74 @@ inline geometry::Region parse_region(JsonObject o) {
   }
   o.finish();
   return r;
+}
+
+/// Reads the fields of `table` whose keys start with `prefix` ("" or "objects[]."; a key
+/// "a.b" is b of the sub-object a) from `root` into `s`, each checked by its table row; a
+/// range error names the field's path in the file. Custom rows go to `custom` with the object
+/// that holds them and their name there. Sub-objects are finished (unknown keys refused); `root`
+/// is left to the caller.
+template <class S>
+void read_settings(JsonObject& root, const std::vector<SettingField<S>>& table, const std::string& prefix, S& s,
+                   const std::function<void(const SettingField<S>&, JsonObject&, const std::string&)>& custom = {}) {
+  std::map<std::string, JsonObject> groups;
+  for (const auto& f : table) {
+    if (f.key.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string rest = f.key.substr(prefix.size());
+    if (rest.find('[') != std::string::npos) continue;  // items of a list below this level
+    const size_t dot = rest.find('.');
+    JsonObject* holder = &root;
+    std::string name = rest;
+    if (dot != std::string::npos) {
+      const std::string group = rest.substr(0, dot);
+      name = rest.substr(dot + 1);
+      if (!root.has(group)) continue;
+      auto it = groups.find(group);
+      if (it == groups.end()) it = groups.emplace(group, root.object(group)).first;
+      holder = &it->second;
+    }
+    if (!holder->has(name)) continue;
+    if (f.type == FieldType::Custom) {
+      if (custom) custom(f, *holder, name);
+      continue;
+    }
+    SettingValue value;
+    switch (f.type) {
+      case FieldType::Number: value = holder->number(name, 0.0); break;
+      case FieldType::Integer: value = holder->integer(name, 0L); break;
+      case FieldType::Boolean: value = holder->boolean(name, false); break;
+      case FieldType::Text:
+      case FieldType::Choice: value = holder->string(name, ""); break;
+      case FieldType::Vector3: value = holder->vec3(name); break;
+      case FieldType::Custom: break;
+    }
+    try {
+      f.set(s, value);
+    } catch (const Error& e) {
+      // the row's message names its key; the file's reader names the field's path
+      std::string message = e.what();
+      const size_t at = message.find(f.key);
+      if (at != std::string::npos) message.replace(at, f.key.size(), holder->where(name));
+      throw Error(message);
+    }
+  }
+  for (const auto& [group, object] : groups) object.finish();
+}
+
+/// The fields of `table` under `prefix` as JSON (custom rows left to the caller).
+template <class S>
+void write_settings(nlohmann::json& out, const std::vector<SettingField<S>>& table, const std::string& prefix, const S& s) {
+  for (const auto& f : table) {
+    if (f.type == FieldType::Custom || f.key.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string rest = f.key.substr(prefix.size());
+    if (rest.find('[') != std::string::npos) continue;
+    nlohmann::json::json_pointer at("/" + [&] { std::string p = rest; for (auto& c : p) if (c == '.') c = '/'; return p; }());
+    std::visit([&](const auto& v) {
+      using T = std::decay_t<decltype(v)>;
+      if constexpr (std::is_same_v<T, Eigen::Vector3d>) out[at] = nlohmann::json::array({v.x(), v.y(), v.z()});
+      else out[at] = v;
+    }, f.get(s));
+  }
 }
 
 inline nlohmann::json region_to_json(const geometry::Region& r) {

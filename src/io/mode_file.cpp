@@ -231,7 +231,7 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       h5::write_attribute(g.get(), "input", ms.settings.input);
       h5::write_attribute(g.get(), "input_hash", ms.input_hash);
       h5::write_attribute(g.get(), "enclosed_volume", ms.enclosed_volume);
-      h5::write_attribute(g.get(), "input_kind", ms.input_kind);
+      h5::write_attribute(g.get(), "input_kind", std::string(option_name(ms.input_kind)));
       h5::write_attribute(g.get(), "volume_method", ms.volume_method);
       h5::write_attribute(g.get(), "input_volume", ms.input_volume);
       h5::write_attribute(g.get(), "bounding_length", ms.bounding_length);
@@ -275,7 +275,8 @@ modes::ModeSet read_mode_file(const std::string& path) {
     ms.enclosed_volume = h5::read_double_attribute(g.get(), "enclosed_volume", path + ":/meta");
     ms.bounding_length = h5::read_double_attribute(g.get(), "bounding_length", path + ":/meta");
     if (h5::has_attribute(g.get(), "input_kind")) {
-      ms.input_kind = h5::read_string_attribute(g.get(), "input_kind", path + ":/meta");
+      ms.input_kind = parse_option<geometry::InputKind>(h5::read_string_attribute(g.get(), "input_kind", path + ":/meta"),
+                                                     path + ":/meta/input_kind");
       ms.volume_method = h5::read_string_attribute(g.get(), "volume_method", path + ":/meta");
       ms.input_volume = h5::read_double_attribute(g.get(), "input_volume", path + ":/meta");
     }

@@ -49,27 +49,6 @@ std::unique_ptr<geometry::Solid> make_solid(const std::string& input) {
   return geometry::make_mesh_solid(geometry::read_triangle_mesh(input), input);
 }
 
-void validate(const BuildSettings& s) {
-  require(s.modes >= 1, "--modes must be at least 1 (got " + std::to_string(s.modes) + ")");
-  material::validate(s.material, "material");
-  for (size_t i = 0; i < s.material_overrides.size(); ++i) {
-    material::Material m = s.material;
-    const auto& o = s.material_overrides[i];
-    if (o.youngs) m.youngs = *o.youngs;
-    if (o.poisson) m.poisson = *o.poisson;
-    if (o.density) m.density = *o.density;
-    material::validate(m, "material_overrides[" + std::to_string(i) + "]");
-  }
-  require(std::isfinite(s.kernel_spacing) && s.kernel_spacing >= 0, "--kernel-spacing must be positive (or 0 for automatic)");
-  require(std::isfinite(s.quad_spacing) && s.quad_spacing >= 0, "--quad-spacing must be positive (or 0 for automatic)");
-  require(std::isfinite(s.kernel_radius) && s.kernel_radius >= 1.0,
-          "--kernel-radius (a multiple of the kernel spacing) must be at least 1; 2 to 3 is usual");
-  require(s.eigensolver == "auto" || s.eigensolver == "arpack" || s.eigensolver == "dense",
-          "--eigensolver must be auto, arpack or dense (got '" + s.eigensolver + "')");
-  require(std::isfinite(s.input_scale) && s.input_scale > 0, "--scale must be a positive number");
-  geometry::validate(s.volume);
-}
-
 BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
   validate(in);
   BuildSettings s = in;
@@ -84,25 +63,12 @@ BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
     const double volume = solid.enclosed_volume();
     s.kernel_spacing = std::cbrt((std::isfinite(volume) && volume > 0 ? std::min(volume, box_volume) : box_volume) / 320.0);
   }
-  require(std::isfinite(s.kernel_spacing) && s.kernel_spacing > 0, "--kernel-spacing must be positive");
-  require(std::isfinite(s.kernel_radius) && s.kernel_radius >= 1.0,
-          "--kernel-radius (a multiple of the kernel spacing) must be at least 1; 2 to 3 is usual");
+  require(std::isfinite(s.kernel_spacing) && s.kernel_spacing > 0, "kernel.spacing must be positive");
   if (s.quad_spacing == 0) s.quad_spacing = s.kernel_spacing / 4.0;
-  require(std::isfinite(s.quad_spacing) && s.quad_spacing > 0, "--quad-spacing must be positive");
   if (s.quad_spacing > 0.5 * s.kernel_spacing)
     logger()->warn("quadrature spacing {} is coarser than half the kernel spacing {}: expect spurious soft modes "
-                   "(METHOD.md section 7); decrease --quad-spacing", s.quad_spacing, s.kernel_spacing);
-  require(s.quad_cross_samples >= 1 && s.quad_cross_samples <= 64, "quadrature cross samples must be in 1..64");
-  require(s.window_sigma > 0, "window sigma must be positive");
-  require(s.max_moment_condition > 1, "max moment condition must exceed 1");
-  require(s.kernel_outer_layers >= 0 && s.kernel_outer_layers <= 4, "kernel outer layers must be in 0..4");
-  require(std::isfinite(s.kernel_jitter) && s.kernel_jitter >= 0 && s.kernel_jitter <= 0.5,
-          "kernel.jitter must be in 0..0.5 (a fraction of the kernel spacing)");
+                   "(METHOD.md section 7); decrease quadrature.spacing", s.quad_spacing, s.kernel_spacing);
   if (s.blend_width == 0) s.blend_width = s.kernel_spacing;
-  require(std::isfinite(s.blend_width) && s.blend_width > 0, "blend width must be positive");
-  require(s.eigensolver == "auto" || s.eigensolver == "arpack" || s.eigensolver == "dense",
-          "--eigensolver must be auto, arpack or dense (got '" + s.eigensolver + "')");
-  require(s.eigen_tolerance > 0 && s.eigen_tolerance < 1e-2, "eigen tolerance must be in (0, 1e-2)");
   return s;
 }
 
@@ -123,13 +89,13 @@ ModeSet build_modes(const BuildSettings& settings) {
   const double t_read = clock.seconds();
   geometry::RecoveredVolume volume = geometry::recover_volume(input, settings.volume);
   auto log = logger();
-  log->info("volume: {} {} by {}: {:.6g} m^3{} ({:.2f} s)", geometry::input_kind_name(input.kind), settings.input,
-            volume.method == "mesh" ? "the closed mesh itself" : "alpha wrap", volume.volume,
+  log->info("volume: {} {} by {}: {:.6g} m^3{} ({:.2f} s)", option_name(input.kind), settings.input,
+            volume.method == geometry::VolumeMethod::Mesh ? "the closed mesh itself" : "alpha wrap", volume.volume,
             std::isnan(volume.input_volume) ? std::string()
                                             : fmt::format(", the mesh's own {:.6g} m^3 ({:+.2f}%)", volume.input_volume,
                                                           100.0 * (volume.volume / volume.input_volume - 1.0)),
             volume.seconds);
-  auto solid = geometry::make_mesh_solid(volume.boundary, volume.method == "mesh" ? settings.input : "alpha wrap of " + settings.input);
+  auto solid = geometry::make_mesh_solid(volume.boundary, volume.method == geometry::VolumeMethod::Mesh ? settings.input : "alpha wrap of " + settings.input);
   BuildSettings resolved_input = settings;
   resolved_input.volume.alpha = volume.alpha;
   resolved_input.volume.offset = volume.offset;
@@ -137,8 +103,8 @@ ModeSet build_modes(const BuildSettings& settings) {
   out.timings.insert(out.timings.begin(), {"volume", volume.seconds});
   out.timings.insert(out.timings.begin(), {"read", t_read});
   out.input_hash = hash_file(settings.input);
-  out.input_kind = geometry::input_kind_name(input.kind);
-  out.volume_method = volume.method;
+  out.input_kind = input.kind;
+  out.volume_method = option_name(volume.method);
   out.input_volume = volume.input_volume;
   out.volume_boundary = std::move(volume.boundary);
   return out;
@@ -155,7 +121,7 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
     w << out.spurious_modes << " spurious zero-energy mode(s) at quadrature spacing " << out.settings.quad_spacing
       << " m (lambda_0 = " << out.eigen.eigenvalues(0) << "): the quadrature under-integrates some of the kernels";
     if (!automatic) {
-      w << "; decrease --quad-spacing";
+      w << "; decrease quadrature.spacing";
       out.warnings.push_back(w.str());
       logger()->warn("{}", w.str());
       return out;
@@ -265,7 +231,7 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
   stage("assembly");
   for (long i = 0; i < mats.mass.rows(); ++i)
     require(mats.mass.coeff(i, i) > 0, "kernel " + std::to_string(kernel_of[size_t(i)]) +
-                                           " has an empty row in the mass matrix; decrease --kernel-spacing");
+                                           " has an empty row in the mass matrix; decrease kernel.spacing");
   log->info("assembly: Hw and M are {} x {} with {} nonzeros each", mats.hessian.rows(), mats.hessian.cols(),
             mats.hessian.nonZeros());
 

@@ -19,10 +19,10 @@ Spectrum solve_mode_spectrum(const assembly::WeightSpaceMatrices& mats, const rk
                              const Points& points, const VectorX& mass_weights, const SpectrumRequest& request) {
   auto log = logger();
   const long K = mats.hessian.rows();
-  const bool dense = request.eigensolver == "dense" || (request.eigensolver == "auto" && K < 400);
+  const bool dense = request.eigensolver == Eigensolver::Dense || (request.eigensolver == Eigensolver::Auto && K < 400);
   require(request.modes <= K - 1 || (dense && request.modes <= K),
-          "--modes " + std::to_string(request.modes) + " needs more kernels than the " + std::to_string(K) +
-              " in the basis; lower --modes or decrease --kernel-spacing");
+          "modes = " + std::to_string(request.modes) + " needs more kernels than the " + std::to_string(K) +
+              " in the basis; lower modes or kernel.spacing");
   const double sigma = -1e-2 * request.lambda_scale;
   const int nev = request.modes + int(std::max<long>(0, std::min<long>(6, K - 1 - request.modes)));
   Spectrum out;

@@ -28,7 +28,7 @@ void subtract_interval(std::vector<std::pair<double, double>>& inside, double lo
 Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadratureOptions& options,
                                  const std::vector<geometry::Region>& excluded) {
   require(options.spacing > 0 && std::isfinite(options.spacing),
-          "quadrature spacing must be positive (got " + std::to_string(options.spacing) + "); set --quad-spacing");
+          "quadrature spacing must be positive (got " + std::to_string(options.spacing) + "); set quadrature.spacing");
   require(options.cross_samples >= 1, "quadrature cross samples must be at least 1");
   const geometry::AABB box = solid.bounds();
   require(!box.empty() && box.longest_side() > 0, "the solid has an empty bounding box");
@@ -43,7 +43,7 @@ Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadrat
   const double hx = ext.x() / double(nx), hy = ext.y() / double(ny), hz = ext.z() / double(nz);
   const double cells = double(nx) * double(ny) * double(nz);
   require(cells < 2.5e8, "quadrature grid of " + std::to_string(nx) + " x " + std::to_string(ny) + " x " +
-                             std::to_string(nz) + " cells is too large; increase --quad-spacing");
+                             std::to_string(nz) + " cells is too large; increase quadrature.spacing");
   const int s = options.cross_samples;
   const double sub_area = (hy / s) * (hz / s);
   const double cell_volume = hx * hy * hz;
@@ -101,7 +101,7 @@ Quadrature build_grid_quadrature(const geometry::Solid& solid, const GridQuadrat
       ++row;
     }
   require(total > 0, "no quadrature point lies inside " + solid.describe() +
-                         " (after removing held and driven regions); decrease --quad-spacing or check the regions");
+                         " (after removing held and driven regions); decrease quadrature.spacing or check the regions");
   return q;
 }
 

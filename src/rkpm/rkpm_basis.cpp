@@ -159,7 +159,7 @@ BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points& points
     msg << "RKPM moment matrix is singular or ill-conditioned at point " << worst.worst_point << " ("
         << w.x() << ", " << w.y() << ", " << w.z() << "): condition number " << worst.max_condition
         << " (limit " << options.max_condition << "), covered by " << covering_count[size_t(worst.worst_point)]
-        << " kernels (at least 4 non-coplanar ones are needed); increase --kernel-radius or decrease --kernel-spacing";
+        << " kernels (at least 4 non-coplanar ones are needed); increase kernel.radius or decrease kernel.spacing";
     throw Error(msg.str());
   }
 

@@ -97,6 +97,93 @@ BoundaryCondition parse_boundary(io::JsonObject o, bool is_static) {
 }
 }  // namespace
 
+const std::vector<SettingField<Scene>>& scene_settings_table() {
+  using S = Scene;
+  static const std::vector<SettingField<S>> table = {
+      custom_setting<S>("integrator", "", "`implicit_euler` or `static`", "implicit_euler",
+                        "dynamics, or static equilibrium with load stepping"),
+      setting<S>("time_step", "", [](S& s) -> auto& { return s.time_step; }, "1/60", positive(), "h (s), dynamics"),
+      setting<S>("frames", "", [](S& s) -> auto& { return s.frames; }, "60", between(1, 1e7),
+                 "number of time steps (or give `duration`)"),
+      custom_setting<S>("duration", "", "number > 0", "", "simulated time (s): frames = duration / h rounded up"),
+      setting<S>("load_steps", "", [](S& s) -> auto& { return s.load_steps; }, "10", at_least(1),
+                 "static: loads applied in this many equal increments (one frame each)"),
+      setting<S>("gravity", "", [](S& s) -> auto& { return s.gravity; }, "[0, -9.81, 0]", any_value(), "world frame (m/s^2)"),
+      custom_setting<S>("ground", "", "object", "none",
+                        "plane {x : n.x >= offset} in the world frame, in contact with each object's surface vertices (at most about "
+                        "4000; the quadrature points when the mode file has no surface) by a barrier no sample crosses, with Coulomb "
+                        "friction (docs/simulation.md, \"Ground contact\")"),
+      custom_setting<S>("solver", "", "object", "see below", "the Newton solver's settings"),
+      custom_setting<S>("objects", "", "array", "required", "the objects; they do not collide with each other"),
+      custom_setting<S>("output", "", "object", "see below", "what is written"),
+  };
+  return table;
+}
+
+const std::vector<SettingField<Scene::Ground>>& ground_settings_table() {
+  using S = Scene::Ground;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("ground.normal", "", [](S& s) -> auto& { return s.normal; }, "[0, 1, 0]", any_value(), "the plane's normal n (nonzero)"),
+      setting<S>("ground.offset", "", [](S& s) -> auto& { return s.offset; }, "0", any_value(), "the ground is {x : n.x >= offset}"),
+      setting<S>("ground.stiffness", "", [](S& s) -> auto& { return s.stiffness; }, "0", at_least(0),
+                 "barrier stiffness kappa (N/m, over all samples); 0 = automatic: a tenth of the samples carry the object's weight at half the distance"),
+      setting<S>("ground.distance", "", [](S& s) -> auto& { return s.distance; }, "0", at_least(0),
+                 "barrier distance dhat (m): gaps below it are pushed apart; 0 = automatic: 1e-3 L"),
+      setting<S>("ground.friction", "", [](S& s) -> auto& { return s.friction; }, "0", at_least(0),
+                 "Coulomb coefficient mu (static and sliding)"),
+      setting<S>("ground.slip_velocity", "", [](S& s) -> auto& { return s.slip_velocity; }, "0", at_least(0),
+                 "tangential speed below which a contact counts as sticking (m/s); 0 = automatic: 1e-5 L per second"),
+  };
+  return table;
+}
+
+const std::vector<SettingField<SceneObject>>& object_settings_table() {
+  using S = SceneObject;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("objects[].modes", "", [](S& s) -> auto& { return s.modes; }, "required", any_value(), "mode file from ffbuild"),
+      setting<S>("objects[].use_modes", "", [](S& s) -> auto& { return s.use_modes; }, "-1 (all)", at_least(-1),
+                 "simulate with the first m' eigenmodes only: one build serves several speed/accuracy trade-offs"),
+      setting<S>("objects[].cubature", "", [](S& s) -> auto& { return s.cubature; }, "auto", any_value(),
+                 "elastic-energy cubature: `auto` (`fitted` for dynamics -- `full` when the fitted rule misses over a fifth of fresh "
+                 "poses' forces, with a warning -- `full` for static), `fitted` (NNLS-fitted points and weights, An et al. 2008), "
+                 "`grid` (the quadrature grid coarsened), `full` (the quadrature); docs/simulation.md"),
+      setting<S>("objects[].cubature_points", "", [](S& s) -> auto& { return s.cubature_points; }, "0", at_least(0),
+                 "fitted: at most this many points (0 = 40 per handle; the fit stops earlier at its tolerance); grid: the wanted size "
+                 "(0 = coarsened 3x per axis); a count >= the quadrature's is the full quadrature"),
+      custom_setting<S>("objects[].rest_transform", "", "object", "identity",
+                        "`translation` [3] and `rotation` {axis, angle_deg}: world = R x + t. Regions of the boundary conditions are in "
+                        "the object's own (mode file) coordinates"),
+      setting<S>("objects[].initial_velocity", "", [](S& s) -> auto& { return s.initial_velocity; }, "[0, 0, 0]", any_value(),
+                 "world frame (m/s), the best fit of a uniform velocity in the reduced space"),
+      custom_setting<S>("objects[].boundary", "", "array", "[]", "held / driven / pull, below"),
+      setting<S>("objects[].probes", "", [](S& s) -> auto& { return s.probes; }, "none", any_value(),
+                 "text file, one `x y z` rest position per line (`#` comments); their world positions per frame go to `/probes/positions`"),
+      setting<S>("objects[].surface", "", [](S& s) -> auto& { return s.surface; }, "the mode file's input", any_value(),
+                 "mesh to deform for output (a box primitive gets a triangulated box)"),
+  };
+  return table;
+}
+
+const std::vector<SettingField<SceneOutput>>& output_settings_table() {
+  using S = SceneOutput;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("output.trajectory", "", [](S& s) -> auto& { return s.trajectory; }, "trajectory.h5", any_value(),
+                 "the HDF5 trajectory (docs/formats.md); with several objects, `trajectory_<i>.h5`"),
+      setting<S>("output.mesh_format", "", [](S& s) -> auto& { return s.mesh_format; }, "obj", any_value(),
+                 "deformed surface per frame in `meshes/`"),
+      setting<S>("output.vtu", "", [](S& s) -> auto& { return s.vtu; }, "true", any_value(),
+                 "VTU per frame in `vtu/` and a PVD collection `object.pvd` for ParaView"),
+      setting<S>("output.points", "", [](S& s) -> auto& { return s.points; }, "true", any_value(),
+                 "for point-cloud and splat inputs: the deformed points / splats per frame in `points/` or `splats/`, in the input's "
+                 "own layout (docs/formats.md)"),
+      setting<S>("output.every", "", [](S& s) -> auto& { return s.every; }, "1", at_least(1),
+                 "write geometry every this many frames (the trajectory has every frame)"),
+      custom_setting<S>("output.png_frames", "", "array of integers", "[]",
+                        "frames to preview as PNG (rest in grey, deformed in blue); negative counts from the end"),
+  };
+  return table;
+}
+
 Scene parse_scene(const std::string& text, const std::string& folder, const std::string& source_name) {
   json doc;
   try {
@@ -109,71 +196,31 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
   s.folder = folder;
   try {
     io::JsonObject root(doc, "");
-    const std::string integrator = root.string("integrator", "implicit_euler");
-    require(integrator == "implicit_euler" || integrator == "static",
-            "integrator must be \"implicit_euler\" or \"static\" (got \"" + integrator + "\")");
-    s.is_static = integrator == "static";
-    s.gravity = root.vec3("gravity", s.gravity);
-    s.time_step = root.number("time_step", s.time_step);
-    require(std::isfinite(s.time_step) && s.time_step > 0, "time_step must be positive");
+    s.is_static = root.has("integrator") && parse_option<Integrator>(root.string("integrator", ""), "integrator") == Integrator::Static;
     require(!(root.has("frames") && root.has("duration")), "give frames or duration, not both");
+    io::read_settings(root, scene_settings_table(), "", s);
     if (root.has("duration")) {
       const double d = root.number("duration");
       require(std::isfinite(d) && d > 0, "duration must be positive");
       s.frames = long(std::ceil(d / s.time_step - 1e-9));
+      require(s.frames <= 10000000, "duration / time_step must be at most 1e7 steps");
     }
-    s.frames = root.integer("frames", int(s.frames));
-    require(s.frames >= 1 && s.frames <= 10000000, "frames must be between 1 and 1e7");
-    s.load_steps = root.integer("load_steps", int(s.load_steps));
-    require(s.load_steps >= 1, "load_steps must be at least 1");
     if (root.has("ground")) {
       io::JsonObject g = root.object("ground");
       Scene::Ground ground;
-      ground.normal = g.vec3("normal", ground.normal);
+      io::read_settings(g, ground_settings_table(), "ground.", ground);
       require(ground.normal.norm() > 0, g.where("normal") + " must be nonzero");
-      ground.offset = g.number("offset", 0.0);
-      ground.stiffness = g.number("stiffness", 0.0);
-      require(ground.stiffness >= 0, g.where("stiffness") + " must be >= 0 (0: automatic)");
-      ground.distance = g.number("distance", 0.0);
-      require(ground.distance >= 0, g.where("distance") + " must be >= 0 (0: automatic)");
-      ground.friction = g.number("friction", 0.0);
-      require(ground.friction >= 0, g.where("friction") + " must be >= 0");
-      ground.slip_velocity = g.number("slip_velocity", 0.0);
-      require(ground.slip_velocity >= 0, g.where("slip_velocity") + " must be >= 0 (0: automatic)");
       g.finish();
       s.ground = ground;
     }
     if (root.has("solver")) {
       io::JsonObject o = root.object("solver");
-      s.solver.tolerance = o.number("tolerance", s.solver.tolerance);
-      s.solver.max_iterations = o.integer("max_iterations", s.solver.max_iterations);
-      s.solver.reuse_hessian = o.boolean("reuse_hessian", s.solver.reuse_hessian);
-      s.solver.watchdog = o.boolean("watchdog", s.solver.watchdog);
-      s.solver.quasi_newton_pairs = int(o.integer("quasi_newton_pairs", s.solver.quasi_newton_pairs));
-      require(s.solver.quasi_newton_pairs >= 0 && s.solver.quasi_newton_pairs <= 100,
-              o.where("quasi_newton_pairs") + " must be in 0..100 (0: reuse the kept factorisation as it is)");
-      s.solver.penalty_factor = o.number("penalty_factor", s.solver.penalty_factor);
-      s.solver.volumetric = o.string("volumetric", s.solver.volumetric);
-      require(s.solver.volumetric == "auto" || s.solver.volumetric == "projected" || s.solver.volumetric == "pointwise",
-              o.where("volumetric") + " must be \"auto\", \"projected\" or \"pointwise\"");
-      s.solver.pressure_degree = int(o.integer("pressure_degree", s.solver.pressure_degree));
-      require(s.solver.pressure_degree >= -1 && s.solver.pressure_degree <= 6,
-              o.where("pressure_degree") + " must be in 0..6, or -1 for the default that grows with m");
-      require(s.solver.tolerance >= 0, o.where("tolerance") + " must be >= 0 (0: automatic, 1e-9 static, 1e-6 dynamic)");
-      require(s.solver.max_iterations >= 1 && s.solver.penalty_factor > 0,
-              "solver.max_iterations and solver.penalty_factor must be positive");
+      io::read_settings(o, sim::solver_settings_table(), "solver.", s.solver);
       o.finish();
     }
     if (root.has("output")) {
       io::JsonObject o = root.object("output");
-      s.output.trajectory = o.string("trajectory", s.output.trajectory);
-      s.output.mesh_format = o.string("mesh_format", s.output.mesh_format);
-      require(s.output.mesh_format == "obj" || s.output.mesh_format == "ply" || s.output.mesh_format == "none",
-              o.where("mesh_format") + " must be \"obj\", \"ply\" or \"none\"");
-      s.output.vtu = o.boolean("vtu", s.output.vtu);
-      s.output.points = o.boolean("points", s.output.points);
-      s.output.every = o.integer("every", int(s.output.every));
-      require(s.output.every >= 1, o.where("every") + " must be at least 1");
+      io::read_settings(o, output_settings_table(), "output.", s.output);
       if (o.has("png_frames")) {
         const auto& list = o.raw("png_frames");
         require(list.is_array(), o.where("png_frames") + " must be an array of frame numbers");
@@ -190,30 +237,24 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
     for (size_t i = 0; i < objects.size(); ++i) {
       io::JsonObject o(objects[i], "objects[" + std::to_string(i) + "]");
       SceneObject obj;
-      obj.modes = resolve(folder, o.string("modes", ""));
+      io::read_settings(o, object_settings_table(), "objects[].", obj);
       require(!obj.modes.empty(), o.where("modes") + " is required (the mode file built by ffbuild)");
-      obj.use_modes = o.integer("use_modes", -1);
-      require(obj.use_modes == -1 || obj.use_modes >= 1, o.where("use_modes") + " must be at least 1");
-      obj.cubature_points = o.integer("cubature_points", 0);
-      require(obj.cubature_points >= 0, o.where("cubature_points") + " must be >= 0 (0: default)");
-      obj.cubature = o.string("cubature", "auto");
-      require(obj.cubature == "auto" || obj.cubature == "fitted" || obj.cubature == "grid" || obj.cubature == "full",
-              o.where("cubature") + " must be auto, fitted, grid or full (got '" + obj.cubature + "')");
+      require(obj.use_modes != 0, o.where("use_modes") + " must be at least 1 (or -1 for all)");
+      obj.modes = resolve(folder, obj.modes);
+      obj.probes = resolve(folder, obj.probes);
+      obj.surface = resolve(folder, obj.surface);
       if (o.has("rest_transform")) {
         io::JsonObject t = o.object("rest_transform");
         obj.rest_translation = t.vec3("translation", Eigen::Vector3d::Zero());
         if (t.has("rotation")) obj.rest_rotation = parse_rotation(t.object("rotation"));
         t.finish();
       }
-      obj.initial_velocity = o.vec3("initial_velocity", Eigen::Vector3d::Zero());
       if (o.has("boundary")) {
         const auto& list = o.raw("boundary");
         require(list.is_array(), o.where("boundary") + " must be an array");
         for (size_t b = 0; b < list.size(); ++b)
           obj.boundary.push_back(parse_boundary(io::JsonObject(list[b], o.where("boundary") + "[" + std::to_string(b) + "]"), s.is_static));
       }
-      obj.probes = resolve(folder, o.string("probes", ""));
-      obj.surface = resolve(folder, o.string("surface", ""));
       o.finish();
       s.objects.push_back(obj);
     }
@@ -378,9 +419,9 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       }
     }
     // geometry to deform, only what the outputs need
-    const bool wants_surface = scene.output.mesh_format != "none" || scene.output.vtu || !scene.output.png_frames.empty() ||
+    const bool wants_surface = scene.output.mesh_format != MeshFormat::None || scene.output.vtu || !scene.output.png_frames.empty() ||
                                scene.ground.has_value();
-    const bool is_cloud = ms.input_kind == "point cloud" || ms.input_kind == "Gaussian splats";
+    const bool is_cloud = ms.input_kind == geometry::InputKind::PointCloud || ms.input_kind == geometry::InputKind::Splats;
     if (wants_surface) {
       if (!o.surface.empty()) {
         run.rest_surface = geometry::read_triangle_mesh(o.surface);
@@ -469,10 +510,10 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       return m;
     };
     if (frame % scene.output.every == 0 || last) {
-      if (scene.output.mesh_format != "none") {
+      if (scene.output.mesh_format != MeshFormat::None) {
         fs::create_directories(fs::path(out_dir) / "meshes");
-        const std::string file = (fs::path(out_dir) / "meshes" / (std::string(stem) + "." + scene.output.mesh_format)).string();
-        if (scene.output.mesh_format == "obj") io::write_obj(file, deformed());
+        const std::string file = (fs::path(out_dir) / "meshes" / (std::string(stem) + "." + option_name(scene.output.mesh_format))).string();
+        if (scene.output.mesh_format == MeshFormat::Obj) io::write_obj(file, deformed());
         else io::write_ply(file, deformed());
       }
       if (scene.output.vtu) {

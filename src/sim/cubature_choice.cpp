@@ -22,9 +22,8 @@ Cubature stored_fitted_rule(const modes::ModeSet& ms) {
 
 CubatureChoice choose_cubature(const modes::ModeSet& ms, long m, const std::vector<NeoHookean>& quad_material,
                                const CubatureRequest& request) {
-  const std::string& method = request.method;
-  require(method == "auto" || method == "fitted" || method == "grid" || method == "full",
-          "cubature must be auto, fitted, grid or full (got '" + method + "')");
+  using M = CubatureMethod;
+  const M method = request.method;
   require(request.points >= 0, "cubature_points must be >= 0");
   const Points& quad_points = ms.quadrature.points;
   const VectorX& quad_volumes = ms.quadrature.volumes;
@@ -34,15 +33,15 @@ CubatureChoice choose_cubature(const modes::ModeSet& ms, long m, const std::vect
 
   CubatureChoice out;
   // a size covering the quadrature is the quadrature; static solves default to it (accuracy runs)
-  std::string chosen = method != "auto" ? method : request.is_static ? (request.points > 0 ? "grid" : "full") : "fitted";
-  if (request.points >= quad_points.rows()) chosen = "full";
+  M chosen = method != M::Auto ? method : request.is_static ? (request.points > 0 ? M::Grid : M::Full) : M::Fitted;
+  if (request.points >= quad_points.rows()) chosen = M::Full;
   CubatureFitSettings fs = request.fit;
   if (request.points > 0) fs.max_points = request.points;
   CubatureFitSettings stored_settings;
   stored_settings.tolerance = ms.cubature.tolerance;
   const bool stored_rule_fits = !ms.cubature.empty() && ms.cubature.modes == m && fs == stored_settings;
   CubatureFitReport& report = out.report;
-  if (chosen == "fitted" && stored_rule_fits) {
+  if (chosen == M::Fitted && stored_rule_fits) {
     // the rule ffbuild fitted for exactly these modes and settings
     out.rule = stored_fitted_rule(ms);
     report.points = out.rule.size();
@@ -51,7 +50,7 @@ CubatureChoice choose_cubature(const modes::ModeSet& ms, long m, const std::vect
     report.from_mode_file = true;
     logger()->info("fitted cubature from the mode file: {} points, force residual {:.2e} (validation {:.2e})",
                    out.rule.size(), ms.cubature.training_residual, ms.cubature.validation_residual);
-  } else if (chosen == "fitted") {
+  } else if (chosen == M::Fitted) {
     out.rule = fit_cubature(quad_points, quad_volumes, ms.materials.density, quad_material, ms.basis, m, length, fs, &report);
     if (report.full_quadrature)
       logger()->info("cubature: a fitted rule would keep over a quarter of the {} quadrature points; the quadrature is used",
@@ -62,17 +61,17 @@ CubatureChoice choose_cubature(const modes::ModeSet& ms, long m, const std::vect
                      report.points, report.candidates, report.poses, report.training_residual, report.validation_residual,
                      report.seconds);
   } else {
-    const long wanted = chosen == "full" ? quad_points.rows() : request.points;
+    const long wanted = chosen == M::Full ? quad_points.rows() : request.points;
     out.rule = select_cubature(quad_points, quad_volumes, grid_spacing, wanted);
   }
   // the stored rule and a fresh fit alike: a poor rule is said, not hidden. One that misses over a
   // fifth of the forces is broken (a stagnated fit: 0.87 moved a cloud's handles 20x too far;
   // the worst kept rule of the input table, 0.06, is only warned about), and the automatic choice
   // takes the quadrature itself instead (exact, slower); "fitted" keeps it as asked
-  if (chosen == "fitted") {
+  if (chosen == M::Fitted) {
     std::string note = cubature_fit_warning(report, fs.tolerance);
     const double broken = 0.2;
-    if (!note.empty() && method == "auto" && report.validation_residual > broken) {
+    if (!note.empty() && method == M::Auto && report.validation_residual > broken) {
       out.rule = select_cubature(quad_points, quad_volumes, grid_spacing, quad_points.rows());
       report.points = out.rule.size();
       report.full_quadrature = true;
@@ -89,7 +88,7 @@ CubatureChoice choose_cubature(const modes::ModeSet& ms, long m, const std::vect
   stored_report.points = long(ms.cubature.source.size());
   stored_report.training_residual = ms.cubature.training_residual;
   stored_report.validation_residual = ms.cubature.validation_residual;
-  if (request.is_static && method == "auto" && chosen == "full" && stored_rule_fits &&
+  if (request.is_static && method == M::Auto && chosen == M::Full && stored_rule_fits &&
       cubature_fit_warning(stored_report, ms.cubature.tolerance).empty())
     out.static_start = stored_fitted_rule(ms);
   return out;

@@ -167,15 +167,13 @@ struct Simulator::Impl {
   /// The pressure space of the locking-free volumetric term (pressure_space.hpp) when the
   /// options ask for it and the material has a volumetric part; empty: pointwise.
   modes::PressureSpace chosen_pressure_space(const Cubature& rule, const std::vector<NeoHookean>& material) const {
-    const std::string& mode = options.solver.volumetric;
-    require(mode == "auto" || mode == "projected" || mode == "pointwise",
-            "volumetric must be auto, projected or pointwise (got '" + mode + "')");
-    if (mode == "pointwise") return {};
+    const VolumetricMode mode = options.solver.volumetric;
+    if (mode == VolumetricMode::Pointwise) return {};
     // "auto" projects with the full quadrature and with a fitted cubature (which integrates the
     // full quadrature's forces), not with a coarsened grid: that one already under-integrates the
     // energy, and with the projection on top the beam came out too soft at m >= 32
     // (docs/locking.md has the measurements)
-    if (mode == "auto" && !rule.fitted && rule.coarsening > 1) return {};
+    if (mode == VolumetricMode::Auto && !rule.fitted && rule.coarsening > 1) return {};
     double lambda_max = 0;
     for (const NeoHookean& nh : material) lambda_max = std::max(lambda_max, nh.lambda);
     if (lambda_max <= 0) return {};  // nu = 0: nothing to project, results identical to pointwise
@@ -536,7 +534,7 @@ SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
       if (with_gradients) w.gradient.row(far[k]) = wa.gradient.row(long(k));
     }
     logger()->warn("{} of {} output points lie beyond the kernels' reach or where the weights extrapolate; they "
-                   "follow their nearest quadrature point (a finer --quad-spacing resolves thin features)",
+                   "follow their nearest quadrature point (a finer quadrature.spacing resolves thin features)",
                    far.size(), rest.rows());
   }
   return skin_points(rest, w, with_gradients);

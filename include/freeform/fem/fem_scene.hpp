@@ -16,6 +16,9 @@ struct FemSceneSettings {
   double tolerance = 1e-10;   ///< Newton: largest node move < tolerance * L
 };
 
+/// The FEM reference's settings: key, flag (ffref, ffcompare), type, default, range, doc.
+const std::vector<SettingField<FemSceneSettings>>& fem_settings_table();
+
 /// The tetrahedral mesh of a mode file's object: a structured box mesh with node planes on the
 /// axis-aligned faces of the scene's held and driven regions, or CGAL's mesh of a closed input.
 /// `element_size` 0 means the shortest side / 6; the size used lands in `used_size`.

@@ -4,13 +4,12 @@
 #include <string>
 
 #include "freeform/geometry/gaussian_splats.hpp"
+#include "freeform/geometry/input_kind.hpp"
 #include "freeform/geometry/point_cloud.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
 
 namespace freeform::geometry {
 
-enum class InputKind { Mesh, PointCloud, Splats };
-const char* input_kind_name(InputKind kind);
 
 struct InputGeometry {
   InputKind kind = InputKind::Mesh;

@@ -13,7 +13,7 @@ namespace freeform::geometry {
 
 struct RecoveredVolume {
   TriangleMesh boundary;              ///< closed, outward oriented
-  std::string method;                 ///< "mesh" or "alpha_wrap"
+  VolumeMethod method = VolumeMethod::Mesh;  ///< Mesh or AlphaWrap: what was done
   double volume = 0;                  ///< enclosed by `boundary`
   double input_volume = std::numeric_limits<double>::quiet_NaN();  ///< the input mesh's own, when closed
   double alpha = 0, offset = 0;       ///< the wrap's (0 for "mesh")

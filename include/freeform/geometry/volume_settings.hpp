@@ -3,10 +3,16 @@
 // the settings alone, so that a build's record carries them without the readers.
 #include <string>
 
+#include "freeform/core/option_names.hpp"
+
 namespace freeform::geometry {
 
+/// auto: a closed mesh as it is, anything else alpha-wrapped; mesh: the mesh itself (closed);
+/// alpha_wrap: always the wrap.
+enum class VolumeMethod { Auto, Mesh, AlphaWrap };
+
 struct VolumeSettings {
-  std::string method = "auto";        ///< auto (mesh if closed, else alpha_wrap), mesh, alpha_wrap
+  VolumeMethod method = VolumeMethod::Auto;
   double alpha = 0;                   ///< wrap alpha (m); 0: bounding-box diagonal / 50, raised until the wrap is solid
   double offset = 0;                  ///< wrap offset (m); 0: alpha / 30
   double min_component_fraction = 0.01;  ///< drop wrapped parts smaller than this fraction of the largest
@@ -18,3 +24,9 @@ struct VolumeSettings {
 void validate(const VolumeSettings& settings);
 
 }  // namespace freeform::geometry
+
+template <>
+struct freeform::OptionNames<freeform::geometry::VolumeMethod> {
+  using E = geometry::VolumeMethod;
+  static constexpr std::array<std::pair<E, const char*>, 3> names{{{E::Auto, "auto"}, {E::Mesh, "mesh"}, {E::AlphaWrap, "alpha_wrap"}}};
+};

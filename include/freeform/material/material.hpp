@@ -20,14 +20,14 @@ struct Material {
   double lambda() const { return youngs * poisson / ((1 + poisson) * (1 - 2 * poisson)); }
 };
 
-/// Throws freeform::Error naming `where` (a config path or option) when a value is out of range.
+/// Throws freeform::Error naming `where`.E, .nu or .rho (a setting's key) when a value is out of range.
 inline void validate(const Material& m, const std::string& where) {
   require(std::isfinite(m.youngs) && m.youngs > 0,
-          where + ": Young's modulus E must be > 0 Pa (got " + std::to_string(m.youngs) + "); set --youngs");
+          where + ".E (Young's modulus) must be > 0 Pa (got " + std::to_string(m.youngs) + ")");
   require(std::isfinite(m.poisson) && m.poisson > -1 && m.poisson < 0.5,
-          where + ": Poisson's ratio nu must lie in (-1, 0.5) (got " + std::to_string(m.poisson) + "); set --poisson");
+          where + ".nu (Poisson's ratio) must lie in (-1, 0.5) (got " + std::to_string(m.poisson) + ")");
   require(std::isfinite(m.density) && m.density > 0,
-          where + ": density rho must be > 0 kg/m^3 (got " + std::to_string(m.density) + "); set --density");
+          where + ".rho (density) must be > 0 kg/m^3 (got " + std::to_string(m.density) + ")");
 }
 
 /// A region whose material differs from the base: fields left empty keep the base value.

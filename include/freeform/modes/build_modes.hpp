@@ -19,10 +19,6 @@ std::unique_ptr<geometry::Solid> make_solid(const std::string& input);
 /// True for "box:..." inputs (primitives, no file).
 bool is_primitive(const std::string& input);
 
-/// Checks the settings that do not depend on the geometry (counts, materials, factors).
-/// Throws freeform::Error naming the option to change.
-void validate(const BuildSettings& settings);
-
 /// Checks settings and fills the automatic values for `solid`. Throws freeform::Error naming the
 /// option to change.
 BuildSettings resolve(const BuildSettings& settings, const geometry::Solid& solid);

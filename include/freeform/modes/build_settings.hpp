@@ -1,14 +1,19 @@
 #pragma once
-// Every setting of a mode build (modes/build_modes.hpp), read by the build config, the CLI and
-// the mode file's record.
+// Every setting of a mode build (modes/build_modes.hpp) and its table (core/settings_table.hpp):
+// the build config, ffbuild's flags, the mode file's record and docs/config.md all follow it.
 #include <string>
 #include <vector>
 
+#include "freeform/core/settings_table.hpp"
 #include "freeform/geometry/region.hpp"
 #include "freeform/geometry/volume_settings.hpp"
 #include "freeform/material/material.hpp"
 
 namespace freeform::modes {
+
+/// Which solver finds the eigenmodes: auto (dense below 400 kernels, ARPACK's shift-invert
+/// above), arpack, dense (eigen/).
+enum class Eigensolver { Auto, Arpack, Dense };
 
 /// Every setting of a build. Lengths left at 0 are chosen from the object's size (resolve()).
 struct BuildSettings {
@@ -30,10 +35,23 @@ struct BuildSettings {
   double max_moment_condition = 1e8;  ///< refuse moment matrices worse than this
   std::vector<geometry::Region> held_regions, driven_regions;
   double blend_width = 0;             ///< delta (m); 0: h_k
-  std::string eigensolver = "auto";   ///< auto (dense below 400 kernels), arpack, dense
+  Eigensolver eigensolver = Eigensolver::Auto;
   double eigen_tolerance = 1e-12;
   bool complete_clusters = false;     ///< extend m to the end of a degenerate eigenvalue cluster
   bool fit_cubature = true;           ///< ffbuild: fit the dynamics cubature for m and store it (sim/fitted_cubature.hpp)
 };
 
+/// Every setting's key, flag, type, default, range and doc, in the order docs/config.md lists them.
+const std::vector<SettingField<BuildSettings>>& build_settings_table();
+
+/// Checks every setting against its range in the table, and the materials of the overrides.
+/// Throws freeform::Error naming the setting's key (e.g. "kernel.radius must be >= 1 (got 0.5)").
+void validate(const BuildSettings& settings);
+
 }  // namespace freeform::modes
+
+template <>
+struct freeform::OptionNames<freeform::modes::Eigensolver> {
+  using E = modes::Eigensolver;
+  static constexpr std::array<std::pair<E, const char*>, 3> names{{{E::Auto, "auto"}, {E::Arpack, "arpack"}, {E::Dense, "dense"}}};
+};

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "freeform/eigen/eigen_result.hpp"
+#include "freeform/geometry/input_kind.hpp"
 #include "freeform/geometry/triangle_mesh.hpp"
 #include "freeform/material/material.hpp"
 #include "freeform/modes/build_settings.hpp"
@@ -41,7 +42,7 @@ struct ModeSet {
   long underresolved_kernels = 0;     ///< nodes dropped because the quadrature cannot resolve their support (build_modes.cpp)
   rkpm::MomentStats moment;
   double enclosed_volume = 0;         ///< the solid's own volume (before held/driven regions are removed)
-  std::string input_kind = "box";     ///< box, mesh, point cloud, Gaussian splats
+  geometry::InputKind input_kind = geometry::InputKind::Box;
   std::string volume_method = "box";  ///< box, mesh (a closed mesh as given) or alpha_wrap
   double input_volume = 0;            ///< a closed input mesh's own enclosed volume (NaN when open, box: exact)
   geometry::TriangleMesh volume_boundary;  ///< the closed surface integrated over (empty for the box)

@@ -11,13 +11,14 @@
 
 #include "freeform/assembly/weight_hessian.hpp"
 #include "freeform/eigen/eigen_result.hpp"
+#include "freeform/modes/build_settings.hpp"
 #include "freeform/rkpm/rkpm_basis.hpp"
 
 namespace freeform::modes {
 
 struct SpectrumRequest {
   int modes = 16;                     ///< m asked for
-  std::string eigensolver = "auto";   ///< auto (dense below 400 kernels), arpack, dense
+  Eigensolver eigensolver = Eigensolver::Auto;
   double tolerance = 1e-12;           ///< ARPACK's relative tolerance
   bool complete_clusters = false;     ///< extend m to the end of a cut cluster
   double lambda_scale = 1;            ///< the spectrum's scale (1/s^2), spectrum_scale()

@@ -101,11 +101,11 @@ private:
 /// it (kernels just outside the body make the basis more accurate near the boundary,
 /// METHOD.md section 7). Every node has support radius radius_factor * h; the basis scale is h.
 inline KernelSet grid_kernels(const geometry::AABB& box, double spacing, double radius_factor, int outer_layers = 1) {
-  require(spacing > 0 && std::isfinite(spacing), "kernel spacing must be positive; set --kernel-spacing");
-  require(radius_factor > 0 && std::isfinite(radius_factor), "kernel radius factor must be positive; set --kernel-radius");
+  require(spacing > 0 && std::isfinite(spacing), "kernel spacing must be positive; set kernel.spacing");
+  require(radius_factor > 0 && std::isfinite(radius_factor), "kernel radius factor must be positive; set kernel.radius");
   Eigen::Array3i n;
   for (int d = 0; d < 3; ++d) n(d) = int(std::ceil(box.extent()(d) / spacing - 1e-9)) + 1 + 2 * outer_layers;
-  require(double(n.prod()) < 5e7, "kernel grid too large; increase --kernel-spacing");
+  require(double(n.prod()) < 5e7, "kernel grid too large; increase kernel.spacing");
   // centre the node grid on the box so both ends get the same margin
   Eigen::Vector3d origin;
   for (int d = 0; d < 3; ++d)

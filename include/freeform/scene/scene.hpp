@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "freeform/core/settings_table.hpp"
 #include "freeform/geometry/region.hpp"
 #include "freeform/sim/simulator.hpp"
 
@@ -24,7 +25,7 @@ struct SceneObject {
   std::string modes;            ///< mode file (resolved against the scene's folder)
   long use_modes = -1;
   long cubature_points = 0;
-  std::string cubature = "auto";  ///< auto | fitted | grid | full (sim::SimulatorOptions::cubature)
+  sim::CubatureMethod cubature = sim::CubatureMethod::Auto;  ///< sim::SimulatorOptions::cubature
   Eigen::Matrix3d rest_rotation = Eigen::Matrix3d::Identity();  ///< world = R x + t
   Eigen::Vector3d rest_translation = Eigen::Vector3d::Zero();
   Eigen::Vector3d initial_velocity = Eigen::Vector3d::Zero();  ///< world frame
@@ -33,9 +34,12 @@ struct SceneObject {
   std::string surface;          ///< surface mesh to deform for output ("" = the mode file's input)
 };
 
+enum class MeshFormat { Obj, Ply, None };
+enum class Integrator { ImplicitEuler, Static };
+
 struct SceneOutput {
   std::string trajectory = "trajectory.h5";
-  std::string mesh_format = "obj";  ///< obj, ply or none
+  MeshFormat mesh_format = MeshFormat::Obj;
   bool vtu = true;
   bool points = true;               ///< deformed point cloud / splat file per frame, for such inputs
   std::vector<long> png_frames;     ///< frames to preview (negative counts from the end)
@@ -63,6 +67,13 @@ struct Scene {
   std::string source;  ///< the JSON text
   std::string folder;  ///< where relative paths start
 };
+
+/// The tables of the scene's settings (core/settings_table.hpp), as docs/scene.md lists them:
+/// the top level with the ground and the solver, the objects, the output.
+const std::vector<SettingField<Scene>>& scene_settings_table();
+const std::vector<SettingField<Scene::Ground>>& ground_settings_table();
+const std::vector<SettingField<SceneObject>>& object_settings_table();
+const std::vector<SettingField<SceneOutput>>& output_settings_table();
 
 /// Parses scene JSON; `folder` resolves relative paths. Errors name the field path.
 Scene parse_scene(const std::string& json_text, const std::string& folder, const std::string& source_name);
@@ -92,3 +103,15 @@ Points farthest_point(const modes::ModeSet& modes, const geometry::Region& regio
 RunSummary run_scene(const Scene& scene, const std::string& out_dir);
 
 }  // namespace freeform::scene
+
+template <>
+struct freeform::OptionNames<freeform::scene::MeshFormat> {
+  using E = scene::MeshFormat;
+  static constexpr std::array<std::pair<E, const char*>, 3> names{{{E::Obj, "obj"}, {E::Ply, "ply"}, {E::None, "none"}}};
+};
+
+template <>
+struct freeform::OptionNames<freeform::scene::Integrator> {
+  using E = scene::Integrator;
+  static constexpr std::array<std::pair<E, const char*>, 2> names{{{E::ImplicitEuler, "implicit_euler"}, {E::Static, "static"}}};
+};

@@ -12,14 +12,17 @@
 #include <string>
 #include <vector>
 
+#include "freeform/core/option_names.hpp"
 #include "freeform/modes/mode_set.hpp"
 #include "freeform/sim/cubature.hpp"
 #include "freeform/sim/fitted_cubature.hpp"
 
 namespace freeform::sim {
 
+enum class CubatureMethod { Auto, Fitted, Grid, Full };
+
 struct CubatureRequest {
-  std::string method = "auto";  ///< auto, fitted, grid or full
+  CubatureMethod method = CubatureMethod::Auto;
   long points = 0;              ///< grid: wanted size (0: coarsened 3x per axis); fitted: at most this many (0: 40 per handle)
   CubatureFitSettings fit;
   bool is_static = false;
@@ -33,8 +36,15 @@ struct CubatureChoice {
 };
 
 /// The rule for the first `m` modes of `ms` (quad_material: one law per quadrature point).
-/// Throws on an unknown method or a negative size.
+/// Throws on a negative size.
 CubatureChoice choose_cubature(const modes::ModeSet& ms, long m, const std::vector<NeoHookean>& quad_material,
                                const CubatureRequest& request);
 
 }  // namespace freeform::sim
+
+template <>
+struct freeform::OptionNames<freeform::sim::CubatureMethod> {
+  using E = sim::CubatureMethod;
+  static constexpr std::array<std::pair<E, const char*>, 4> names{
+      {{E::Auto, "auto"}, {E::Fitted, "fitted"}, {E::Grid, "grid"}, {E::Full, "full"}}};
+};

@@ -13,10 +13,12 @@
 #include <string>
 #include <vector>
 
+#include "freeform/core/settings_table.hpp"
 #include "freeform/geometry/region.hpp"
 #include "freeform/geometry/rigid_motion.hpp"
 #include "freeform/modes/mode_set.hpp"
 #include "freeform/sim/cubature.hpp"
+#include "freeform/sim/cubature_choice.hpp"
 #include "freeform/sim/fitted_cubature.hpp"
 #include "freeform/sim/neo_hookean.hpp"
 #include "freeform/sim/newton_solver.hpp"
@@ -30,6 +32,11 @@ using geometry::RigidMotion;
 /// The automatic Newton tolerances (SolverSettings::tolerance = 0), times the object's size L.
 inline constexpr double kStaticTolerance = 1e-9, kDynamicTolerance = 1e-6;
 
+/// The volumetric (lambda) term: projected onto the pressure space (locking-free, docs/locking.md),
+/// pointwise (the plain law at each cubature point), or auto (projected when lambda > 0 and the
+/// cubature is the full quadrature or fitted -- the defaults -- not with a coarsened grid).
+enum class VolumetricMode { Auto, Projected, Pointwise };
+
 struct SolverSettings {
   /// Converged when the largest point move of a Newton step < tolerance * L. 0: automatic,
   /// kStaticTolerance for static solves (accuracy runs) and kDynamicTolerance for time steps,
@@ -40,10 +47,7 @@ struct SolverSettings {
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
   int quasi_newton_pairs = 8; ///< dynamics: L-BFGS pairs that correct a kept factorisation (0: plain reuse)
   bool watchdog = true;      ///< when a full Newton step raises the energy, try one more step from it before backtracking
-  /// Volumetric (lambda) term: "projected" onto the pressure space (locking-free, docs/locking.md),
-  /// "pointwise" (the plain law at each cubature point), or "auto" (projected when lambda > 0 and
-  /// the cubature is the full quadrature or fitted -- the defaults -- not with a coarsened grid).
-  std::string volumetric = "auto";
+  VolumetricMode volumetric = VolumetricMode::Auto;
   /// Degree of the pressure space (modes/pressure_space.hpp); -1: default_pressure_degree(m) --
   /// the space grows with the modes, as a mixed method's pressure must with its displacements
   /// (too small: too soft at large m; too large: locked again; docs/locking.md).
@@ -51,13 +55,17 @@ struct SolverSettings {
   double penalty_factor = 1e3;  ///< penalty stiffness per point: factor * (lambda + 2 mu) V / h_q^2
 };
 
+/// Every solver setting's key ("solver.tolerance"), type, default, range and doc; the scene's
+/// `solver` object is read through it (scene/scene.hpp, docs/scene.md).
+const std::vector<SettingField<SolverSettings>>& solver_settings_table();
+
 struct SimulatorOptions {
   long use_modes = -1;       ///< first m' eigenmodes of the file (-1: all)
-  /// Elastic-energy cubature: "fitted" (NNLS, fitted_cubature.hpp), "grid" (the quadrature grid
-  /// coarsened, cubature.hpp), "full" (the quadrature), or "auto": fitted for dynamics, full for
+  /// Elastic-energy cubature: fitted (NNLS, fitted_cubature.hpp), grid (the quadrature grid
+  /// coarsened, cubature.hpp), full (the quadrature), or auto: fitted for dynamics, full for
   /// static solves (accuracy runs), each load step started on the mode file's fitted rule when it
   /// has a sound one for these modes (docs/simulation.md, "Static solves with a stored rule").
-  std::string cubature = "auto";
+  CubatureMethod cubature = CubatureMethod::Auto;
   long cubature_points = 0;  ///< grid: wanted size (0: coarsened 3x per axis); fitted: at most this many (0: 40 per handle)
   CubatureFitSettings cubature_fit;
   double time_step = 1.0 / 60;
@@ -143,3 +151,10 @@ private:
 };
 
 }  // namespace freeform::sim
+
+template <>
+struct freeform::OptionNames<freeform::sim::VolumetricMode> {
+  using E = sim::VolumetricMode;
+  static constexpr std::array<std::pair<E, const char*>, 3> names{
+      {{E::Auto, "auto"}, {E::Projected, "projected"}, {E::Pointwise, "pointwise"}}};
+};

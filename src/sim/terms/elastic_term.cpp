@@ -41,7 +41,7 @@ void ElasticTerm::set_pressure_space(const modes::PressureSpace& pressure) {
   require(G_ldlt_->info() == Eigen::Success && d.minCoeff() > 1e-12 * d.maxCoeff(),
           "the pressure space (" + std::to_string(pressure_.size()) + " functions) is not resolved by the " +
               std::to_string(rule_.size()) + " cubature points; use more cubature points, a lower pressure degree or "
-              "volumetric = pointwise");
+              "solver.volumetric = pointwise");
   GinvPhiT_ = G_ldlt_->solve(phi_.transpose());
   lambda_.resize(rule_.size());
   deviatoric_.clear();
