@@ -90,7 +90,9 @@ add_library(freeform SHARED
   src/sim/fitted_cubature.cpp
   src/sim/terms/elastic_term.cpp
   src/sim/terms/penalty_term.cpp
+  src/sim/terms/contact_barrier.cpp
   src/sim/terms/ground_contact_term.cpp
+  src/sim/terms/collider_contact_term.cpp
   src/sim/newton_solver.cpp
   src/sim/solver_settings.cpp
   src/sim/cubature_choice.cpp
@@ -146,7 +148,8 @@ set(FREEFORM_SANITIZED_SOURCES
   src/scene/scene.cpp src/fem/fem_scene.cpp
   src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
   src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/terms/penalty_term.cpp
-  src/sim/terms/ground_contact_term.cpp src/sim/newton_solver.cpp src/sim/solver_settings.cpp src/sim/cubature_choice.cpp
+  src/sim/terms/contact_barrier.cpp src/sim/terms/ground_contact_term.cpp src/sim/terms/collider_contact_term.cpp
+  src/sim/newton_solver.cpp src/sim/solver_settings.cpp src/sim/cubature_choice.cpp
   src/sim/simulator.cpp
   apps/ffbuild.cpp apps/ffsim.cpp apps/ffref.cpp apps/ffcompare.cpp)
 if(FREEFORM_SANITIZE)

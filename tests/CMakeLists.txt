@@ -21,6 +21,7 @@ add_executable(freeform_tests
   test_inputs.cpp
   test_hard_cases.cpp
   test_contact.cpp
+  test_colliders.cpp
   test_settings.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)

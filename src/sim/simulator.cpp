@@ -49,6 +49,10 @@ struct Driven {
 
 }  // namespace
 
+namespace {
+constexpr int kColliderRounds = 400;
+}  // namespace
+
 struct Simulator::Impl {
   modes::SkinningBasis basis;
   Points quad_points;
@@ -79,6 +83,8 @@ struct Simulator::Impl {
   std::vector<Driven> driven;
   std::vector<char> driven_handle_claimed;
   GroundContactTerm ground;
+  std::vector<ColliderContactTerm> colliders;
+  std::vector<Eigen::Isometry3d> collider_targets;  // the pose each reaches at the end of the step
   std::vector<Simulator::EnergyTerm> engine_terms;
   std::vector<std::string> notes;
 
@@ -104,6 +110,10 @@ struct Simulator::Impl {
     // penalty targets move with the time in dynamics, with the load fraction in static solves
     for (const PenaltyTerm& pen : penalties) E += pen.evaluate(Zc, inertia ? time : load, !inertia, grad, hess);
     if (ground.active()) E += ground.evaluate(Zc, grad, hess);
+    for (const ColliderContactTerm& c : colliders) {
+      if (std::isinf(E)) return E;
+      E += c.evaluate(Zc, grad, hess, project);
+    }
     for (const Simulator::EnergyTerm& term : engine_terms) {
       HandleMatrix g;
       if (grad) g.setZero(3, N4);
@@ -136,6 +146,65 @@ struct Simulator::Impl {
       if (!driven_handle_claimed[size_t(h - m)]) Zc.middleCols<4>(4 * h).setZero();
   }
 
+  /// One load step's solve (two passes with a stored fitted rule; docs/simulation.md).
+  StepReport solve_static_step(double fraction);
+
+  /// Whether the straight path from `from` to `to` stays clear of every contact: the ground's
+  /// signed gap positive at `to`, and no sample crossing a collider on the way (CCD), which
+  /// a positive distance at `to` alone does not rule out.
+  bool reachable(const HandleMatrix& from, const HandleMatrix& to) const {
+    if (ground.active() && !(ground.lowest_gap(to) > 0)) return false;
+    for (const ColliderContactTerm& c : colliders)
+      if (c.max_step(from, to - from) < 1) return false;
+    return true;
+  }
+
+  /// Moves every collider to its target in increments that keep the gaps at Z above a tenth of
+  /// themselves, solving (`solve`) after each so the object answers; one solve when nothing
+  /// is in the way. A collider still short of its target after kColliderRounds fails the report.
+  /// A collider that strikes a body at rest takes about (its move in the step) / (the barrier's
+  /// resting gap) rounds, once; a body it already carries moves with it in the warm start.
+  StepReport advance_colliders(const std::function<StepReport()>& solve) {
+    StepReport total;
+    for (int round = 0;; ++round) {
+      bool reached = true;
+      for (size_t c = 0; c < colliders.size(); ++c) {
+        ColliderContactTerm& term = colliders[c];
+        const Eigen::Isometry3d from = term.pose(), to = collider_targets[c];
+        if (from.matrix() == to.matrix()) continue;
+        double fraction = term.max_pose_fraction(Z, to);
+        term.set_pose(fraction >= 1 ? to : interpolate_pose(from, to, fraction));
+        // the exact distances decide: a chord of the collider's turn that came too close is halved
+        for (int k = 0; k < 40 && !(term.lowest_gap(Z) > 0); ++k) {
+          fraction /= 2;
+          term.set_pose(interpolate_pose(from, to, fraction));
+        }
+        if (fraction < 1) reached = false;
+      }
+      const StepReport r = solve();
+      total.iterations += r.iterations;
+      total.factorizations += r.factorizations;
+      total.watchdog_steps += r.watchdog_steps;
+      total.watchdog_accepted += r.watchdog_accepted;
+      total.converged = r.converged;
+      total.gradient_norm = r.gradient_norm;
+      total.initial_gradient_norm = round == 0 ? r.initial_gradient_norm : total.initial_gradient_norm;
+      total.energy = r.energy;
+      total.elastic_energy = r.elastic_energy;
+      total.message = r.message;
+      total.energy_history.insert(total.energy_history.end(), r.energy_history.begin(), r.energy_history.end());
+      if (reached || !r.converged) return total;
+      if (round == kColliderRounds) {
+        total.converged = false;
+        for (size_t c = 0; c < colliders.size(); ++c)
+          if (colliders[c].pose().matrix() != collider_targets[c].matrix())
+            total.message = colliders[c].name() + " could not reach its pose in " + std::to_string(kColliderRounds) + " increments: the object is pinned "
+                            "against it (held, or caught between colliders); slow the collider or free the object";
+        return total;
+      }
+    }
+  }
+
   /// Newton on the objective from Z. `tolerance` (relative to L; 0: the solver settings'),
   /// `keep_factor`: keep the first factorisation while it contracts fast, as dynamics does.
   StepReport newton(double tolerance = 0, bool keep_factor = false) {
@@ -147,7 +216,12 @@ struct Simulator::Impl {
     };
     // the largest move over the objective's cubature points
     f.largest_move = [this](const HandleMatrix& D) { return (D * elastic.points().a).colwise().norm().maxCoeff(); };
-    if (ground.active()) f.max_step = [this](const HandleMatrix& Zc, const HandleMatrix& D) { return ground.max_step(Zc, D); };
+    if (ground.active() || !colliders.empty())
+      f.max_step = [this](const HandleMatrix& Zc, const HandleMatrix& D) {
+        double alpha = ground.active() ? ground.max_step(Zc, D) : 1.0;
+        for (const ColliderContactTerm& c : colliders) alpha = std::min(alpha, c.max_step(Zc, D));
+        return alpha;
+      };
     f.fixed = fixed_mask();
     const double relative = tolerance > 0                  ? tolerance
                             : options.solver.tolerance > 0 ? options.solver.tolerance
@@ -361,6 +435,21 @@ void Simulator::add_pull(const geometry::Region& region, const Eigen::Vector3d& 
   s.loads.add_pull(sp, share, force);
 }
 
+namespace {
+/// The automatic contact settings, in the object's own scale: a barrier that starts a thousandth
+/// of its size away; a stiffness at which a tenth of the samples carry the object's weight (under
+/// the scene's gravity, at least 9.81 m/s^2) at half that distance, where -b' = (ln 2 + 1/2) dhat,
+/// so a resting object settles inside the band, neither at its edge (where the barrier is soft)
+/// nor pressed to the surface; and slip slower than 1e-5 L/s counted as sticking.
+template <class Contact>
+void fill_automatic_contact(Contact& contact, double length, double mass, double gravity) {
+  if (contact.distance <= 0) contact.distance = 1e-3 * length;
+  if (contact.stiffness <= 0)
+    contact.stiffness = mass * std::max(gravity, 9.81) / (0.1 * (std::log(2.0) + 0.5) * contact.distance);
+  if (contact.slip_velocity <= 0) contact.slip_velocity = 1e-5 * length;
+}
+}  // namespace
+
 void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const Points& samples, double stiffness) {
   GroundContact contact;
   contact.normal = normal;
@@ -371,21 +460,43 @@ void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const P
 
 void Simulator::set_ground(GroundContact contact, const Points& samples) {
   Impl& s = *impl_;
-  // automatic settings, in the object's own scale: a barrier that starts a thousandth of its size
-  // from the plane; a stiffness at which a tenth of the samples carry the object's weight (under
-  // the scene's gravity, at least 9.81 m/s^2) at half that distance, where -b' = (ln 2 + 1/2) dhat,
-  // so a resting object settles inside the band, neither at its edge (where the barrier is soft)
-  // nor pressed to the plane; and slip slower than 1e-5 L/s counted as sticking
-  if (contact.distance <= 0) contact.distance = 1e-3 * s.length;
-  if (contact.stiffness <= 0) {
-    const double mass = s.quad_density.cwiseProduct(s.quad_volumes).sum();
-    const double g = std::max(s.options.gravity.norm(), 9.81);
-    contact.stiffness = mass * g / (0.1 * (std::log(2.0) + 0.5) * contact.distance);
-  }
-  if (contact.slip_velocity <= 0) contact.slip_velocity = 1e-5 * s.length;
+  fill_automatic_contact(contact, s.length, s.quad_density.cwiseProduct(s.quad_volumes).sum(), s.options.gravity.norm());
   s.ground = GroundContactTerm(contact, skin_points(samples, s.basis.evaluate(samples, s.m, false), false), s.Z);
   s.newton_solver.forget_factor();
 }
+
+int Simulator::add_collider(const geometry::TriangleMesh& mesh, ColliderContact contact, const Points& samples,
+                            const Eigen::Isometry3d& pose, const std::string& name) {
+  Impl& s = *impl_;
+  fill_automatic_contact(contact, s.length, s.quad_density.cwiseProduct(s.quad_volumes).sum(), s.options.gravity.norm());
+  s.colliders.emplace_back(mesh, contact, skin_points(samples, s.basis.evaluate(samples, s.m, false), false), s.Z, pose, name);
+  s.collider_targets.push_back(pose);
+  s.newton_solver.forget_factor();
+  return int(s.colliders.size()) - 1;
+}
+
+void Simulator::set_collider_pose(int id, const Eigen::Isometry3d& pose) {
+  require(id >= 0 && id < int(impl_->colliders.size()), "set_collider_pose: no collider " + std::to_string(id));
+  require(pose.matrix().allFinite(), "set_collider_pose: the pose must be finite");
+  impl_->collider_targets[size_t(id)] = pose;
+}
+
+const Eigen::Isometry3d& Simulator::collider_pose(int id) const {
+  require(id >= 0 && id < int(impl_->colliders.size()), "collider_pose: no collider " + std::to_string(id));
+  return impl_->colliders[size_t(id)].pose();
+}
+
+Eigen::Vector3d Simulator::collider_force(int id) const {
+  require(id >= 0 && id < int(impl_->colliders.size()), "collider_force: no collider " + std::to_string(id));
+  return impl_->colliders[size_t(id)].force(impl_->Z);
+}
+
+double Simulator::collider_gap(int id) const {
+  require(id >= 0 && id < int(impl_->colliders.size()), "collider_gap: no collider " + std::to_string(id));
+  return impl_->colliders[size_t(id)].lowest_gap(impl_->Z);
+}
+
+long Simulator::colliders() const { return long(impl_->colliders.size()); }
 
 Eigen::Vector3d Simulator::ground_force() const {
   return impl_->ground.active() ? impl_->ground.force(impl_->Z) : Eigen::Vector3d::Zero();
@@ -425,11 +536,12 @@ StepReport Simulator::step() {
   // warm start: the inertial prediction plus the last step's change of velocity (constant
   // acceleration), which saves about one Newton iteration per step on smooth motion
   if (s.ground.active()) s.ground.begin_step(Z0, s.options.time_step);  // lags friction's normal forces
+  for (ColliderContactTerm& c : s.colliders) c.begin_step(Z0, s.options.time_step);
   s.Z = s.Z_tilde;
   if (s.V_previous.cols() == s.V.cols()) s.Z += s.options.time_step * (s.V - s.V_previous);
   // a warm start the contact does not admit starts where the last step ended
-  if (s.ground.active() && !(s.ground.lowest_gap(s.Z) > 0)) s.Z = Z0;
-  StepReport r = s.newton();
+  if (!s.reachable(Z0, s.Z)) s.Z = Z0;
+  StepReport r = s.colliders.empty() ? s.newton() : s.advance_colliders([&s] { return s.newton(); });
   s.V_previous = s.V;
   s.V = (s.Z - Z0) / s.options.time_step;
   r.kinetic_energy = s.kinetic();
@@ -449,6 +561,13 @@ StepReport Simulator::solve_static(double fraction) {
   require(!s.inertia, "solve_static() is for static simulators (SimulatorOptions::is_static)");
   s.load = fraction;
   s.time = fraction;
+  for (ColliderContactTerm& c : s.colliders) c.begin_step(s.Z, 0);
+  if (s.colliders.empty()) return s.solve_static_step(fraction);
+  return s.advance_colliders([&s, fraction] { return s.solve_static_step(fraction); });
+}
+
+StepReport Simulator::Impl::solve_static_step(double fraction) {
+  Impl& s = *this;
   if (s.fitted_start.empty()) {
     s.newton_solver.forget_factor();
     return s.newton();
@@ -464,7 +583,7 @@ StepReport Simulator::solve_static(double fraction) {
   s.newton_solver.clear_pairs();
   // from the fitted rule's own answer at the last load step (the full quadrature's less the correction)
   if (have_correction) s.Z -= s.static_correction;
-  if (s.ground.active() && !(s.ground.lowest_gap(s.Z) > 0)) s.Z = Z0;  // not through the ground
+  if (!s.reachable(Z0, s.Z)) s.Z = Z0;  // not through the ground or a collider
   const StepReport start = s.newton(kStaticStartTolerance, true);
   s.objective_term = nullptr;
   const HandleMatrix Z_fitted = s.Z;
@@ -474,7 +593,7 @@ StepReport Simulator::solve_static(double fraction) {
     // last load step; that difference grows about in proportion to the load (one Newton
     // iteration fewer per load step on the beam)
     if (have_correction) s.Z += (fraction / s.static_correction_load) * s.static_correction;
-    if (s.ground.active() && !(s.ground.lowest_gap(s.Z) > 0)) s.Z = Z_fitted;
+    if (!s.reachable(Z_fitted, s.Z)) s.Z = Z_fitted;
   } else {
     s.Z = Z0;  // a failed start is dropped: the full quadrature's Newton from where this step began
   }

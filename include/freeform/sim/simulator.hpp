@@ -23,6 +23,7 @@
 #include "freeform/sim/neo_hookean.hpp"
 #include "freeform/sim/newton_solver.hpp"
 #include "freeform/sim/reduced_model.hpp"
+#include "freeform/sim/terms/collider_contact_term.hpp"
 #include "freeform/sim/terms/ground_contact_term.hpp"
 
 namespace freeform::sim {
@@ -105,6 +106,24 @@ public:
   Eigen::Vector3d ground_force() const;
   /// The smallest gap between the ground's samples and the plane (m; infinity without ground).
   double ground_gap() const;
+
+  /// A rigid collider: `mesh` (triangles in its own frame, open or closed) placed by `pose` in
+  /// the object's frame, in contact with `samples` (rest points of the surface) by a barrier no
+  /// sample crosses and Coulomb friction (terms/collider_contact_term.hpp). Zero settings are
+  /// automatic as for the ground. Throws, naming `name`, when a sample starts on or inside it.
+  /// Returns the id for set_collider_pose.
+  int add_collider(const geometry::TriangleMesh& mesh, ColliderContact contact, const Points& samples,
+                   const Eigen::Isometry3d& pose = Eigen::Isometry3d::Identity(), const std::string& name = "collider");
+  /// The pose collider `id` reaches at the end of the next step (or load step). It moves there in
+  /// increments that keep every gap above a tenth of itself, the object answering each one; a
+  /// collider that cannot get there (the object is pinned against it) fails the step, saying so.
+  void set_collider_pose(int id, const Eigen::Isometry3d& pose);
+  const Eigen::Isometry3d& collider_pose(int id) const;
+  /// The total force of collider `id` on the object at the current state (N, object frame).
+  Eigen::Vector3d collider_force(int id) const;
+  /// The smallest distance of the samples to collider `id` (m).
+  double collider_gap(int id) const;
+  long colliders() const;
 
   /// Forces (N, one row per point) at skinned points (from skin()) that act from now on until
   /// set again; no forces (zero rows) removes them. For forces an engine computes every frame (its own

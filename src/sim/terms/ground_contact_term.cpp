@@ -8,17 +8,13 @@
 #include <sstream>
 
 #include "freeform/core/error.hpp"
+#include "freeform/sim/terms/contact_barrier.hpp"
 
 namespace freeform::sim {
 
-namespace {
-// IPC's log barrier and its derivatives, 0 < d < dhat
-double barrier(double d, double dh) { return -(d - dh) * (d - dh) * std::log(d / dh); }
-double barrier_slope(double d, double dh) { return -2 * (d - dh) * std::log(d / dh) - (d - dh) * (d - dh) / d; }
-double barrier_curvature(double d, double dh) {
-  return -2 * std::log(d / dh) - 4 * (d - dh) / d + (d - dh) * (d - dh) / (d * d);
-}
-}  // namespace
+using contact::barrier;
+using contact::barrier_curvature;
+using contact::barrier_slope;
 
 GroundContactTerm::GroundContactTerm(const GroundContact& contact, SkinnedPoints samples, const HandleMatrix& Z)
     : contact_(contact), samples_(std::move(samples)) {
@@ -85,23 +81,10 @@ bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& e
   if (rubbing) {
     const double scale = contact_.friction * lagged_normal_(i);
     const Eigen::Vector2d u = tangents_.transpose() * (x - start_.row(i).transpose());
-    const double y = u.norm(), eps = eps_;
-    double f0, f1_over_y;
-    Eigen::Matrix2d H2;
-    if (y >= eps) {
-      f0 = y;
-      f1_over_y = 1 / y;
-      H2 = f1_over_y * (Eigen::Matrix2d::Identity() - u * u.transpose() / (y * y));
-    } else {
-      f0 = -y * y * y / (3 * eps * eps) + y * y / eps + eps / 3;
-      f1_over_y = -y / (eps * eps) + 2 / eps;
-      // IPC's friction Hessian: f1/y I - u u^T / (eps^2 y), eigenvalues f1/y and 2 (1 - y/eps) / eps
-      H2 = f1_over_y * Eigen::Matrix2d::Identity();
-      if (y > 0) H2 -= u * u.transpose() / (eps * eps * y);
-    }
-    energy += scale * f0;
-    gradient_x += scale * f1_over_y * (tangents_ * u);
-    if (coefficient) *coefficient += scale * (tangents_ * H2 * tangents_.transpose());
+    const contact::SlipPotential f = contact::slip_potential(u, eps_);
+    energy += scale * f.value;
+    gradient_x += scale * (tangents_ * f.gradient);
+    if (coefficient) *coefficient += scale * (tangents_ * f.hessian * tangents_.transpose());
   }
   return true;
 }
@@ -130,24 +113,7 @@ double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient
     const Eigen::Vector3d x = samples_.rest.row(i).transpose() + displacement.col(j);
     if (sample_terms(i, x, e, grads[size_t(j)], hessian ? &coefs[size_t(j)] : nullptr)) E += e;
   }
-  if (!gradient && !hessian) return E;
-  // the near samples' terms as matrices: one product per coefficient pair
-  if (gradient) {
-    Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, k);
-    for (long j = 0; j < k; ++j) G.col(j) = grads[size_t(j)];
-    gradient->noalias() += G * A.transpose();
-  }
-  if (hessian) {
-    VectorX c(k);
-    for (int r = 0; r < 3; ++r)
-      for (int rr = r; rr < 3; ++rr) {
-        for (long j = 0; j < k; ++j) c(j) = coefs[size_t(j)](r, rr);
-        if (c.isZero(0)) continue;
-        const MatrixX block = A * c.asDiagonal() * A.transpose();
-        hessian->block(r * N4, rr * N4, N4, N4) += block;
-        if (rr != r) hessian->block(rr * N4, r * N4, N4, N4) += block;  // c_i is symmetric
-      }
-  }
+  contact::add_sample_terms(A, grads, coefs, gradient, hessian);
   return E;
 }
 

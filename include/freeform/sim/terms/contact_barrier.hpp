@@ -1,0 +1,58 @@
+#pragma once
+// The two scalar functions of incremental potential contact (IPC; Li et al. 2020) that every
+// contact term shares (ground_contact_term.hpp, collider_contact_term.hpp):
+//   the log barrier  b(d) = -(d - dhat)^2 ln(d / dhat) for 0 < d < dhat, 0 beyond,
+//   which grows without bound as the gap d closes, so no accepted step crosses d = 0;
+//   the smoothed slip norm  f0(y) = -y^3 / (3 eps^2) + y^2 / eps + eps / 3 for y < eps, y beyond,
+//   whose derivative f1 rises from 0 to 1 over slips below eps = v_slip h: a contact sticks
+//   while its tangential force stays below mu lambda and slides with mu lambda otherwise.
+#include <Eigen/Core>
+
+#include <cmath>
+#include <vector>
+
+#include "freeform/core/types.hpp"
+#include "freeform/sim/reduced_model.hpp"
+
+namespace freeform::sim::contact {
+
+inline double barrier(double d, double dh) { return -(d - dh) * (d - dh) * std::log(d / dh); }
+inline double barrier_slope(double d, double dh) { return -2 * (d - dh) * std::log(d / dh) - (d - dh) * (d - dh) / d; }
+inline double barrier_curvature(double d, double dh) {
+  return -2 * std::log(d / dh) - 4 * (d - dh) / d + (d - dh) * (d - dh) / (d * d);
+}
+
+/// The friction potential of one contact for the tangential slip u (2-vector): f0(|u|), its
+/// gradient f1(|u|)/|u| u and IPC's positive semi-definite Hessian f1/y I - u u^T / (eps^2 y)
+/// below eps (eigenvalues f1/y and 2 (1 - y/eps) / eps), f1/y (I - u u^T / y^2) beyond.
+struct SlipPotential {
+  double value = 0;
+  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d hessian = Eigen::Matrix2d::Zero();
+};
+
+inline SlipPotential slip_potential(const Eigen::Vector2d& u, double eps) {
+  SlipPotential out;
+  const double y = u.norm();
+  if (y >= eps) {
+    out.value = y;
+    out.gradient = u / y;
+    out.hessian = (Eigen::Matrix2d::Identity() - u * u.transpose() / (y * y)) / y;
+  } else {
+    out.value = -y * y * y / (3 * eps * eps) + y * y / eps + eps / 3;
+    const double f1_over_y = -y / (eps * eps) + 2 / eps;
+    out.gradient = f1_over_y * u;
+    out.hessian = f1_over_y * Eigen::Matrix2d::Identity();
+    if (y > 0) out.hessian -= u * u.transpose() / (eps * eps * y);
+  }
+  return out;
+}
+
+/// Adds the terms of k contact samples to the reduced gradient and Hessian: sample j (column j
+/// of A, 4n x k, its a_j) has the energy gradient g_j and the 3 x 3 symmetric Hessian
+/// coefficient c_j in x, so dE/dZ = sum_j g_j a_j^T and the Hessian is sum_j c_j (x) a_j a_j^T,
+/// one product A diag(c_rs) A^T per coefficient pair (r, s).
+void add_sample_terms(const MatrixX& A, const std::vector<Eigen::Vector3d>& gradients,
+                      const std::vector<Eigen::Matrix3d>& coefficients, HandleMatrix* gradient, MatrixX* hessian);
+
+}  // namespace freeform::sim::contact

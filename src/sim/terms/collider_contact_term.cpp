@@ -1,0 +1,431 @@
+// Definitions behind sim/terms/collider_contact_term.hpp: the collider's triangles in a uniform
+// grid of its own frame (built once; samples are moved into that frame, distances do not change
+// under the pose), closest points on triangles, the barrier and friction per sample, and the
+// conservative advancement that bounds Newton steps and collider motion.
+#include "freeform/sim/terms/collider_contact_term.hpp"
+
+#include <algorithm>
+#include <array>
+#include <map>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "freeform/core/error.hpp"
+#include "freeform/sim/terms/contact_barrier.hpp"
+
+namespace freeform::sim {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// a step or a collider move keeps every gap above this fraction of what it was
+constexpr double kKeptGap = 0.1;
+
+/// The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5);
+/// `on_face` when it lies inside the triangle rather than on an edge or a vertex.
+Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                    const Eigen::Vector3d& c, bool& on_face) {
+  on_face = false;
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  const double denom = 1 / (va + vb + vc);
+  on_face = true;
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+/// The solid angle of triangle (a, b, c) seen from p (Van Oosterom and Strackee), for the
+/// winding number of a closed collider.
+double solid_angle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d x = a - p, y = b - p, z = c - p;
+  const double lx = x.norm(), ly = y.norm(), lz = z.norm();
+  const double numerator = x.dot(y.cross(z));
+  const double denominator = lx * ly * lz + x.dot(y) * lz + y.dot(z) * lx + z.dot(x) * ly;
+  return 2 * std::atan2(numerator, denominator);
+}
+}  // namespace
+
+struct ColliderContactTerm::Impl {
+  ColliderContact contact;
+  std::string name;
+  SkinnedPoints samples;
+  double weight = 0;  // w_i = 1 / N
+  // the collider in its own frame, and a uniform grid of its triangles' boxes
+  Points V;
+  Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> F;
+  Eigen::Vector3d lo, hi;  // the collider's box
+  double cell = 1;
+  Eigen::Vector3i dims;
+  std::vector<std::vector<int>> cells;
+  mutable std::vector<int> stamp;  // per triangle: the query that last saw it
+  mutable int query = 0;
+
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  // lagged at the step's start: per sample in contact, its normal force, normal and tangent
+  // frame (object frame), position, and the collider's material point it touched (own frame)
+  Eigen::Isometry3d start_pose = Eigen::Isometry3d::Identity();
+  double eps = 0;
+  VectorX lagged_normal;
+  std::vector<Eigen::Matrix<double, 3, 2>> tangents;
+  Points start, touched;
+
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& q) const {
+    Eigen::Vector3i c;
+    for (int d = 0; d < 3; ++d) c(d) = std::clamp(int(std::floor((q(d) - lo(d)) / cell)), 0, dims(d) - 1);
+    return c;
+  }
+
+  void build_grid() {
+    lo = V.colwise().minCoeff().transpose();
+    hi = V.colwise().maxCoeff().transpose();
+    // cells about the size of a triangle, at most 64 per side: a query visits few cells and
+    // few triangles; a huge triangle (a floor) sits in every cell it covers
+    std::vector<double> extent(size_t(F.rows()));
+    for (long t = 0; t < F.rows(); ++t) {
+      Eigen::Vector3d a = V.row(F(t, 0)).transpose(), b = a;
+      for (int k = 1; k < 3; ++k) {
+        a = a.cwiseMin(V.row(F(t, k)).transpose());
+        b = b.cwiseMax(V.row(F(t, k)).transpose());
+      }
+      extent[size_t(t)] = (b - a).maxCoeff();
+    }
+    std::nth_element(extent.begin(), extent.begin() + long(extent.size() / 2), extent.end());
+    const double diagonal = (hi - lo).norm();
+    cell = std::max({extent[extent.size() / 2], diagonal / 64, 1e-9 * std::max(diagonal, 1.0)});
+    for (int d = 0; d < 3; ++d) dims(d) = std::max(1, int(std::ceil((hi(d) - lo(d)) / cell)));
+    cells.assign(size_t(dims.prod()), {});
+    for (long t = 0; t < F.rows(); ++t) {
+      Eigen::Vector3d a = V.row(F(t, 0)).transpose(), b = a;
+      for (int k = 1; k < 3; ++k) {
+        a = a.cwiseMin(V.row(F(t, k)).transpose());
+        b = b.cwiseMax(V.row(F(t, k)).transpose());
+      }
+      const Eigen::Vector3i ca = cell_of(a), cb = cell_of(b);
+      for (int x = ca(0); x <= cb(0); ++x)
+        for (int y = ca(1); y <= cb(1); ++y)
+          for (int z = ca(2); z <= cb(2); ++z) cells[size_t((x * dims(1) + y) * dims(2) + z)].push_back(int(t));
+    }
+    stamp.assign(size_t(F.rows()), -1);
+  }
+
+  /// The triangles whose cells meet the box [a - margin, b + margin] (own frame).
+  void candidates(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double margin, std::vector<int>& out) const {
+    out.clear();
+    const Eigen::Vector3d qa = a.array() - margin, qb = b.array() + margin;
+    if ((qb.array() < lo.array()).any() || (qa.array() > hi.array()).any()) return;
+    const Eigen::Vector3i ca = cell_of(qa), cb = cell_of(qb);
+    ++query;
+    for (int x = ca(0); x <= cb(0); ++x)
+      for (int y = ca(1); y <= cb(1); ++y)
+        for (int z = ca(2); z <= cb(2); ++z)
+          for (int t : cells[size_t((x * dims(1) + y) * dims(2) + z)])
+            if (stamp[size_t(t)] != query) {
+              stamp[size_t(t)] = query;
+              out.push_back(t);
+            }
+  }
+
+  struct Nearest {
+    double distance = kInf;
+    Eigen::Vector3d point = Eigen::Vector3d::Zero();  // own frame
+    bool on_face = false;
+  };
+
+  Nearest nearest(const Eigen::Vector3d& q, const std::vector<int>& triangles) const {
+    Nearest best;
+    for (int t : triangles) {
+      bool face = false;
+      const Eigen::Vector3d c =
+          closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose(), face);
+      const double d = (q - c).norm();
+      if (d < best.distance) best = {d, c, face};
+    }
+    return best;
+  }
+
+  /// The nearest point within `radius` of q (own frame); distance infinity when none is.
+  Nearest nearest_within(const Eigen::Vector3d& q, double radius) const {
+    std::vector<int> tri;
+    candidates(q, q, radius, tri);
+    Nearest n = nearest(q, tri);
+    if (n.distance > radius) n.distance = kInf;
+    return n;
+  }
+
+  Eigen::Vector3d to_own(const Eigen::Vector3d& x) const { return pose.inverse() * x; }
+
+  /// Additive CCD along the straight path q0 + t dq, t in [0, 1]: the largest t at which the
+  /// distance to `triangles` is still above kKeptGap of its start (1-Lipschitz in the point).
+  double advance(const Eigen::Vector3d& q0, const Eigen::Vector3d& dq, const std::vector<int>& triangles, double d0,
+                 double floor_gap) const {
+    const double length = dq.norm();
+    if (length == 0 || triangles.empty()) return 1;
+    double t = 0, d = nearest(q0, triangles).distance;
+    for (int it = 0; it < 200; ++it) {
+      const double dt = (d - floor_gap) / length;
+      if (t + dt >= 1) return 1;
+      if (d - floor_gap <= 1e-3 * d0) return t;
+      t += dt;
+      d = nearest(q0 + t * dq, triangles).distance;
+    }
+    return t;
+  }
+
+  /// Per sample: energy, gradient in x and Hessian coefficient; false when it touches nothing.
+  bool sample_terms(long i, const Eigen::Vector3d& x, bool project, double& energy, Eigen::Vector3d& g,
+                    Eigen::Matrix3d* coefficient) const {
+    const double dh = contact.distance;
+    const bool rubbing = eps > 0 && lagged_normal(i) > 0;
+    const Eigen::Vector3d q = to_own(x);
+    if ((q.array() < lo.array() - dh).any() || (q.array() > hi.array() + dh).any()) {
+      if (!rubbing) return false;
+    }
+    const Nearest n = nearest_within(q, dh);
+    if (!(n.distance > 0)) {
+      energy = kInf;
+      return false;
+    }
+    const bool touching = n.distance < dh;
+    if (!touching && !rubbing) return false;
+    energy = 0;
+    g.setZero();
+    if (coefficient) coefficient->setZero();
+    if (touching) {
+      const double kw = contact.stiffness * weight, d = n.distance;
+      const Eigen::Vector3d normal = pose.linear() * ((q - n.point) / d);
+      const double slope = contact::barrier_slope(d, dh);
+      energy += kw * contact::barrier(d, dh);
+      g += kw * slope * normal;
+      if (coefficient) {
+        *coefficient += kw * contact::barrier_curvature(d, dh) * (normal * normal.transpose());
+        // the distance's own curvature at an edge or a vertex: (I - n n^T) / d, times b' < 0
+        if (!n.on_face && !project)
+          *coefficient += kw * slope / d * (Eigen::Matrix3d::Identity() - normal * normal.transpose());
+      }
+    }
+    if (rubbing) {
+      const double scale = contact.friction * lagged_normal(i);
+      const Eigen::Vector3d y_now = pose * touched.row(i).transpose(), y_start = start_pose * touched.row(i).transpose();
+      const Eigen::Vector2d u = tangents[size_t(i)].transpose() * ((x - start.row(i).transpose()) - (y_now - y_start));
+      const contact::SlipPotential f = contact::slip_potential(u, eps);
+      energy += scale * f.value;
+      g += scale * (tangents[size_t(i)] * f.gradient);
+      if (coefficient) *coefficient += scale * (tangents[size_t(i)] * f.hessian * tangents[size_t(i)].transpose());
+    }
+    return true;
+  }
+};
+
+ColliderContactTerm::ColliderContactTerm(const geometry::TriangleMesh& mesh, const ColliderContact& contact,
+                                         SkinnedPoints samples, const HandleMatrix& Z, const Eigen::Isometry3d& pose,
+                                         std::string name)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.contact = contact;
+  s.name = std::move(name);
+  require(mesh.F.rows() > 0 && mesh.V.allFinite(), s.name + " has no triangles (or non-finite vertices)");
+  require(contact.stiffness > 0 && std::isfinite(contact.stiffness), s.name + ": the contact stiffness must be positive");
+  require(contact.distance > 0 && std::isfinite(contact.distance), s.name + ": the contact distance must be positive");
+  require(contact.friction >= 0 && std::isfinite(contact.friction), s.name + ": the friction coefficient must be >= 0");
+  require(contact.friction == 0 || contact.slip_velocity > 0, s.name + ": friction needs a positive slip velocity");
+  require(samples.size() > 0, s.name + ": contact needs at least one surface sample");
+  s.samples = std::move(samples);
+  s.weight = 1.0 / double(s.samples.size());
+  s.V = mesh.V;
+  s.F = mesh.F;
+  s.build_grid();
+  s.pose = pose;
+  // no sample may start on the collider or, for a closed one, inside it (winding number)
+  const Points X = s.samples.positions(Z);
+  // closed when every edge has two triangles once equal vertices are merged (meshes from
+  // files and generators often repeat a vertex per face)
+  geometry::TriangleMesh welded = mesh;
+  {
+    std::map<std::array<double, 3>, int> index;
+    std::vector<int> remap(size_t(mesh.V.rows()));
+    for (long v = 0; v < mesh.V.rows(); ++v)
+      remap[size_t(v)] = index.emplace(std::array<double, 3>{mesh.V(v, 0), mesh.V(v, 1), mesh.V(v, 2)}, int(index.size())).first->second;
+    for (long t = 0; t < welded.F.rows(); ++t)
+      for (int k = 0; k < 3; ++k) welded.F(t, k) = remap[size_t(mesh.F(t, k))];
+  }
+  const bool closed = geometry::count_open_edges(welded) == 0;
+  for (long i = 0; i < X.rows(); ++i) {
+    const Eigen::Vector3d q = s.to_own(X.row(i).transpose());
+    const double d = s.nearest_within(q, s.contact.distance).distance;
+    double winding = 0;
+    if (closed && (q.array() >= s.lo.array()).all() && (q.array() <= s.hi.array()).all())
+      for (long t = 0; t < s.F.rows(); ++t)
+        winding += solid_angle(q, s.V.row(s.F(t, 0)).transpose(), s.V.row(s.F(t, 1)).transpose(), s.V.row(s.F(t, 2)).transpose());
+    const bool inside = std::abs(winding) > 2 * M_PI;
+    if (!(d > 0) || inside) {
+      const Eigen::Vector3d x = X.row(i).transpose();
+      std::ostringstream msg;
+      msg << "the object starts " << (inside ? "inside " : "touching ") << s.name << ": its surface point (" << x.x() << ", "
+          << x.y() << ", " << x.z() << ") is " << (inside ? "inside it" : "on it")
+          << "; move the object or the collider (contact needs a positive gap at the start)";
+      throw Error(msg.str());
+    }
+  }
+  begin_step(Z, 0);
+}
+
+ColliderContactTerm::ColliderContactTerm(ColliderContactTerm&&) noexcept = default;
+ColliderContactTerm& ColliderContactTerm::operator=(ColliderContactTerm&&) noexcept = default;
+ColliderContactTerm::~ColliderContactTerm() = default;
+
+void ColliderContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
+  Impl& s = *impl_;
+  s.start = s.samples.positions(Z);
+  s.start_pose = s.pose;
+  s.eps = s.contact.friction > 0 ? s.contact.slip_velocity * time_step : 0;
+  const long N = s.samples.size();
+  s.lagged_normal.setZero(N);
+  s.tangents.assign(size_t(N), Eigen::Matrix<double, 3, 2>::Zero());
+  s.touched.setZero(N, 3);
+  for (long i = 0; i < N; ++i) {
+    const Eigen::Vector3d q = s.to_own(s.start.row(i).transpose());
+    const Impl::Nearest n = s.nearest_within(q, s.contact.distance);
+    if (!(n.distance > 0 && n.distance < s.contact.distance)) continue;
+    s.lagged_normal(i) = -s.contact.stiffness * s.weight * contact::barrier_slope(n.distance, s.contact.distance);
+    const Eigen::Vector3d normal = s.pose.linear() * ((q - n.point) / n.distance);
+    const Eigen::Vector3d helper = std::abs(normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    s.tangents[size_t(i)].col(0) = normal.cross(helper).normalized();
+    s.tangents[size_t(i)].col(1) = normal.cross(s.tangents[size_t(i)].col(0));
+    s.touched.row(i) = n.point.transpose();
+  }
+}
+
+void ColliderContactTerm::set_pose(const Eigen::Isometry3d& pose) { impl_->pose = pose; }
+const Eigen::Isometry3d& ColliderContactTerm::pose() const { return impl_->pose; }
+const std::string& ColliderContactTerm::name() const { return impl_->name; }
+const ColliderContact& ColliderContactTerm::settings() const { return impl_->contact; }
+
+double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) const {
+  const Impl& s = *impl_;
+  const Points X = s.samples.positions(Z);
+  std::vector<long> near;
+  std::vector<Eigen::Vector3d> grads;
+  std::vector<Eigen::Matrix3d> coefs;
+  double E = 0;
+  for (long i = 0; i < X.rows(); ++i) {
+    double e = 0;
+    Eigen::Vector3d g;
+    Eigen::Matrix3d c;
+    const bool active = s.sample_terms(i, X.row(i).transpose(), project, e, g, hessian ? &c : nullptr);
+    if (std::isinf(e)) return kInf;
+    if (!active) continue;
+    E += e;
+    near.push_back(i);
+    grads.push_back(g);
+    if (hessian) coefs.push_back(c);
+  }
+  if ((gradient || hessian) && !near.empty()) {
+    MatrixX A(s.samples.a.rows(), long(near.size()));
+    for (size_t j = 0; j < near.size(); ++j) A.col(long(j)) = s.samples.a.col(near[j]);
+    contact::add_sample_terms(A, grads, coefs, gradient, hessian);
+  }
+  return E;
+}
+
+double ColliderContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {
+  const Impl& s = *impl_;
+  const Points X = s.samples.positions(Z);
+  const Points dX = (D * s.samples.a).transpose();
+  const Eigen::Matrix3d Rt = s.pose.linear().transpose();
+  double alpha = 1;
+  std::vector<int> tri;
+  for (long i = 0; i < X.rows(); ++i) {
+    const Eigen::Vector3d q0 = s.to_own(X.row(i).transpose()), dq = Rt * dX.row(i).transpose();
+    if (dq.squaredNorm() == 0) continue;
+    s.candidates(q0.cwiseMin(q0 + alpha * dq), q0.cwiseMax(q0 + alpha * dq), s.contact.distance, tri);
+    if (tri.empty()) continue;
+    const double d0 = s.nearest(q0, tri).distance;
+    if (!(d0 > 0)) return 0;
+    alpha = std::min(alpha, alpha * s.advance(q0, alpha * dq, tri, d0, kKeptGap * d0));
+  }
+  return alpha;
+}
+
+double ColliderContactTerm::max_pose_fraction(const HandleMatrix& Z, const Eigen::Isometry3d& target) const {
+  const Impl& s = *impl_;
+  const Points X = s.samples.positions(Z);
+  // the sample's path in the collider's frame is a curve when the collider turns: chords of at
+  // most 0.005 rad of turn each (off the arc by r 3e-6 at most), advanced one after another
+  const double turn = Eigen::AngleAxisd(s.pose.linear().transpose() * target.linear()).angle();
+  const int pieces = std::clamp(int(std::ceil(turn / 0.005)), 1, 400);
+  std::vector<Eigen::Isometry3d> inverse(size_t(pieces) + 1);
+  for (int k = 0; k <= pieces; ++k) inverse[size_t(k)] = interpolate_pose(s.pose, target, double(k) / pieces).inverse();
+  double fraction = 1;
+  std::vector<int> tri;
+  for (long i = 0; i < X.rows(); ++i) {
+    const Eigen::Vector3d x = X.row(i).transpose();
+    Eigen::Vector3d a = inverse[0] * x, b = a;
+    for (int k = 1; k <= pieces; ++k) {
+      const Eigen::Vector3d q = inverse[size_t(k)] * x;
+      a = a.cwiseMin(q);
+      b = b.cwiseMax(q);
+    }
+    s.candidates(a, b, s.contact.distance, tri);
+    if (tri.empty()) continue;
+    const Eigen::Vector3d q0 = inverse[0] * x;
+    const double d0 = s.nearest(q0, tri).distance;
+    if (!(d0 > 0)) return 0;
+    for (int k = 0; k < pieces; ++k) {
+      const double s0 = double(k) / pieces;
+      if (s0 >= fraction) break;
+      const Eigen::Vector3d qa = inverse[size_t(k)] * x, qb = inverse[size_t(k) + 1] * x;
+      const double t = s.advance(qa, qb - qa, tri, d0, kKeptGap * d0);
+      if (t < 1) {
+        fraction = std::min(fraction, s0 + t / pieces);
+        break;
+      }
+    }
+  }
+  return fraction;
+}
+
+Eigen::Vector3d ColliderContactTerm::force(const HandleMatrix& Z) const {
+  const Impl& s = *impl_;
+  const Points X = s.samples.positions(Z);
+  Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  for (long i = 0; i < X.rows(); ++i) {
+    double e = 0;
+    Eigen::Vector3d g;
+    if (s.sample_terms(i, X.row(i).transpose(), true, e, g, nullptr)) total -= g;
+  }
+  return total;
+}
+
+double ColliderContactTerm::lowest_gap(const HandleMatrix& Z) const {
+  const Impl& s = *impl_;
+  const Points X = s.samples.positions(Z);
+  // the distance within a search radius of a tenth of the collider's size: beyond it the gap is
+  // reported as that radius (nothing is near)
+  const double radius = std::max(s.contact.distance, 0.1 * (s.hi - s.lo).norm());
+  double lowest = radius;
+  for (long i = 0; i < X.rows(); ++i)
+    lowest = std::min(lowest, s.nearest_within(s.to_own(X.row(i).transpose()), radius).distance);
+  return lowest;
+}
+
+Eigen::Isometry3d interpolate_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double s) {
+  const Eigen::Quaterniond qa(a.linear()), qb(b.linear());
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = qa.slerp(s, qb).toRotationMatrix();
+  out.translation() = (1 - s) * a.translation() + s * b.translation();
+  return out;
+}
+
+}  // namespace freeform::sim
