@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   if (list_settings) {
     std::cout << ff::settings_markdown(ff::scene::scene_settings_table()) << "\n"
               << ff::settings_markdown(ff::scene::ground_settings_table()) << "\n"
+              << ff::settings_markdown(ff::scene::contact_settings_table()) << "\n"
+              << ff::settings_markdown(ff::scene::collider_settings_table()) << "\n"
               << ff::settings_markdown(ff::sim::solver_settings_table()) << "\n"
               << ff::settings_markdown(ff::scene::object_settings_table()) << "\n"
               << ff::settings_markdown(ff::scene::output_settings_table());

@@ -7,8 +7,14 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
+#include "freeform/io/mode_file.hpp"
 #include "freeform/io/surface_output.hpp"
+#include "freeform/io/trajectory_file.hpp"
+#include "freeform/scene/scene.hpp"
 #include "freeform/sim/simulator.hpp"
 #include "objective_fd.hpp"
 
@@ -218,5 +224,61 @@ TEST(Colliders, AnObjectStartingInsideAClosedColliderIsRefusedWithWhere) {
   } catch (const Error& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find("inside colliders[1] (crate.obj)"), std::string::npos) << what;
+  }
+}
+
+// a scene with a floor and a keyframed pusher: the collider keys are read, the pusher carries
+// the cube along, the trajectory holds the contact forces (the floor's carries the weight), the
+// collider meshes are written every frame, and an object starting inside a collider is named
+TEST(Colliders, SceneCollidersMoveByKeyframesAndAreWritten) {
+  fft::TempDir dir;
+  io::write_mode_file(stiff_cube(), dir.file("cube.h5"));
+  std::ofstream(dir.file("probes.txt")) << "0 0.25 0.25\n";  // the middle of the face the pusher meets
+  io::write_obj(dir.file("floor.obj"), moved(square(2, 4), Eigen::Isometry3d(Eigen::Translation3d(0.25, -2.5e-4, 0.25))));
+  const Eigen::Isometry3d upright(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ()));
+  io::write_obj(dir.file("pusher.obj"), moved(square(0.6, 3), upright));
+  auto scene_json = [&](double start_x) {
+    std::ostringstream s;
+    s << R"({"frames": 30, "gravity": [0, -9.81, 0], "objects": [{"modes": "cube.h5", "probes": "probes.txt"}],
+      "contact": {"friction": 0.0},
+      "colliders": [{"mesh": "floor.obj"},
+                    {"mesh": "pusher.obj", "keyframes": [{"time": 0, "translation": [)" << start_x << R"(, 0.25, 0.25]},
+                                                        {"time": 0.5, "translation": [)" << start_x + 0.2 << R"(, 0.25, 0.25]}]}],
+      "output": {"mesh_format": "obj", "vtu": true}})";
+    std::ofstream(dir.file("scene.json")) << s.str();
+    return scene::read_scene(dir.file("scene.json"));
+  };
+  const scene::Scene sc = scene_json(-3e-3);
+  ASSERT_EQ(sc.colliders.size(), 2u);
+  ASSERT_EQ(sc.colliders[1].keyframes.size(), 2u);
+  EXPECT_NEAR(scene::collider_pose_at(sc.colliders[1], 0.25).translation().x(), -3e-3 + 0.1, 1e-12);
+  EXPECT_NEAR(scene::collider_pose_at(sc.colliders[1], 9.0).translation().x(), -3e-3 + 0.2, 1e-12);  // held after the last
+  const auto summary = scene::run_scene(sc, dir.file("out"));
+  EXPECT_EQ(summary.not_converged, 0);
+  const io::Trajectory t = io::read_trajectory(dir.file("out/trajectory.h5"));
+  ASSERT_EQ(t.contact_bodies.size(), 2u);
+  EXPECT_EQ(t.contact_bodies[1], "colliders[1] (pusher.obj)");
+  ASSERT_EQ(t.contact_forces.size(), 31u);
+  const double weight = 500 * 0.125 * 9.81;
+  EXPECT_NEAR(t.contact_forces.back()(0, 1) / weight, 1.0, 0.05);  // the floor carries it (it is still accelerating)
+  double most = 0, least = 0;
+  for (const auto& f : t.contact_forces) {
+    most = std::max(most, f(1, 0));
+    least = std::min(least, f(1, 0));
+  }
+  EXPECT_GT(most, 1.0);      // the pusher pushed +x
+  EXPECT_GT(least, -1e-9);   // and never pulled
+  // the cube's back face ends ahead of the pusher's final place (x = 0.197): carried, not crossed
+  ASSERT_EQ(t.probes.size(), 31u);
+  EXPECT_GT(t.probes.back()(0, 0), -3e-3 + 0.2);
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/meshes/collider_1_00030.obj")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/collider_1.pvd")));
+  try {
+    scene::run_scene(scene_json(0.1), dir.file("out2"));  // the pusher starts through the cube
+    FAIL() << "ran a scene whose object starts through a collider";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("objects[0]"), std::string::npos) << what;
+    EXPECT_NE(what.find("colliders[1] (pusher.obj)"), std::string::npos) << what;
   }
 }

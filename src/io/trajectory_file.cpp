@@ -36,18 +36,20 @@ void append_rows(hid_t set, hsize_t row, int rank, const hsize_t* tail, const vo
 
 struct TrajectoryWriter::Impl {
   h5::Handle file;
-  h5::Handle time, z, energy, iterations, gradient, converged, probes;
-  hsize_t state = 0, P = 0, frames = 0;
+  h5::Handle time, z, energy, iterations, gradient, converged, probes, contact;
+  hsize_t state = 0, P = 0, C = 0, frames = 0;
   std::string path;
 };
 
 TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest,
-                                   const std::string& scene_json, const std::string& method)
+                                   const std::string& scene_json, const std::string& method,
+                                   const std::vector<std::string>& contact_names)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.path = path;
   s.state = hsize_t(state_size);
   s.P = hsize_t(probe_rest.rows());
+  s.C = hsize_t(contact_names.size());
   h5::quiet();
   h5::Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
@@ -79,6 +81,14 @@ TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, con
   s.converged = extendible(frames.get(), "converged", 1, nullptr, H5T_STD_I32LE);
   s.probes = extendible(probes.get(), "positions", 3, p3, H5T_IEEE_F64LE);
   h5::write_attribute(frames.get(), "energy_columns", std::string("elastic, kinetic, total (J)"));
+  if (s.C > 0) {
+    const hsize_t c3[2] = {s.C, 3};
+    s.contact = extendible(frames.get(), "contact_forces", 3, c3, H5T_IEEE_F64LE);
+    std::string names;
+    for (const auto& n : contact_names) names += (names.empty() ? "" : "; ") + n;
+    h5::write_attribute(frames.get(), "contact_bodies", names);
+    h5::write_attribute(frames.get(), "contact_forces_unit", std::string("N, world frame, force of each body on the object"));
+  }
   require(H5Fstart_swmr_write(f) >= 0, "cannot start SWMR writing of '" + path + "'");
   require(H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0, "cannot flush trajectory '" + path + "' (disk full?)");
   out.commit();
@@ -105,6 +115,12 @@ void TrajectoryWriter::append(const FrameRecord& fr) {
   append_rows(s.iterations.get(), row, 1, nullptr, &it, H5T_NATIVE_INT);
   append_rows(s.gradient.get(), row, 1, nullptr, &fr.gradient_norm, H5T_NATIVE_DOUBLE);
   append_rows(s.converged.get(), row, 1, nullptr, &conv, H5T_NATIVE_INT);
+  if (s.C > 0) {
+    require(hsize_t(fr.contact_forces.rows()) == s.C, "trajectory frame has the wrong number of contact forces");
+    RowMatrixX forces = fr.contact_forces;
+    const hsize_t c3[2] = {s.C, 3};
+    append_rows(s.contact.get(), row, 3, c3, forces.data(), H5T_NATIVE_DOUBLE);
+  }
   RowMatrixX probes = fr.probes;
   if (s.P > 0) {
     append_rows(s.probes.get(), row, 3, p3, probes.data(), H5T_NATIVE_DOUBLE);
@@ -152,6 +168,29 @@ Trajectory read_trajectory(const std::string& path) {
     RowMatrixX p(long(dims[1]), 3);
     for (hsize_t j = 0; j < dims[1] * 3; ++j) p.data()[j] = all[i * dims[1] * 3 + j];
     t.probes.push_back(p);
+  }
+  // contact forces: frames x C x 3, when the run had contact
+  if (h5::exists(f, "/frames/contact_forces")) {
+    h5::Handle cset(H5Dopen2(f, "/frames/contact_forces", H5P_DEFAULT), H5Dclose);
+    h5::Handle cspace(H5Dget_space(cset.get()), H5Sclose);
+    hsize_t cdims[3] = {0, 0, 0};
+    H5Sget_simple_extent_dims(cspace.get(), cdims, nullptr);
+    std::vector<double> forces(cdims[0] * cdims[1] * cdims[2]);
+    if (!forces.empty())
+      require(H5Dread(cset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, forces.data()) >= 0,
+              path + ": cannot read contact forces");
+    for (hsize_t i = 0; i < std::min<hsize_t>(hsize_t(complete), cdims[0]); ++i) {
+      RowMatrixX c(long(cdims[1]), 3);
+      for (hsize_t j = 0; j < cdims[1] * 3; ++j) c.data()[j] = forces[i * cdims[1] * 3 + j];
+      t.contact_forces.push_back(c);
+    }
+    h5::Handle frames_group(H5Gopen2(f, "/frames", H5P_DEFAULT), H5Gclose);
+    std::string names = h5::read_string_attribute(frames_group.get(), "contact_bodies", path + ":/frames");
+    for (size_t at = 0; !names.empty();) {
+      at = names.find("; ");
+      t.contact_bodies.push_back(names.substr(0, at));
+      names = at == std::string::npos ? "" : names.substr(at + 2);
+    }
   }
   return t;
 }

@@ -113,8 +113,12 @@ const std::vector<SettingField<Scene>>& scene_settings_table() {
                         "plane {x : n.x >= offset} in the world frame, in contact with each object's surface vertices (at most about "
                         "4000; the quadrature points when the mode file has no surface) by a barrier no sample crosses, with Coulomb "
                         "friction (docs/simulation.md, \"Ground contact\")"),
+      custom_setting<S>("contact", "", "object", "see below", "contact with the colliders: barrier distance, stiffness, friction"),
+      custom_setting<S>("colliders", "", "array", "[]",
+                        "rigid surfaces (meshes) that stay put or move by keyframes; every object is in contact with every "
+                        "collider (docs/simulation.md, \"Colliders\")"),
       custom_setting<S>("solver", "", "object", "see below", "the Newton solver's settings"),
-      custom_setting<S>("objects", "", "array", "required", "the objects; they do not collide with each other"),
+      custom_setting<S>("objects", "", "array", "required", "the objects; they touch the ground and the colliders, not each other"),
       custom_setting<S>("output", "", "object", "see below", "what is written"),
   };
   return table;
@@ -135,6 +139,54 @@ const std::vector<SettingField<Scene::Ground>>& ground_settings_table() {
                  "tangential speed below which a contact counts as sticking (m/s); 0 = automatic: 1e-5 L per second"),
   };
   return table;
+}
+
+const std::vector<SettingField<Scene::Contact>>& contact_settings_table() {
+  using S = Scene::Contact;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("contact.distance", "", [](S& s) -> auto& { return s.distance; }, "0", at_least(0),
+                 "barrier distance dhat (m) to the colliders; 0 = automatic: 1e-3 L of each object"),
+      setting<S>("contact.stiffness", "", [](S& s) -> auto& { return s.stiffness; }, "0", at_least(0),
+                 "barrier stiffness kappa (N/m); 0 = automatic, as the ground's"),
+      setting<S>("contact.friction", "", [](S& s) -> auto& { return s.friction; }, "0", at_least(0),
+                 "Coulomb mu of the colliders that give none"),
+      setting<S>("contact.slip_velocity", "", [](S& s) -> auto& { return s.slip_velocity; }, "0", at_least(0),
+                 "relative tangential speed below which a contact sticks (m/s); 0 = automatic: 1e-5 L per second"),
+  };
+  return table;
+}
+
+const std::vector<SettingField<SceneCollider>>& collider_settings_table() {
+  using S = SceneCollider;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("colliders[].mesh", "", [](S& s) -> auto& { return s.mesh; }, "required", any_value(),
+                 "the collider's surface: any mesh assimp reads, open or closed (a closed one must not hold an object)"),
+      setting<S>("colliders[].scale", "", [](S& s) -> auto& { return s.scale; }, "1", positive(), "the mesh's lengths times this"),
+      setting<S>("colliders[].friction", "", [](S& s) -> auto& { return s.friction; }, "contact.friction", at_least(-1),
+                 "Coulomb mu against this collider"),
+      custom_setting<S>("colliders[].keyframes", "", "array", "[] (static)",
+                        "`{\"time\": t, \"translation\": [3], \"rotation\": {\"axis\": [3], \"angle_deg\": a}}`, times "
+                        "increasing (the load fraction in static scenes): world = R y + t, translation linear and rotation by "
+                        "slerp between them, held outside"),
+  };
+  return table;
+}
+
+Eigen::Isometry3d collider_pose_at(const SceneCollider& c, double time) {
+  auto pose_of = [](const Keyframe& k) {
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.linear() = k.rotation;
+    p.translation() = k.translation;
+    return p;
+  };
+  if (c.keyframes.empty()) return Eigen::Isometry3d::Identity();
+  if (time <= c.keyframes.front().time) return pose_of(c.keyframes.front());
+  for (size_t k = 1; k < c.keyframes.size(); ++k)
+    if (time <= c.keyframes[k].time) {
+      const Keyframe &a = c.keyframes[k - 1], &b = c.keyframes[k];
+      return sim::interpolate_pose(pose_of(a), pose_of(b), (time - a.time) / (b.time - a.time));
+    }
+  return pose_of(c.keyframes.back());
 }
 
 const std::vector<SettingField<SceneObject>>& object_settings_table() {
@@ -212,6 +264,40 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       require(ground.normal.norm() > 0, g.where("normal") + " must be nonzero");
       g.finish();
       s.ground = ground;
+    }
+    if (root.has("contact")) {
+      io::JsonObject c = root.object("contact");
+      io::read_settings(c, contact_settings_table(), "contact.", s.contact);
+      c.finish();
+    }
+    if (root.has("colliders")) {
+      const auto& list = root.raw("colliders");
+      require(list.is_array(), "colliders must be an array");
+      for (size_t i = 0; i < list.size(); ++i) {
+        io::JsonObject c(list[i], "colliders[" + std::to_string(i) + "]");
+        SceneCollider collider;
+        io::read_settings(c, collider_settings_table(), "colliders[].", collider);
+        require(!collider.mesh.empty(), c.where("mesh") + " is required (the collider's surface mesh)");
+        collider.mesh = resolve(folder, collider.mesh);
+        if (c.has("keyframes")) {
+          const auto& keys = c.raw("keyframes");
+          require(keys.is_array(), c.where("keyframes") + " must be an array");
+          for (size_t k = 0; k < keys.size(); ++k) {
+            io::JsonObject kf(keys[k], c.where("keyframes") + "[" + std::to_string(k) + "]");
+            Keyframe key;
+            key.time = kf.number("time");
+            require(std::isfinite(key.time), kf.where("time") + " must be finite");
+            require(collider.keyframes.empty() || key.time > collider.keyframes.back().time,
+                    kf.where("time") + " must be later than the keyframe before");
+            key.translation = kf.vec3("translation", Eigen::Vector3d::Zero());
+            if (kf.has("rotation")) key.rotation = parse_rotation(kf.object("rotation"));
+            kf.finish();
+            collider.keyframes.push_back(key);
+          }
+        }
+        c.finish();
+        s.colliders.push_back(collider);
+      }
     }
     if (root.has("solver")) {
       io::JsonObject o = root.object("solver");
@@ -315,7 +401,22 @@ struct ObjectRun {
   std::vector<std::pair<double, std::string>> pvd;
   std::vector<std::pair<long, geometry::TriangleMesh>> previews;
   std::string name;
+  std::vector<int> colliders;  ///< the simulator's id of each scene collider
+  Eigen::Isometry3d frame = Eigen::Isometry3d::Identity();  ///< the object's rest frame: world = frame * X
 };
+
+/// A scene collider's mesh, read once, and what is written of it.
+struct ColliderRun {
+  geometry::TriangleMesh mesh;  ///< own frame, scaled
+  std::string name;             ///< "colliders[k] (file)"
+  std::vector<std::pair<double, std::string>> pvd;
+};
+
+geometry::TriangleMesh posed(const geometry::TriangleMesh& mesh, const Eigen::Isometry3d& pose) {
+  geometry::TriangleMesh out = mesh;
+  for (long v = 0; v < out.V.rows(); ++v) out.V.row(v) = (pose * Eigen::Vector3d(mesh.V.row(v).transpose())).transpose();
+  return out;
+}
 }  // namespace
 
 Points to_world(const SceneObject& o, const Points& x) {
@@ -381,6 +482,17 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   fs::create_directories(out_dir, ec);
   require(fs::is_directory(out_dir), "cannot create output directory '" + out_dir + "'; check -o");
   std::vector<ObjectRun> runs(scene.objects.size());
+  std::vector<ColliderRun> collider_runs(scene.colliders.size());
+  for (size_t k = 0; k < scene.colliders.size(); ++k) {
+    ColliderRun& c = collider_runs[k];
+    c.name = "colliders[" + std::to_string(k) + "] (" + fs::path(scene.colliders[k].mesh).filename().string() + ")";
+    try {
+      c.mesh = geometry::read_triangle_mesh(scene.colliders[k].mesh);
+    } catch (const Error& e) {
+      throw Error(c.name + ": " + e.what());
+    }
+    c.mesh.V *= scene.colliders[k].scale;
+  }
   const long geometry_frames = scene.is_static ? scene.load_steps + 1 : scene.frames + 1;
   for (size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& o = scene.objects[i];
@@ -398,6 +510,8 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     opt.initial_velocity = o.rest_rotation.transpose() * o.initial_velocity;
     opt.solver = scene.solver;
     run.sim = std::make_unique<sim::Simulator>(ms, opt);
+    run.frame.linear() = o.rest_rotation;
+    run.frame.translation() = o.rest_translation;
     for (size_t b = 0; b < o.boundary.size(); ++b) {
       const BoundaryCondition& bc = o.boundary[b];
       const std::string where = "objects[" + std::to_string(i) + "].boundary[" + std::to_string(b) + "]";
@@ -420,7 +534,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     }
     // geometry to deform, only what the outputs need
     const bool wants_surface = scene.output.mesh_format != MeshFormat::None || scene.output.vtu || !scene.output.png_frames.empty() ||
-                               scene.ground.has_value();
+                               scene.ground.has_value() || !scene.colliders.empty();
     const bool is_cloud = ms.input_kind == geometry::InputKind::PointCloud || ms.input_kind == geometry::InputKind::Splats;
     if (wants_surface) {
       if (!o.surface.empty()) {
@@ -454,12 +568,30 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
         log->warn("objects[{}]: the mode file's input '{}' is not found: no point output", i, ms.settings.input);
       }
     }
-    if (scene.ground) {
-      // contact samples: the surface vertices (at most ~4000 of them)
-      Points samples = run.has_surface ? Points(run.rest_surface.V) : ms.quadrature.points;
+    // contact samples: the surface vertices (at most ~4000 of them)
+    Points picked(0, 3);
+    if (scene.ground || !scene.colliders.empty()) {
+      const Points samples = run.has_surface ? Points(run.rest_surface.V) : ms.quadrature.points;
       const long stride = std::max<long>(1, samples.rows() / 4000);
-      Points picked(samples.rows() / stride, 3);
+      picked.resize(samples.rows() / stride, 3);
       for (long k = 0; k < picked.rows(); ++k) picked.row(k) = samples.row(k * stride);
+    }
+    for (size_t k = 0; k < scene.colliders.size(); ++k) {
+      sim::ColliderContact contact;
+      contact.distance = scene.contact.distance;
+      contact.stiffness = scene.contact.stiffness;
+      contact.friction = scene.colliders[k].friction >= 0 ? scene.colliders[k].friction : scene.contact.friction;
+      contact.slip_velocity = scene.contact.slip_velocity;
+      const double start = 0;
+      try {
+        run.colliders.push_back(run.sim->add_collider(collider_runs[k].mesh, contact, picked,
+                                                      run.frame.inverse() * collider_pose_at(scene.colliders[k], start),
+                                                      collider_runs[k].name));
+      } catch (const Error& e) {
+        throw Error("objects[" + std::to_string(i) + "] (" + o.modes + "): " + e.what() + " (in the object's rest frame)");
+      }
+    }
+    if (scene.ground) {
       const Eigen::Vector3d n = o.rest_rotation.transpose() * scene.ground->normal.normalized();
       const double d = scene.ground->offset / scene.ground->normal.norm() - scene.ground->normal.normalized().dot(o.rest_translation);
       sim::GroundContact contact;
@@ -479,7 +611,11 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     if (!o.probes.empty()) probe_rest = read_probe_file(o.probes);
     run.probes = run.sim->skin(probe_rest);
     const std::string traj = (fs::path(out_dir) / object_file_name(scene.output.trajectory, i, scene.objects.size())).string();
-    run.writer = std::make_unique<io::TrajectoryWriter>(traj, 12 * run.sim->handles(), to_world(o, probe_rest), scene.source);
+    std::vector<std::string> contact_bodies;
+    if (scene.ground) contact_bodies.push_back("ground");
+    for (const ColliderRun& c : collider_runs) contact_bodies.push_back(c.name);
+    run.writer = std::make_unique<io::TrajectoryWriter>(traj, 12 * run.sim->handles(), to_world(o, probe_rest), scene.source,
+                                                        "reduced", contact_bodies);
     log->info("objects[{}]: {} ({} modes used + {} driven handles, {} cubature points), trajectory {}", i, o.modes,
               run.sim->modes_used(), run.sim->handles() - run.sim->modes_used(), run.sim->cubature().size(), traj);
   }
@@ -495,6 +631,10 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     fr.gradient_norm = report ? report->gradient_norm : 0.0;
     fr.converged = report ? report->converged : true;
     fr.probes = to_world(*run.spec, run.probes.positions(run.sim->state()));
+    fr.contact_forces.resize(long(scene.ground.has_value()) + long(run.colliders.size()), 3);
+    long row = 0;
+    if (scene.ground) fr.contact_forces.row(row++) = (run.frame.linear() * run.sim->ground_force()).transpose();
+    for (int id : run.colliders) fr.contact_forces.row(row++) = (run.frame.linear() * run.sim->collider_force(id)).transpose();
     run.writer->append(fr);
     const bool last = frame == geometry_frames - 1;
     char stem[64];
@@ -529,13 +669,44 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       if (want == frame || (want < 0 && want + geometry_frames == frame)) run.previews.emplace_back(frame, deformed());
   };
 
+  // the colliders where the scene puts them, every frame the objects are written
+  const auto frame_time = [&](long frame) { return scene.is_static ? double(frame) / double(geometry_frames - 1) : frame * scene.time_step; };
+  auto emit_colliders = [&](long frame) {
+    const bool last = frame == geometry_frames - 1;
+    if (!(frame % scene.output.every == 0 || last)) return;
+    for (size_t k = 0; k < collider_runs.size(); ++k) {
+      ColliderRun& c = collider_runs[k];
+      const geometry::TriangleMesh now = posed(c.mesh, collider_pose_at(scene.colliders[k], frame_time(frame)));
+      char stem[64];
+      std::snprintf(stem, sizeof stem, "collider_%zu_%05ld", k, frame);
+      if (scene.output.mesh_format != MeshFormat::None) {
+        fs::create_directories(fs::path(out_dir) / "meshes");
+        const std::string file = (fs::path(out_dir) / "meshes" / (std::string(stem) + "." + option_name(scene.output.mesh_format))).string();
+        if (scene.output.mesh_format == MeshFormat::Obj) io::write_obj(file, now);
+        else io::write_ply(file, now);
+      }
+      if (scene.output.vtu) {
+        fs::create_directories(fs::path(out_dir) / "vtu");
+        io::write_vtu((fs::path(out_dir) / "vtu" / (std::string(stem) + ".vtu")).string(), now,
+                      posed(c.mesh, collider_pose_at(scene.colliders[k], 0)));
+        c.pvd.emplace_back(frame_time(frame), "vtu/" + std::string(stem) + ".vtu");
+        io::write_pvd((fs::path(out_dir) / ("collider_" + std::to_string(k) + ".pvd")).string(), c.pvd);
+      }
+    }
+  };
+
   RunSummary summary;
   for (auto& run : runs) emit(run, 0, 0.0, nullptr);
+  emit_colliders(0);
   long iterations = 0;
   double solve_seconds = 0;
   const long steps = geometry_frames - 1;
   for (long f = 1; f <= steps; ++f) {
     for (size_t i = 0; i < runs.size(); ++i) {
+      // where each collider is at the end of this step, in the object's frame
+      const double next = scene.is_static ? double(f) / double(steps) : runs[i].sim->time() + scene.time_step;
+      for (size_t k = 0; k < runs[i].colliders.size(); ++k)
+        runs[i].sim->set_collider_pose(runs[i].colliders[k], runs[i].frame.inverse() * collider_pose_at(scene.colliders[k], next));
       Stopwatch step_clock;
       const sim::StepReport r = scene.is_static ? runs[i].sim->solve_static(double(f) / double(steps)) : runs[i].sim->step();
       solve_seconds += step_clock.seconds();
@@ -553,6 +724,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
         log->info("frame {}/{}: {} Newton iterations, {} factorisations, |g| {:.3e}, elastic energy {:.6g} J{}", f, steps,
                   r.iterations, r.factorizations, r.gradient_norm, r.elastic_energy, r.converged ? "" : " NOT CONVERGED");
     }
+    emit_colliders(f);
   }
   summary.frames = geometry_frames;
   summary.seconds = solve_seconds;
@@ -562,7 +734,13 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       geometry::TriangleMesh rest_world = run.rest_surface;
       rest_world.V = to_world(*run.spec, run.rest_surface.V);
       const std::string file = (fs::path(out_dir) / (run.name + "_preview_" + std::to_string(frame) + ".png")).string();
-      io::write_png_preview(file, {rest_world, mesh}, {{{200, 200, 200}}, {{70, 130, 220}}}, Eigen::Vector3d(0.35, 0.3, 1.0));
+      std::vector<geometry::TriangleMesh> shown = {rest_world, mesh};
+      std::vector<std::array<unsigned char, 3>> colours = {{200, 200, 200}, {70, 130, 220}};
+      for (size_t k = 0; k < collider_runs.size(); ++k) {
+        shown.push_back(posed(collider_runs[k].mesh, collider_pose_at(scene.colliders[k], frame_time(frame))));
+        colours.push_back({190, 140, 90});
+      }
+      io::write_png_preview(file, shown, colours, Eigen::Vector3d(0.35, 0.3, 1.0));
       log->info("preview {}", file);
     }
   return summary;

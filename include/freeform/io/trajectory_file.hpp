@@ -4,6 +4,7 @@
 // (open it with h5py.File(path, "r", swmr=True), or read_trajectory below).
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "freeform/core/types.hpp"
 
@@ -17,14 +18,17 @@ struct FrameRecord {
   double gradient_norm = 0;
   bool converged = true;
   Points probes;             ///< P x 3 deformed probe positions (P may be 0)
+  Points contact_forces;     ///< C x 3: the total force of each contact body (the writer's names) on the object (N, world)
 };
 
 class TrajectoryWriter {
 public:
   /// Creates `path` (replacing it); `probe_rest` are the probes' rest positions (P x 3).
   /// `method` ("reduced" or "fem") lands in /meta/method; a full-order run has state_size 0.
+  /// `contact_names`: the bodies whose force on the object every frame records (/frames/contact_forces,
+  /// frames x C x 3, named by the attribute contact_bodies), e.g. "ground", "colliders[0] (arm.obj)".
   TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest, const std::string& scene_json,
-                   const std::string& method = "reduced");
+                   const std::string& method = "reduced", const std::vector<std::string>& contact_names = {});
   ~TrajectoryWriter();
   void append(const FrameRecord& frame);
   long frames() const;
@@ -39,6 +43,8 @@ struct Trajectory {
   RowMatrixX z;                     ///< frames x 12 n'
   std::vector<RowMatrixX> probes;   ///< per frame, P x 3
   VectorX newton_iterations;
+  std::vector<RowMatrixX> contact_forces;  ///< per frame, C x 3 (empty without contact)
+  std::vector<std::string> contact_bodies;
 };
 
 /// Reads a trajectory, also one whose writer was killed (SWMR read).

@@ -34,6 +34,26 @@ struct SceneObject {
   std::string surface;          ///< surface mesh to deform for output ("" = the mode file's input)
 };
 
+/// A pose of a collider at a time (seconds; the load fraction in static scenes): world = R y + t.
+struct Keyframe {
+  double time = 0;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+};
+
+/// A rigid surface that moves by a prescribed motion: static at its first keyframe's pose (or
+/// the identity), or keyframed: translation interpolated linearly and rotation by slerp between
+/// keyframes, held before the first and after the last.
+struct SceneCollider {
+  std::string mesh;          ///< any format assimp reads (resolved against the scene's folder)
+  double scale = 1;          ///< the mesh's lengths times this
+  double friction = -1;      ///< Coulomb mu; -1: the scene's contact.friction
+  std::vector<Keyframe> keyframes;
+};
+
+/// The pose of `collider` at `time` (world frame).
+Eigen::Isometry3d collider_pose_at(const SceneCollider& collider, double time);
+
 enum class MeshFormat { Obj, Ply, None };
 enum class Integrator { ImplicitEuler, Static };
 
@@ -62,6 +82,16 @@ struct Scene {
     double slip_velocity = 0;  ///< below it a contact sticks (m/s); 0: 1e-5 of each object's size per second
   };
   std::optional<Ground> ground;
+  /// Contact with the colliders (docs/scene.md): barrier distance and stiffness (0: automatic, as
+  /// the ground's), friction for colliders that give none, slip velocity.
+  struct Contact {
+    double distance = 0;
+    double stiffness = 0;
+    double friction = 0;
+    double slip_velocity = 0;
+  };
+  Contact contact;
+  std::vector<SceneCollider> colliders;
   sim::SolverSettings solver;
   SceneOutput output;
   std::string source;  ///< the JSON text
@@ -74,6 +104,8 @@ const std::vector<SettingField<Scene>>& scene_settings_table();
 const std::vector<SettingField<Scene::Ground>>& ground_settings_table();
 const std::vector<SettingField<SceneObject>>& object_settings_table();
 const std::vector<SettingField<SceneOutput>>& output_settings_table();
+const std::vector<SettingField<Scene::Contact>>& contact_settings_table();
+const std::vector<SettingField<SceneCollider>>& collider_settings_table();
 
 /// Parses scene JSON; `folder` resolves relative paths. Errors name the field path.
 Scene parse_scene(const std::string& json_text, const std::string& folder, const std::string& source_name);
