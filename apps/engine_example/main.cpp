@@ -2,7 +2,8 @@
 // load a mode file (or build one), drive one end like a robot gripper by setting its target
 // every frame, push the middle with a force the engine computes every frame, keep the bar above
 // a floor with an energy term of the engine's own and above FreeForm's ground (a contact barrier
-// with friction), step, and read deformed positions of arbitrary points and the ground's force.
+// with friction), stop it with a plate the engine moves every frame (a collider), step, and read
+// deformed positions of arbitrary points and the ground's and the plate's forces.
 //   engine_example [modes.h5]
 #include <freeform/freeform.hpp>
 #include <freeform/sim/simulator.hpp>
@@ -62,6 +63,18 @@ int main(int argc, char** argv) {
   ground.offset = -0.1;
   ground.friction = 0.5;
   sim.set_ground(ground, corners);
+  // a plate (two triangles, 0.6 x 0.6 m in its own z = 0 plane) beside the bar's middle, which
+  // the push drives toward it; the engine moves it in by 17 cm over the run, pose set every frame
+  ff::geometry::TriangleMesh plate;
+  plate.V.resize(4, 3);
+  plate.V << -0.3, -0.3, 0, 0.3, -0.3, 0, 0.3, 0.3, 0, -0.3, 0.3, 0;
+  plate.F.resize(2, 3);
+  plate.F << 0, 1, 2, 0, 2, 3;
+  ff::Points side(25, 3);  // contact samples on the bar's +z face around the middle
+  for (int i = 0; i < 5; ++i)
+    for (int k = 0; k < 5; ++k) side.row(5 * i + k) << 0.8 + 0.1 * i, 0.1 * k, 0.4;
+  auto plate_at = [](double z) { return Eigen::Isometry3d(Eigen::Translation3d(1.0, 0.2, z)); };
+  const int plate_id = sim.add_collider(plate, {}, side, plate_at(0.6), "plate");
   const auto middle = sim.skin(probe.topRows(1));
   for (int frame = 1; frame <= 60; ++frame) {
     // a push on the middle the engine computes every frame (here: growing sideways)
@@ -72,6 +85,7 @@ int main(int argc, char** argv) {
     const Eigen::Vector3d centre(2.0, 0.2, 0.2);
     const Eigen::Vector3d t_world = centre - R * centre + Eigen::Vector3d(0, 0.3 * t, 0);
     sim.set_driven_target(gripper_id, R, t_world);
+    sim.set_collider_pose(plate_id, plate_at(0.6 - 0.17 * frame / 60.0));
     const auto report = sim.step();
     if (!report.converged) {
       std::fprintf(stderr, "frame %d: %s\n", frame, report.message.c_str());
@@ -81,9 +95,10 @@ int main(int argc, char** argv) {
       const ff::Points x = probes.positions(sim.state());
       const Eigen::Vector3d expected = R * probe.row(1).transpose() + t_world;
       std::printf("frame %d: middle (%.4f, %.4f, %.4f), gripper point off its target by %.2e m, %d Newton iterations, "
-                  "ground force %.3g N\n",
+                  "ground force %.3g N, plate force %.3g N, plate gap %.3g m\n",
                   frame, x(0, 0), x(0, 1), x(0, 2), (x.row(1).transpose() - expected).norm(), report.iterations,
-                  sim.ground_force().y());
+                  sim.ground_force().y(), sim.collider_force(plate_id).z(), sim.collider_gap(plate_id));
+      if (!(sim.collider_gap(plate_id) > 0)) return 1;
       if ((x.row(1).transpose() - expected).norm() > 1e-9) return 1;
     }
   }
