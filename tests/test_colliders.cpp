@@ -11,7 +11,10 @@
 #include <fstream>
 #include <sstream>
 
+#include "freeform/geometry/triangle_mesh.hpp"
+#include "freeform/io/build_config.hpp"
 #include "freeform/io/mode_file.hpp"
+#include "freeform/pipeline/build.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
 #include "freeform/scene/scene.hpp"
@@ -281,4 +284,63 @@ TEST(Colliders, SceneCollidersMoveByKeyframesAndAreWritten) {
     EXPECT_NE(what.find("objects[0]"), std::string::npos) << what;
     EXPECT_NE(what.find("colliders[1] (pusher.obj)"), std::string::npos) << what;
   }
+}
+
+namespace {
+/// Whether p is inside the closed mesh, by the parity of a ray's crossings (a method apart from
+/// the winding number the collider term uses); the ray's direction is generic.
+bool inside_by_ray(const geometry::TriangleMesh& m, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d dir = Eigen::Vector3d(0.5773, 0.5774, 0.5775).normalized();
+  int crossings = 0;
+  for (long t = 0; t < m.F.rows(); ++t) {
+    const Eigen::Vector3d a = m.V.row(m.F(t, 0)).transpose(), b = m.V.row(m.F(t, 1)).transpose(), c = m.V.row(m.F(t, 2)).transpose();
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, h = dir.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-14) continue;
+    const Eigen::Vector3d s = p - a;
+    const double u = s.dot(h) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = dir.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    if (e2.dot(q) / det > 0) ++crossings;
+  }
+  return crossings % 2 == 1;
+}
+}  // namespace
+
+// the bundled arm scene (data/scenes/arm_sweep.json) as the quick start runs it: every step
+// converges, the cow ends on the ground below the table, and in every written frame no vertex of
+// the cow's surface is inside the table or an arm link (posed as the frame's meshes)
+TEST(Colliders, BundledArmSweepsTheCowOffTheTableWithoutEnteringAnything) {
+  fft::TempDir dir;
+  const std::string scenes = std::string(FREEFORM_SOURCE_DIR) + "/data/scenes/";
+  modes::BuildSettings settings = io::read_build_config(scenes + "spot_small_modes.json", {});
+  io::write_mode_file(pipeline::build(settings), dir.file("spot_small_modes.h5"));
+  scene::Scene sc = scene::read_scene(scenes + "arm_sweep.json");
+  sc.objects[0].modes = dir.file("spot_small_modes.h5");
+  sc.output.vtu = false;
+  sc.output.png_frames.clear();
+  sc.output.every = 10;
+  const auto summary = scene::run_scene(sc, dir.file("out"));
+  EXPECT_EQ(summary.not_converged, 0);
+  long checked = 0;
+  for (long f = 0; f <= 180; f += 10) {
+    char name[64];
+    std::snprintf(name, sizeof name, "object_%05ld.obj", f);
+    const auto cow = geometry::read_triangle_mesh(dir.file("out/meshes/" + std::string(name)));
+    for (int k = 0; k < 3; ++k) {
+      std::snprintf(name, sizeof name, "collider_%d_%05ld.obj", k, f);
+      const auto collider = geometry::read_triangle_mesh(dir.file("out/meshes/" + std::string(name)));
+      const Eigen::Vector3d lo = collider.V.colwise().minCoeff().transpose(), hi = collider.V.colwise().maxCoeff().transpose();
+      for (long v = 0; v < cow.V.rows(); ++v) {
+        const Eigen::Vector3d p = cow.V.row(v).transpose();
+        if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
+        ASSERT_FALSE(inside_by_ray(collider, p)) << "frame " << f << ": a vertex of the cow is inside " << name;
+        ++checked;
+      }
+    }
+    if (f == 180) EXPECT_LT(cow.V.col(1).maxCoeff(), -0.1);  // off the table (top at 0), on the ground at -1
+  }
+  EXPECT_GT(checked, 1000);  // vertices near the colliders were tested
 }

@@ -85,6 +85,7 @@ struct Simulator::Impl {
   GroundContactTerm ground;
   std::vector<ColliderContactTerm> colliders;
   std::vector<Eigen::Isometry3d> collider_targets;  // the pose each reaches at the end of the step
+  double constant_weight = 0;  // W_0 where the first mode is constant over the contact samples (free bodies), else 0
   std::vector<Simulator::EnergyTerm> engine_terms;
   std::vector<std::string> notes;
 
@@ -159,6 +160,16 @@ struct Simulator::Impl {
     return true;
   }
 
+  /// The state Zc moved rigidly by `motion` (object frame): x -> R x + t for every point, exact
+  /// when the first mode's weight is constant (constant_weight): its handle takes (R - I, t) / W_0
+  /// and every handle is turned by R.
+  HandleMatrix carried_by(const HandleMatrix& Zc, const Eigen::Isometry3d& motion) const {
+    HandleMatrix out = motion.linear() * Zc;
+    out.block<3, 3>(0, 0) += (motion.linear() - Eigen::Matrix3d::Identity()) / constant_weight;
+    out.col(3) += motion.translation() / constant_weight;
+    return out;
+  }
+
   /// Moves every collider to its target in increments that keep the gaps at Z above a tenth of
   /// themselves, solving (`solve`) after each so the object answers; one solve when nothing
   /// is in the way. A collider still short of its target after kColliderRounds fails the report.
@@ -173,6 +184,17 @@ struct Simulator::Impl {
         const Eigen::Isometry3d from = term.pose(), to = collider_targets[c];
         if (from.matrix() == to.matrix()) continue;
         double fraction = term.max_pose_fraction(Z, to);
+        // a collider that strikes the body: start from the body carried along by the collider's
+        // motion, so Newton answers the whole push at once instead of increment by increment
+        if (round == 0 && fraction < 1 && constant_weight != 0) {
+          const HandleMatrix carried = carried_by(Z, to * from.inverse());
+          const bool ok = reachable(Z, carried);
+          if (ok) {
+            Z = carried;
+            fraction = term.max_pose_fraction(Z, to);
+          }
+          logger()->debug("{} strikes the body: carried start {}, fraction {}", term.name(), ok ? "taken" : "blocked", fraction);
+        }
         term.set_pose(fraction >= 1 ? to : interpolate_pose(from, to, fraction));
         // the exact distances decide: a chord of the collider's turn that came too close is halved
         for (int k = 0; k < 40 && !(term.lowest_gap(Z) > 0); ++k) {
@@ -193,7 +215,10 @@ struct Simulator::Impl {
       total.elastic_energy = r.elastic_energy;
       total.message = r.message;
       total.energy_history.insert(total.energy_history.end(), r.energy_history.begin(), r.energy_history.end());
-      if (reached || !r.converged) return total;
+      if (reached || !r.converged) {
+        if (round > 0) logger()->debug("colliders reached their poses in {} increments, {} Newton iterations", round + 1, total.iterations);
+        return total;
+      }
       if (round == kColliderRounds) {
         total.converged = false;
         for (size_t c = 0; c < colliders.size(); ++c)
@@ -469,7 +494,11 @@ int Simulator::add_collider(const geometry::TriangleMesh& mesh, ColliderContact 
                             const Eigen::Isometry3d& pose, const std::string& name) {
   Impl& s = *impl_;
   fill_automatic_contact(contact, s.length, s.quad_density.cwiseProduct(s.quad_volumes).sum(), s.options.gravity.norm());
-  s.colliders.emplace_back(mesh, contact, skin_points(samples, s.basis.evaluate(samples, s.m, false), false), s.Z, pose, name);
+  SkinnedPoints skinned = skin_points(samples, s.basis.evaluate(samples, s.m, false), false);
+  // a free body (its first mode constant) can be carried by a collider that strikes it
+  const double w0 = skinned.a(3, 0);
+  s.constant_weight = s.driven.empty() && (skinned.a.row(3).array() - w0).abs().maxCoeff() < 1e-9 * std::abs(w0) ? w0 : 0;
+  s.colliders.emplace_back(mesh, contact, std::move(skinned), s.Z, pose, name);
   s.collider_targets.push_back(pose);
   s.newton_solver.forget_factor();
   return int(s.colliders.size()) - 1;

@@ -18,7 +18,9 @@ namespace freeform::sim {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// a step or a collider move keeps every gap above this fraction of what it was
+// a step or a collider move keeps every gap above this fraction of what it was, or of the
+// barrier distance for a sample farther away (so a body carried by a collider, which ends at its
+// start's gap, is not stopped a tenth of the carry short)
 constexpr double kKeptGap = 0.1;
 
 /// The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5);
@@ -166,21 +168,47 @@ struct ColliderContactTerm::Impl {
 
   Eigen::Vector3d to_own(const Eigen::Vector3d& x) const { return pose.inverse() * x; }
 
-  /// Additive CCD along the straight path q0 + t dq, t in [0, 1]: the largest t at which the
-  /// distance to `triangles` is still above kKeptGap of its start (1-Lipschitz in the point).
-  double advance(const Eigen::Vector3d& q0, const Eigen::Vector3d& dq, const std::vector<int>& triangles, double d0,
+  double distance_to(int t, const Eigen::Vector3d& q) const {
+    bool face = false;
+    return (q - closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose(), face))
+        .norm();
+  }
+
+  /// CCD along the straight path q0 + s dq, s in [0, 1]: the largest s up to which the distance
+  /// to every triangle stays at or above `floor_gap`. The distance to a triangle (a convex set)
+  /// is convex along a line, so its minimum on the path is found by golden-section search and
+  /// its first crossing of the floor, before that minimum, by bisection; a triangle the path
+  /// cannot come within floor_gap of (distance minus path length, 1-Lipschitz) is skipped.
+  double advance(const Eigen::Vector3d& q0, const Eigen::Vector3d& dq, const std::vector<int>& triangles,
                  double floor_gap) const {
     const double length = dq.norm();
-    if (length == 0 || triangles.empty()) return 1;
-    double t = 0, d = nearest(q0, triangles).distance;
-    for (int it = 0; it < 200; ++it) {
-      const double dt = (d - floor_gap) / length;
-      if (t + dt >= 1) return 1;
-      if (d - floor_gap <= 1e-3 * d0) return t;
-      t += dt;
-      d = nearest(q0 + t * dq, triangles).distance;
+    if (length == 0) return 1;
+    double safe = 1;
+    for (int t : triangles) {
+      const auto f = [&](double s) { return distance_to(t, q0 + s * dq); };
+      if (f(0) - safe * length > floor_gap) continue;
+      // golden-section search for the minimum of the convex f on [0, safe]
+      const double g = 0.5 * (std::sqrt(5.0) - 1);
+      double a = 0, b = safe, c = b - g * (b - a), d = a + g * (b - a), fc = f(c), fd = f(d);
+      for (int it = 0; it < 60 && b - a > 1e-10; ++it) {
+        if (fc < fd) {
+          b = d, d = c, fd = fc, c = b - g * (b - a), fc = f(c);
+        } else {
+          a = c, c = d, fc = fd, d = a + g * (b - a), fd = f(d);
+        }
+      }
+      double s_min = 0.5 * (a + b);
+      if (f(safe) < f(s_min)) s_min = safe;
+      if (f(s_min) >= floor_gap) continue;
+      // f falls from f(0) >= floor_gap to below it at s_min: the first crossing by bisection
+      double lo = 0, hi = s_min;
+      for (int it = 0; it < 60 && hi - lo > 1e-12; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (f(mid) >= floor_gap ? lo : hi) = mid;
+      }
+      safe = std::min(safe, lo);
     }
-    return t;
+    return safe;
   }
 
   /// Per sample: energy, gradient in x and Hessian coefficient; false when it touches nothing.
@@ -353,7 +381,7 @@ double ColliderContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& 
     if (tri.empty()) continue;
     const double d0 = s.nearest(q0, tri).distance;
     if (!(d0 > 0)) return 0;
-    alpha = std::min(alpha, alpha * s.advance(q0, alpha * dq, tri, d0, kKeptGap * d0));
+    alpha = std::min(alpha, alpha * s.advance(q0, alpha * dq, tri, kKeptGap * std::min(d0, s.contact.distance)));
   }
   return alpha;
 }
@@ -386,7 +414,7 @@ double ColliderContactTerm::max_pose_fraction(const HandleMatrix& Z, const Eigen
       const double s0 = double(k) / pieces;
       if (s0 >= fraction) break;
       const Eigen::Vector3d qa = inverse[size_t(k)] * x, qb = inverse[size_t(k) + 1] * x;
-      const double t = s.advance(qa, qb - qa, tri, d0, kKeptGap * d0);
+      const double t = s.advance(qa, qb - qa, tri, kKeptGap * std::min(d0, s.contact.distance));
       if (t < 1) {
         fraction = std::min(fraction, s0 + t / pieces);
         break;
