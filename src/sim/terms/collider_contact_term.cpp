@@ -63,7 +63,17 @@ struct ColliderContactTerm::Impl {
   ColliderContact contact;
   std::string name;
   SkinnedPoints samples;
-  double weight = 0;  // w_i = 1 / N
+  MatrixX a_transposed;  // samples.a^T (N x 4n): positions as one tall product, not a wide one
+  double weight = 0;     // w_i = 1 / N
+
+  /// Every sample's position at Z (N x 3). rest + a^T Z^T reads the tall a^T once per column of
+  /// Z^T; the wide Z a made Eigen repack a (4n x N) at every call, the largest cost of a resting
+  /// step in a profile.
+  Points positions(const HandleMatrix& Z) const {
+    Points x = samples.rest;
+    x.noalias() += a_transposed * Z.transpose();
+    return x;
+  }
   // the collider in its own frame, and a uniform grid of its triangles' boxes
   Points V;
   Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> F;
@@ -270,13 +280,14 @@ ColliderContactTerm::ColliderContactTerm(const geometry::TriangleMesh& mesh, con
   require(contact.friction == 0 || contact.slip_velocity > 0, s.name + ": friction needs a positive slip velocity");
   require(samples.size() > 0, s.name + ": contact needs at least one surface sample");
   s.samples = std::move(samples);
+  s.a_transposed = s.samples.a.transpose();
   s.weight = 1.0 / double(s.samples.size());
   s.V = mesh.V;
   s.F = mesh.F;
   s.build_grid();
   s.pose = pose;
   // no sample may start on the collider or, for a closed one, inside it (winding number)
-  const Points X = s.samples.positions(Z);
+  const Points X = s.positions(Z);
   // closed when every edge has two triangles once equal vertices are merged (meshes from
   // files and generators often repeat a vertex per face)
   geometry::TriangleMesh welded = mesh;
@@ -315,7 +326,7 @@ ColliderContactTerm::~ColliderContactTerm() = default;
 
 void ColliderContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   Impl& s = *impl_;
-  s.start = s.samples.positions(Z);
+  s.start = s.positions(Z);
   s.start_pose = s.pose;
   s.eps = s.contact.friction > 0 ? s.contact.slip_velocity * time_step : 0;
   const long N = s.samples.size();
@@ -342,7 +353,7 @@ const ColliderContact& ColliderContactTerm::settings() const { return impl_->con
 
 double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) const {
   const Impl& s = *impl_;
-  const Points X = s.samples.positions(Z);
+  const Points X = s.positions(Z);
   std::vector<long> near;
   std::vector<Eigen::Vector3d> grads;
   std::vector<Eigen::Matrix3d> coefs;
@@ -369,8 +380,8 @@ double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradie
 
 double ColliderContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {
   const Impl& s = *impl_;
-  const Points X = s.samples.positions(Z);
-  const Points dX = (D * s.samples.a).transpose();
+  const Points X = s.positions(Z);
+  const Points dX = s.a_transposed * D.transpose();
   const Eigen::Matrix3d Rt = s.pose.linear().transpose();
   double alpha = 1;
   std::vector<int> tri;
@@ -388,7 +399,7 @@ double ColliderContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& 
 
 double ColliderContactTerm::max_pose_fraction(const HandleMatrix& Z, const Eigen::Isometry3d& target) const {
   const Impl& s = *impl_;
-  const Points X = s.samples.positions(Z);
+  const Points X = s.positions(Z);
   // the sample's path in the collider's frame is a curve when the collider turns: chords of at
   // most 0.005 rad of turn each (off the arc by r 3e-6 at most), advanced one after another
   const double turn = Eigen::AngleAxisd(s.pose.linear().transpose() * target.linear()).angle();
@@ -426,7 +437,7 @@ double ColliderContactTerm::max_pose_fraction(const HandleMatrix& Z, const Eigen
 
 Eigen::Vector3d ColliderContactTerm::force(const HandleMatrix& Z) const {
   const Impl& s = *impl_;
-  const Points X = s.samples.positions(Z);
+  const Points X = s.positions(Z);
   Eigen::Vector3d total = Eigen::Vector3d::Zero();
   for (long i = 0; i < X.rows(); ++i) {
     double e = 0;
@@ -438,7 +449,7 @@ Eigen::Vector3d ColliderContactTerm::force(const HandleMatrix& Z) const {
 
 double ColliderContactTerm::lowest_gap(const HandleMatrix& Z) const {
   const Impl& s = *impl_;
-  const Points X = s.samples.positions(Z);
+  const Points X = s.positions(Z);
   // the distance within a search radius of a tenth of the collider's size: beyond it the gap is
   // reported as that radius (nothing is near)
   const double radius = std::max(s.contact.distance, 0.1 * (s.hi - s.lo).norm());
