@@ -19,6 +19,7 @@
 #include "freeform/io/trajectory_file.hpp"
 #include "freeform/scene/scene.hpp"
 #include "freeform/sim/simulator.hpp"
+#include "contact_support.hpp"
 #include "objective_fd.hpp"
 
 using namespace freeform;
@@ -28,20 +29,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-modes::ModeSet cube(double a, double E, double rho) {
-  modes::BuildSettings s;
-  char input[64];
-  std::snprintf(input, sizeof input, "box:%.17gx%.17gx%.17g", a, a, a);
-  s.input = input;
-  s.modes = 6;
-  s.complete_clusters = true;
-  s.kernel_spacing = a / 4;
-  s.material = {E, 0.3, rho};
-  return modes::build_modes(s);
-}
-
-const modes::ModeSet& stiff_cube() { static const auto m = cube(0.5, 1e8, 500); return m; }
-Points surface_samples(double a) { return io::box_surface({0, 0, 0}, {a, a, a}, 6).V; }
+using fft::stiff_cube;
+using fft::surface_samples;
 
 /// A square of side 2 h in the plane y = 0 of its own frame, n x n cells of two triangles.
 geometry::TriangleMesh square(double h, int n) {
@@ -133,16 +122,9 @@ TEST(Colliders, ABlockOnAnInclinedMeshSlidesWithCoulombsAcceleration) {
   // mu = 0.2 < tan(20 deg): a = g (sin - mu cos) within 2%, across the mesh's triangles
   const double theta = 20 * kPi / 180, mu = 0.2, h = 1.0 / 60;
   const auto x = slide(theta, mu, 90);
-  Eigen::MatrixXd A(60, 3);
-  Eigen::VectorXd b(60);
-  for (int k = 30; k < 90; ++k) {
-    const double t = (k + 1) * h;
-    A.row(k - 30) << 1, t, t * t;
-    b(k - 30) = x[size_t(k)];
-  }
-  const Eigen::Vector3d coef = A.colPivHouseholderQr().solve(b);
+  const double a = fft::fitted_acceleration(x, 30, 90, h);
   const double expected = 9.81 * (std::sin(theta) - mu * std::cos(theta));
-  EXPECT_NEAR(2 * coef(2) / expected, 1.0, 0.02) << "acceleration " << 2 * coef(2) << " m/s^2, Coulomb " << expected;
+  EXPECT_NEAR(a / expected, 1.0, 0.02) << "acceleration " << a << " m/s^2, Coulomb " << expected;
   EXPECT_GT(x.back() - x[29], 0.3);  // it slid across several of the mesh's cells
 }
 

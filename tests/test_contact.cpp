@@ -3,6 +3,7 @@
 // the plane, a scene in millimetres is the scene in metres; and the term's derivatives against
 // finite differences.
 #include "test_support.hpp"
+#include "contact_support.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -20,22 +21,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-/// A cube of side `a` (corner at the origin), six modes and the rest of the cluster the sixth cuts.
-modes::ModeSet cube(double a, double E, double rho) {
-  modes::BuildSettings s;
-  char input[64];
-  std::snprintf(input, sizeof input, "box:%.17gx%.17gx%.17g", a, a, a);
-  s.input = input;
-  s.modes = 6;
-  s.complete_clusters = true;  // a cube's equal eigenvalues: a cut cluster is an arbitrary mix, scale to scale
-  s.kernel_spacing = a / 4;
-  s.material = {E, 0.3, rho};
-  return modes::build_modes(s);
-}
-
-const modes::ModeSet& stiff_cube() { static const auto m = cube(0.5, 1e8, 500); return m; }
-
-Points surface_samples(double a) { return io::box_surface({0, 0, 0}, {a, a, a}, 6).V; }
+using fft::stiff_cube;
+using fft::surface_samples;
 
 Points centre(double a) {
   Points p(1, 3);
@@ -161,16 +148,9 @@ TEST(GroundContact, ABlockOnAnInclineSlidesWithCoulombsAcceleration) {
   const double theta = 20 * kPi / 180, mu = 0.2, h = 1.0 / 60;
   const auto x = slide(theta, mu, 90);
   // least squares x = c0 + c1 t + c2 t^2 over steps 30..89
-  Eigen::MatrixXd A(60, 3);
-  Eigen::VectorXd b(60);
-  for (int k = 30; k < 90; ++k) {
-    const double t = (k + 1) * h;
-    A.row(k - 30) << 1, t, t * t;
-    b(k - 30) = x[size_t(k)];
-  }
-  const Eigen::Vector3d coef = A.colPivHouseholderQr().solve(b);
+  const double a = fft::fitted_acceleration(x, 30, 90, h);
   const double expected = 9.81 * (std::sin(theta) - mu * std::cos(theta));
-  EXPECT_NEAR(2 * coef(2) / expected, 1.0, 0.02) << "acceleration " << 2 * coef(2) << " m/s^2, Coulomb " << expected;
+  EXPECT_NEAR(a / expected, 1.0, 0.02) << "acceleration " << a << " m/s^2, Coulomb " << expected;
 }
 
 TEST(GroundContact, AFastBodyNeverCrossesTheGround) {
@@ -207,7 +187,7 @@ TEST(GroundContact, MillimetresGiveTheAnswerInMetres) {
   // metres scaled by 1e3, to 1e-7 of its size (measured: 2e-8; with the default tolerance, 1e-6 L
   // per step, the two runs differ by 9e-7 of the size)
   auto run = [](double unit) {
-    const modes::ModeSet ms = cube(0.5 * unit, 1e8 / unit, 500 / (unit * unit * unit));
+    const modes::ModeSet ms = fft::contact_cube(0.5 * unit, 1e8 / unit, 500 / (unit * unit * unit));
     sim::SimulatorOptions o;
     o.gravity = {0, -9.81 * unit, 0};
     o.solver.tolerance = 1e-11;  // tight, so that the comparison sees the scaling and not the tolerance

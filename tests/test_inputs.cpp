@@ -96,17 +96,6 @@ void write_text(const std::string& path, const std::string& text) {
   out << text;
 }
 
-/// The message of the freeform::Error `f` throws ("" if it does not throw).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
 }  // namespace
 
 TEST(PlyFile, EveryEncodingAndTypeRoundTrips) {
@@ -207,7 +196,7 @@ TEST(Volume, MeshWithHolesRecoversTheClosedOriginal) {
   // "mesh" refuses an open mesh and names the option; auto wraps it
   geometry::VolumeSettings as_mesh;
   as_mesh.method = geometry::VolumeMethod::Mesh;
-  EXPECT_NE(error_of([&] { geometry::recover_volume(g, as_mesh); }).find("volume.method"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { geometry::recover_volume(g, as_mesh); }).find("volume.method"), std::string::npos);
   const geometry::RecoveredVolume w = geometry::recover_volume(g, {});
   EXPECT_EQ(w.method, geometry::VolumeMethod::AlphaWrap);
   EXPECT_EQ(geometry::count_open_edges(w.boundary), 0);
@@ -232,7 +221,7 @@ TEST(Volume, SparseCloudIsRefusedWithAHint) {
   g.cloud.positions = fft::random_points(12, {0, 0, 0}, {1, 1, 1});
   geometry::VolumeSettings s;
   s.alpha = 0.02;  // fixed and far below the spacing: a hollow result is an error, not a volume
-  const std::string msg = error_of([&] { geometry::recover_volume(g, s); });
+  const std::string msg = fft::error_of([&] { geometry::recover_volume(g, s); });
   EXPECT_NE(msg.find("too sparse"), std::string::npos) << msg;
   EXPECT_NE(msg.find("volume.alpha"), std::string::npos) << msg;
 }
@@ -311,7 +300,7 @@ TEST(Volume, SplatsOfABallFillTheBall) {
   // every splat fainter than the threshold: a clear error
   geometry::VolumeSettings faint;
   faint.splat_min_opacity = 0.99;
-  EXPECT_NE(error_of([&] { geometry::recover_volume(g, faint); }).find("splat_min_opacity"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { geometry::recover_volume(g, faint); }).find("splat_min_opacity"), std::string::npos);
 }
 
 TEST(Splats, SharedFilesOfBothLayoutsRead) {
@@ -357,7 +346,7 @@ TEST(BadInput, EveryKindIsAClearError) {
   };
   for (const auto& c : cases) {
     write_text(dir.file(c.name), c.text);
-    const std::string msg = error_of([&] { geometry::read_input_geometry(dir.file(c.name)); });
+    const std::string msg = fft::error_of([&] { geometry::read_input_geometry(dir.file(c.name)); });
     EXPECT_NE(msg.find(c.expect), std::string::npos) << c.name << ": '" << msg << "'";
     EXPECT_NE(msg.find(c.name), std::string::npos) << c.name << " (the message names the file): '" << msg << "'";
   }
@@ -367,7 +356,7 @@ TEST(BadInput, EveryKindIsAClearError) {
     std::ifstream in(donut, std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(in)), {});
     write_text(dir.file("half.ply"), bytes.substr(0, bytes.size() / 2));
-    EXPECT_NE(error_of([&] { geometry::read_splats(dir.file("half.ply")); }).find("truncated"), std::string::npos);
+    EXPECT_NE(fft::error_of([&] { geometry::read_splats(dir.file("half.ply")); }).find("truncated"), std::string::npos);
   }
 }
 
@@ -457,34 +446,34 @@ TEST(FuzzFindings, EachIsNowAClearError) {
     std::ifstream in(dir + name, std::ios::binary);
     return std::string((std::istreambuf_iterator<char>(in)), {});
   };
-  EXPECT_NE(error_of([&] { scene::parse_scene(text("fuzz_scene-1"), "/tmp", "s.json"); }), "");
-  EXPECT_NE(error_of([&] { io::parse_build_config(text("fuzz_build_config-1"), {}, "c.json"); }), "");
+  EXPECT_NE(fft::error_of([&] { scene::parse_scene(text("fuzz_scene-1"), "/tmp", "s.json"); }), "");
+  EXPECT_NE(fft::error_of([&] { io::parse_build_config(text("fuzz_build_config-1"), {}, "c.json"); }), "");
   fft::TempDir tmp;
   std::filesystem::copy_file(dir + "fuzz_mode_file-1", tmp.file("m.h5"));
-  EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m.h5")); }).find("corrupted"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { io::read_mode_file(tmp.file("m.h5")); }).find("corrupted"), std::string::npos);
   std::filesystem::copy_file(dir + "fuzz_mesh-1", tmp.file("t.off"));
-  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("t.off")); }), "");
+  EXPECT_NE(fft::error_of([&] { geometry::read_triangle_mesh(tmp.file("t.off")); }), "");
   // a mode file whose corrupted object header makes libhdf5 itself ask malloc for 6e18 bytes:
   // the allocation fails inside HDF5 (an ASan abort only in the fuzzing build, which does not
   // let malloc return null), HDF5 reports an error, and the reader refuses the file
   std::filesystem::copy_file(dir + "fuzz_mode_file-2", tmp.file("m2.h5"));
-  EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m2.h5")); }), "");
+  EXPECT_NE(fft::error_of([&] { io::read_mode_file(tmp.file("m2.h5")); }), "");
   // a mode file whose damaged object header made libhdf5 read freed memory (heap-use-after-free
   // in H5O__msg_iterate_real, from H5Aexists): the checksum block refuses it before HDF5 parses it
   std::filesystem::copy_file(dir + "fuzz_mode_file-3", tmp.file("m3.h5"));
-  EXPECT_NE(error_of([&] { io::read_mode_file(tmp.file("m3.h5")); }).find("checksum"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { io::read_mode_file(tmp.file("m3.h5")); }).find("checksum"), std::string::npos);
   // an OFF header asking for 66 GB, refused before assimp allocates it
   std::filesystem::copy_file(dir + "fuzz_mesh-2", tmp.file("huge.off"));
-  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("huge.off")); }).find("more than its"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { geometry::read_triangle_mesh(tmp.file("huge.off")); }).find("more than its"), std::string::npos);
   // the same without the OFF keyword (assimp then takes the first line as the counts): 26 GB
   std::filesystem::copy_file(dir + "fuzz_mesh-3", tmp.file("headless.off"));
-  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("headless.off")); }).find("more than its"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { geometry::read_triangle_mesh(tmp.file("headless.off")); }).find("more than its"), std::string::npos);
   // and with the vertex count glued to the keyword ("OFF2222..."): 28 GB
   std::filesystem::copy_file(dir + "fuzz_mesh-4", tmp.file("glued.off"));
-  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("glued.off")); }).find("more than its"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { geometry::read_triangle_mesh(tmp.file("glued.off")); }).find("more than its"), std::string::npos);
   // and with garbage inside the face count ("1 1111...1e\0\0\01111..."), which assimp reads as digits up to the garbage
   std::filesystem::copy_file(dir + "fuzz_mesh-5", tmp.file("garbled.off"));
-  EXPECT_NE(error_of([&] { geometry::read_triangle_mesh(tmp.file("garbled.off")); }).find("more than its"), std::string::npos);
+  EXPECT_NE(fft::error_of([&] { geometry::read_triangle_mesh(tmp.file("garbled.off")); }).find("more than its"), std::string::npos);
 }
 
 TEST(Inputs, DefaultKernelSpacingCountsTheEnclosedVolume) {

@@ -21,16 +21,6 @@ std::string read_text(const std::string& path) {
   return s.str();
 }
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
 template <class E>
 void expect_names_round_trip() {
   for (const auto& [value, name] : OptionNames<E>::names) {
@@ -48,7 +38,7 @@ TEST(Settings, EveryNamedChoiceParsesInOnePlaceAndRefusesOthers) {
   expect_names_round_trip<geometry::InputKind>();
   expect_names_round_trip<scene::MeshFormat>();
   expect_names_round_trip<scene::Integrator>();
-  const std::string e = error_of([] { parse_option<sim::CubatureMethod>("nnls", "objects[0].cubature"); });
+  const std::string e = fft::error_of([] { parse_option<sim::CubatureMethod>("nnls", "objects[0].cubature"); });
   EXPECT_EQ(e, "objects[0].cubature must be auto, fitted, grid or full (got \"nnls\")");
 }
 
@@ -70,15 +60,15 @@ TEST(Settings, BuildConfigRefusesEveryOutOfRangeValueByItsKey) {
       return dot == std::string::npos ? "{\"" + f.key + "\": " + value.str() + "}"
                                       : "{\"" + f.key.substr(0, dot) + "\": {\"" + f.key.substr(dot + 1) + "\": " + value.str() + "}}";
     };
-    const std::string e = error_of([&] { io::parse_build_config(config(below), {}, "c.json"); });
+    const std::string e = fft::error_of([&] { io::parse_build_config(config(below), {}, "c.json"); });
     EXPECT_NE(e.find(f.key + " must be"), std::string::npos) << f.key << ": " << e;
     const double inside = f.range.lo_open ? f.range.lo + (integer ? 1 : 1e-3 * std::max(1.0, std::abs(f.range.lo))) : f.range.lo;
-    if (f.range.contains(inside)) EXPECT_EQ(error_of([&] { io::parse_build_config(config(inside), {}, "c.json"); }), "") << f.key;
+    if (f.range.contains(inside)) EXPECT_EQ(fft::error_of([&] { io::parse_build_config(config(inside), {}, "c.json"); }), "") << f.key;
     ++checked;
   }
   EXPECT_GE(checked, 12);
   // a choice names its key and its choices
-  EXPECT_NE(error_of([] { io::parse_build_config(R"({"eigen": {"solver": "lanczos"}})", {}, "c.json"); })
+  EXPECT_NE(fft::error_of([] { io::parse_build_config(R"({"eigen": {"solver": "lanczos"}})", {}, "c.json"); })
                 .find("eigen.solver must be auto, arpack or dense"),
             std::string::npos);
 }
@@ -133,7 +123,7 @@ TEST(Settings, DocsListEverySettingAsTheTablesHaveIt) {
 }
 
 TEST(Settings, SceneRangesNameTheirJsonPath) {
-  auto message = [](const std::string& json) { return error_of([&] { scene::parse_scene(json, ".", "s.json"); }); };
+  auto message = [](const std::string& json) { return fft::error_of([&] { scene::parse_scene(json, ".", "s.json"); }); };
   EXPECT_NE(message(R"({"solver": {"quasi_newton_pairs": 101}, "objects": [{"modes": "m.h5"}]})")
                 .find("solver.quasi_newton_pairs must be in 0..100 (got 101)"),
             std::string::npos);

@@ -59,4 +59,15 @@ struct TempDir {
   static int& counter() { static int c = 0; return c; }
 };
 
+/// The message of the freeform::Error `f` throws ("" if it does not throw).
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const freeform::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 }  // namespace fft
