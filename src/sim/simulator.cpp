@@ -47,10 +47,8 @@ struct Driven {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
-}  // namespace
+constexpr int kColliderRounds = 400;  // increments a moving collider may take within one step
 
-namespace {
-constexpr int kColliderRounds = 400;
 }  // namespace
 
 struct Simulator::Impl {
@@ -173,8 +171,9 @@ struct Simulator::Impl {
   /// Moves every collider to its target in increments that keep the gaps at Z above a tenth of
   /// themselves, solving (`solve`) after each so the object answers; one solve when nothing
   /// is in the way. A collider still short of its target after kColliderRounds fails the report.
-  /// A collider that strikes a body at rest takes about (its move in the step) / (the barrier's
-  /// resting gap) rounds, once; a body it already carries moves with it in the warm start.
+  /// A collider whose first increment falls short on a free body starts Newton from the body
+  /// carried by its motion; increments alone take about (its move in the step) / (the barrier's
+  /// resting gap) rounds, too many for an arm striking at 1 m/s.
   StepReport advance_colliders(const std::function<StepReport()>& solve) {
     StepReport total;
     for (int round = 0;; ++round) {
@@ -186,7 +185,7 @@ struct Simulator::Impl {
         double fraction = term.max_pose_fraction(Z, to);
         // a collider that strikes the body: start from the body carried along by the collider's
         // motion, so Newton answers the whole push at once instead of increment by increment
-        if (round == 0 && fraction < 1 && constant_weight != 0) {
+        if (round == 0 && fraction < 1 && constant_weight != 0 && driven.empty()) {
           const HandleMatrix carried = carried_by(Z, to * from.inverse());
           const bool ok = reachable(Z, carried);
           if (ok) {
@@ -497,7 +496,7 @@ int Simulator::add_collider(const geometry::TriangleMesh& mesh, ColliderContact 
   SkinnedPoints skinned = skin_points(samples, s.basis.evaluate(samples, s.m, false), false);
   // a free body (its first mode constant) can be carried by a collider that strikes it
   const double w0 = skinned.a(3, 0);
-  s.constant_weight = s.driven.empty() && (skinned.a.row(3).array() - w0).abs().maxCoeff() < 1e-9 * std::abs(w0) ? w0 : 0;
+  s.constant_weight = (skinned.a.row(3).array() - w0).abs().maxCoeff() < 1e-9 * std::abs(w0) ? w0 : 0;
   s.colliders.emplace_back(mesh, contact, std::move(skinned), s.Z, pose, name);
   s.collider_targets.push_back(pose);
   s.newton_solver.forget_factor();
