@@ -80,6 +80,7 @@ add_library(freeform SHARED
   src/geometry/alpha_wrap.cpp
   src/geometry/input_geometry.cpp
   src/geometry/volume_recovery.cpp
+  src/geometry/triangle_grid.cpp
   src/formats/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp
   src/modes/build_modes.cpp
@@ -93,10 +94,12 @@ add_library(freeform SHARED
   src/sim/terms/contact_barrier.cpp
   src/sim/terms/ground_contact_term.cpp
   src/sim/terms/collider_contact_term.cpp
+  src/sim/terms/object_contact_term.cpp
   src/sim/newton_solver.cpp
   src/sim/solver_settings.cpp
   src/sim/cubature_choice.cpp
   src/sim/simulator.cpp
+  src/sim/world.cpp
   src/scene/scene.cpp
   src/io/trajectory_file.cpp
   src/io/surface_output.cpp
@@ -149,8 +152,9 @@ set(FREEFORM_SANITIZED_SOURCES
   src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
   src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/terms/penalty_term.cpp
   src/sim/terms/contact_barrier.cpp src/sim/terms/ground_contact_term.cpp src/sim/terms/collider_contact_term.cpp
+  src/sim/terms/object_contact_term.cpp src/geometry/triangle_grid.cpp
   src/sim/newton_solver.cpp src/sim/solver_settings.cpp src/sim/cubature_choice.cpp
-  src/sim/simulator.cpp
+  src/sim/simulator.cpp src/sim/world.cpp
   apps/ffbuild.cpp apps/ffsim.cpp apps/ffref.cpp apps/ffcompare.cpp)
 if(FREEFORM_SANITIZE)
   set_property(SOURCE ${FREEFORM_SANITIZED_SOURCES} APPEND PROPERTY COMPILE_OPTIONS

@@ -22,9 +22,10 @@ add_executable(freeform_tests
   test_hard_cases.cpp
   test_contact.cpp
   test_colliders.cpp
+  test_world.cpp
   test_settings.cpp
 )
-target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp)
+target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp CGAL::CGAL)
 target_include_directories(freeform_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(freeform_tests PRIVATE ${FREEFORM_ARCH_FLAGS})
 target_compile_definitions(freeform_tests PRIVATE

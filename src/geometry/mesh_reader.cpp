@@ -134,6 +134,17 @@ TriangleMesh read_triangle_mesh(const std::string& path) {
   return out;
 }
 
+bool is_closed_surface(const TriangleMesh& mesh) {
+  TriangleMesh welded = mesh;
+  std::map<std::array<double, 3>, int> index;
+  std::vector<int> remap(size_t(mesh.V.rows()));
+  for (long v = 0; v < mesh.V.rows(); ++v)
+    remap[size_t(v)] = index.emplace(std::array<double, 3>{mesh.V(v, 0), mesh.V(v, 1), mesh.V(v, 2)}, int(index.size())).first->second;
+  for (long t = 0; t < welded.F.rows(); ++t)
+    for (int k = 0; k < 3; ++k) welded.F(t, k) = remap[size_t(mesh.F(t, k))];
+  return count_open_edges(welded) == 0;
+}
+
 long count_open_edges(const TriangleMesh& mesh, long* example_edge_vertex) {
   std::map<std::pair<int, int>, int> uses;
   for (long f = 0; f < mesh.F.rows(); ++f)

@@ -20,6 +20,7 @@
 #include "freeform/modes/build_modes.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
+#include "freeform/sim/world.hpp"
 #include "io/json_reader.hpp"
 
 namespace freeform::scene {
@@ -113,12 +114,14 @@ const std::vector<SettingField<Scene>>& scene_settings_table() {
                         "plane {x : n.x >= offset} in the world frame, in contact with each object's surface vertices (at most about "
                         "4000; the quadrature points when the mode file has no surface) by a barrier no sample crosses, with Coulomb "
                         "friction (docs/simulation.md, \"Ground contact\")"),
-      custom_setting<S>("contact", "", "object", "see below", "contact with the colliders: barrier distance, stiffness, friction"),
+      custom_setting<S>("contact", "", "object", "see below",
+                        "contact with the colliders and between objects: barrier distance, stiffness, friction"),
       custom_setting<S>("colliders", "", "array", "[]",
                         "rigid surfaces (meshes) that stay put or move by keyframes; every object is in contact with every "
                         "collider (docs/simulation.md, \"Colliders\")"),
       custom_setting<S>("solver", "", "object", "see below", "the Newton solver's settings"),
-      custom_setting<S>("objects", "", "array", "required", "the objects; they touch the ground and the colliders, not each other"),
+      custom_setting<S>("objects", "", "array", "required",
+                        "the objects; they touch the ground, the colliders and, in dynamics, each other (`objects[].contact`)"),
       custom_setting<S>("output", "", "object", "see below", "what is written"),
   };
   return table;
@@ -145,11 +148,11 @@ const std::vector<SettingField<Scene::Contact>>& contact_settings_table() {
   using S = Scene::Contact;
   static const std::vector<SettingField<S>> table = {
       setting<S>("contact.distance", "", [](S& s) -> auto& { return s.distance; }, "0", at_least(0),
-                 "barrier distance dhat (m) to the colliders; 0 = automatic: 1e-3 L of each object"),
+                 "barrier distance dhat (m) to the colliders and between objects; 0 = automatic: 1e-3 L of each object (of the smaller of two)"),
       setting<S>("contact.stiffness", "", [](S& s) -> auto& { return s.stiffness; }, "0", at_least(0),
                  "barrier stiffness kappa (N/m); 0 = automatic, as the ground's"),
       setting<S>("contact.friction", "", [](S& s) -> auto& { return s.friction; }, "0", at_least(0),
-                 "Coulomb mu of the colliders that give none"),
+                 "Coulomb mu between objects, and of the colliders that give none"),
       setting<S>("contact.slip_velocity", "", [](S& s) -> auto& { return s.slip_velocity; }, "0", at_least(0),
                  "relative tangential speed below which a contact sticks (m/s); 0 = automatic: 1e-5 L per second"),
   };
@@ -211,7 +214,11 @@ const std::vector<SettingField<SceneObject>>& object_settings_table() {
       setting<S>("objects[].probes", "", [](S& s) -> auto& { return s.probes; }, "none", any_value(),
                  "text file, one `x y z` rest position per line (`#` comments); their world positions per frame go to `/probes/positions`"),
       setting<S>("objects[].surface", "", [](S& s) -> auto& { return s.surface; }, "the mode file's input", any_value(),
-                 "mesh to deform for output (a box primitive gets a triangulated box)"),
+                 "mesh to deform for output (a box primitive gets a triangulated box); its vertices and triangles are also the "
+                 "object's contact surface"),
+      setting<S>("objects[].contact", "", [](S& s) -> auto& { return s.contact; }, "true", any_value(),
+                 "dynamics: touches every other object whose contact is on, all solved together (docs/simulation.md, \"Objects "
+                 "in contact\"); false: passes through them. Static scenes solve each object alone"),
   };
   return table;
 }
@@ -403,6 +410,8 @@ struct ObjectRun {
   std::string name;
   std::vector<int> colliders;  ///< the simulator's id of each scene collider
   Eigen::Isometry3d frame = Eigen::Isometry3d::Identity();  ///< the object's rest frame: world = frame * X
+  long world_index = -1;       ///< its index in the world of objects in contact (-1: stepped alone)
+  geometry::TriangleMesh contact_surface;  ///< rest frame: its vertices touch the other objects
 };
 
 /// A scene collider's mesh, read once, and what is written of it.
@@ -494,6 +503,12 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     c.mesh.V *= scene.colliders[k].scale;
   }
   const long geometry_frames = scene.is_static ? scene.load_steps + 1 : scene.frames + 1;
+  // objects in contact with each other: every dynamic object whose contact is on, when two are
+  long touching = 0;
+  for (const SceneObject& o : scene.objects) touching += o.contact;
+  const bool object_contact = !scene.is_static && touching >= 2;
+  if (scene.is_static && touching >= 2 && scene.objects.size() >= 2)
+    log->info("a static scene solves each object alone: its objects do not touch each other");
   for (size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& o = scene.objects[i];
     ObjectRun& run = runs[i];
@@ -534,7 +549,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     }
     // geometry to deform, only what the outputs need
     const bool wants_surface = scene.output.mesh_format != MeshFormat::None || scene.output.vtu || !scene.output.png_frames.empty() ||
-                               scene.ground.has_value() || !scene.colliders.empty();
+                               scene.ground.has_value() || !scene.colliders.empty() || object_contact;
     const bool is_cloud = ms.input_kind == geometry::InputKind::PointCloud || ms.input_kind == geometry::InputKind::Splats;
     if (wants_surface) {
       if (!o.surface.empty()) {
@@ -543,6 +558,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       } else if (modes::is_primitive(ms.settings.input)) {
         const auto box = modes::make_solid(ms.settings.input)->bounds();
         run.rest_surface = io::box_surface(box.lo, box.hi, 40);
+        run.contact_surface = io::box_surface(box.lo, box.hi, 8);  // flat faces: a coarse grid touches as the fine one
         run.has_surface = true;
       } else if (!is_cloud && fs::exists(ms.settings.input)) {
         run.rest_surface = geometry::read_triangle_mesh(ms.settings.input);
@@ -557,6 +573,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
                   ms.settings.input);
       }
       if (run.has_surface) run.surface = run.sim->skin(run.rest_surface.V);
+      if (run.contact_surface.F.rows() == 0) run.contact_surface = run.rest_surface;
     }
     if (is_cloud && scene.output.points) {
       if (fs::exists(ms.settings.input)) {
@@ -614,10 +631,32 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     std::vector<std::string> contact_bodies;
     if (scene.ground) contact_bodies.push_back("ground");
     for (const ColliderRun& c : collider_runs) contact_bodies.push_back(c.name);
+    if (object_contact && o.contact) contact_bodies.push_back("objects");
     run.writer = std::make_unique<io::TrajectoryWriter>(traj, 12 * run.sim->handles(), to_world(o, probe_rest), scene.source,
                                                         "reduced", contact_bodies);
     log->info("objects[{}]: {} ({} modes used + {} driven handles, {} cubature points), trajectory {}", i, o.modes,
               run.sim->modes_used(), run.sim->handles() - run.sim->modes_used(), run.sim->cubature().size(), traj);
+  }
+
+  // the objects in contact, stepped together
+  std::unique_ptr<sim::World> world;
+  if (object_contact) {
+    sim::WorldContact contact;
+    contact.distance = scene.contact.distance;
+    contact.stiffness = scene.contact.stiffness;
+    contact.friction = scene.contact.friction;
+    contact.slip_velocity = scene.contact.slip_velocity;
+    world = std::make_unique<sim::World>(contact);
+    for (size_t i = 0; i < runs.size(); ++i) {
+      ObjectRun& run = runs[i];
+      if (!run.spec->contact) continue;
+      require(run.contact_surface.F.rows() > 0, "objects[" + std::to_string(i) + "] (" + run.spec->modes +
+                                                   "): contact with the other objects needs a surface; give objects[" +
+                                                   std::to_string(i) + "].surface or set objects[" + std::to_string(i) + "].contact false");
+      run.world_index = world->add_object(*run.sim, run.frame, run.contact_surface,
+                                          "objects[" + std::to_string(i) + "] (" + fs::path(run.spec->modes).filename().string() + ")");
+    }
+    log->info("{} objects in contact with each other, solved together", world->objects());
   }
 
   auto emit = [&](ObjectRun& run, long frame, double time, const sim::StepReport* report) {
@@ -631,10 +670,11 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     fr.gradient_norm = report ? report->gradient_norm : 0.0;
     fr.converged = report ? report->converged : true;
     fr.probes = to_world(*run.spec, run.probes.positions(run.sim->state()));
-    fr.contact_forces.resize(long(scene.ground.has_value()) + long(run.colliders.size()), 3);
+    fr.contact_forces.resize(long(scene.ground.has_value()) + long(run.colliders.size()) + long(run.world_index >= 0), 3);
     long row = 0;
     if (scene.ground) fr.contact_forces.row(row++) = (run.frame.linear() * run.sim->ground_force()).transpose();
     for (int id : run.colliders) fr.contact_forces.row(row++) = (run.frame.linear() * run.sim->collider_force(id)).transpose();
+    if (run.world_index >= 0) fr.contact_forces.row(row++) = world->contact_force(run.world_index).transpose();
     run.writer->append(fr);
     const bool last = frame == geometry_frames - 1;
     char stem[64];
@@ -702,15 +742,31 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   double solve_seconds = 0;
   const long steps = geometry_frames - 1;
   for (long f = 1; f <= steps; ++f) {
-    for (size_t i = 0; i < runs.size(); ++i) {
-      // where each collider is at the end of this step, in the object's frame
-      const double next = scene.is_static ? double(f) / double(steps) : runs[i].sim->time() + scene.time_step;
-      for (size_t k = 0; k < runs[i].colliders.size(); ++k)
-        runs[i].sim->set_collider_pose(runs[i].colliders[k], runs[i].frame.inverse() * collider_pose_at(scene.colliders[k], next));
+    // where each collider is at the end of this step, in each object's frame
+    for (ObjectRun& run : runs) {
+      const double next = scene.is_static ? double(f) / double(steps) : run.sim->time() + scene.time_step;
+      for (size_t k = 0; k < run.colliders.size(); ++k)
+        run.sim->set_collider_pose(run.colliders[k], run.frame.inverse() * collider_pose_at(scene.colliders[k], next));
+    }
+    sim::StepReport world_report;
+    if (world) {
       Stopwatch step_clock;
-      const sim::StepReport r = scene.is_static ? runs[i].sim->solve_static(double(f) / double(steps)) : runs[i].sim->step();
+      world_report = world->step();
       solve_seconds += step_clock.seconds();
-      iterations += r.iterations;
+      iterations += world_report.iterations;
+    }
+    for (size_t i = 0; i < runs.size(); ++i) {
+      sim::StepReport r;
+      if (runs[i].world_index >= 0) {
+        r = world_report;  // the joint solve's, with this object's own energies
+        r.elastic_energy = runs[i].sim->elastic_energy();
+        r.kinetic_energy = runs[i].sim->kinetic_energy();
+      } else {
+        Stopwatch step_clock;
+        r = scene.is_static ? runs[i].sim->solve_static(double(f) / double(steps)) : runs[i].sim->step();
+        solve_seconds += step_clock.seconds();
+        iterations += r.iterations;
+      }
       ++summary.steps;
       if (!r.converged) {
         ++summary.not_converged;

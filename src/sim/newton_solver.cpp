@@ -28,6 +28,20 @@ void zero_fixed(HandleMatrix& M, const std::vector<char>& fixed) {
 }
 }  // namespace
 
+void add_round(StepReport& total, const StepReport& r, bool first) {
+  total.iterations += r.iterations;
+  total.factorizations += r.factorizations;
+  total.watchdog_steps += r.watchdog_steps;
+  total.watchdog_accepted += r.watchdog_accepted;
+  total.converged = r.converged;
+  total.gradient_norm = r.gradient_norm;
+  if (first) total.initial_gradient_norm = r.initial_gradient_norm;
+  total.energy = r.energy;
+  total.elastic_energy = r.elastic_energy;
+  total.message = r.message;
+  total.energy_history.insert(total.energy_history.end(), r.energy_history.begin(), r.energy_history.end());
+}
+
 void NewtonSolver::clear_pairs() {
   qn_s_.clear();
   qn_y_.clear();
@@ -108,8 +122,10 @@ bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, con
     HandleMatrix Dw = as_matrix(-factor_->solve(as_vector(G_trial)), N4);
     zero_fixed(Dw, f.fixed);
     HandleMatrix G_watch(3, N4);
+    // not across a contact: the watchdog's step is bounded by collision detection as any other
+    const double cap = f.max_step ? std::min(1.0, f.max_step(Z_trial, Dw)) : 1.0;
     for (double beta : {1.0, 0.5, 0.25}) {
-      const HandleMatrix Zw = Z_trial + beta * Dw;
+      const HandleMatrix Zw = Z_trial + (beta * cap) * Dw;
       const double Ew = f.value(Zw, &G_watch);
       if (std::isfinite(Ew) && Ew <= bound) {
         Z_out = Zw;

@@ -47,8 +47,6 @@ struct Driven {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
-constexpr int kColliderRounds = 400;  // increments a moving collider may take within one step
-
 }  // namespace
 
 struct Simulator::Impl {
@@ -89,6 +87,7 @@ struct Simulator::Impl {
 
   HandleMatrix Z, V, Z_tilde;
   HandleMatrix V_previous;  // the velocity a step before, for the warm start's acceleration
+  HandleMatrix Z_start;     // the state at the start of the step being taken
   double time = 0;
   double load = 1;       // current load fraction (static) or 1
   bool inertia = true;
@@ -168,6 +167,37 @@ struct Simulator::Impl {
     return out;
   }
 
+  /// One round of advance_colliders: every collider moved as far toward its target as keeps
+  /// the gaps at Z above a tenth of themselves; true when all are there.
+  bool move_colliders(int round, bool carry) {
+    bool reached = true;
+    for (size_t c = 0; c < colliders.size(); ++c) {
+      ColliderContactTerm& term = colliders[c];
+      const Eigen::Isometry3d from = term.pose(), to = collider_targets[c];
+      if (from.matrix() == to.matrix()) continue;
+      double fraction = term.max_pose_fraction(Z, to);
+      // a collider that strikes the body: start from the body carried along by the collider's
+      // motion, so Newton answers the whole push at once instead of increment by increment
+      if (carry && round == 0 && fraction < 1 && constant_weight != 0 && driven.empty()) {
+        const HandleMatrix carried = carried_by(Z, to * from.inverse());
+        const bool ok = reachable(Z, carried);
+        if (ok) {
+          Z = carried;
+          fraction = term.max_pose_fraction(Z, to);
+        }
+        logger()->debug("{} strikes the body: carried start {}, fraction {}", term.name(), ok ? "taken" : "blocked", fraction);
+      }
+      term.set_pose(fraction >= 1 ? to : interpolate_pose(from, to, fraction));
+      // the exact distances decide: a chord of the collider's turn that came too close is halved
+      for (int k = 0; k < 40 && !(term.lowest_gap(Z) > 0); ++k) {
+        fraction /= 2;
+        term.set_pose(interpolate_pose(from, to, fraction));
+      }
+      if (fraction < 1) reached = false;
+    }
+    return reached;
+  }
+
   /// Moves every collider to its target in increments that keep the gaps at Z above a tenth of
   /// themselves, solving (`solve`) after each so the object answers; one solve when nothing
   /// is in the way. A collider still short of its target after kColliderRounds fails the report.
@@ -177,43 +207,9 @@ struct Simulator::Impl {
   StepReport advance_colliders(const std::function<StepReport()>& solve) {
     StepReport total;
     for (int round = 0;; ++round) {
-      bool reached = true;
-      for (size_t c = 0; c < colliders.size(); ++c) {
-        ColliderContactTerm& term = colliders[c];
-        const Eigen::Isometry3d from = term.pose(), to = collider_targets[c];
-        if (from.matrix() == to.matrix()) continue;
-        double fraction = term.max_pose_fraction(Z, to);
-        // a collider that strikes the body: start from the body carried along by the collider's
-        // motion, so Newton answers the whole push at once instead of increment by increment
-        if (round == 0 && fraction < 1 && constant_weight != 0 && driven.empty()) {
-          const HandleMatrix carried = carried_by(Z, to * from.inverse());
-          const bool ok = reachable(Z, carried);
-          if (ok) {
-            Z = carried;
-            fraction = term.max_pose_fraction(Z, to);
-          }
-          logger()->debug("{} strikes the body: carried start {}, fraction {}", term.name(), ok ? "taken" : "blocked", fraction);
-        }
-        term.set_pose(fraction >= 1 ? to : interpolate_pose(from, to, fraction));
-        // the exact distances decide: a chord of the collider's turn that came too close is halved
-        for (int k = 0; k < 40 && !(term.lowest_gap(Z) > 0); ++k) {
-          fraction /= 2;
-          term.set_pose(interpolate_pose(from, to, fraction));
-        }
-        if (fraction < 1) reached = false;
-      }
+      const bool reached = move_colliders(round, true);
       const StepReport r = solve();
-      total.iterations += r.iterations;
-      total.factorizations += r.factorizations;
-      total.watchdog_steps += r.watchdog_steps;
-      total.watchdog_accepted += r.watchdog_accepted;
-      total.converged = r.converged;
-      total.gradient_norm = r.gradient_norm;
-      total.initial_gradient_norm = round == 0 ? r.initial_gradient_norm : total.initial_gradient_norm;
-      total.energy = r.energy;
-      total.elastic_energy = r.elastic_energy;
-      total.message = r.message;
-      total.energy_history.insert(total.energy_history.end(), r.energy_history.begin(), r.energy_history.end());
+      add_round(total, r, round == 0);
       if (reached || !r.converged) {
         if (round > 0) logger()->debug("colliders reached their poses in {} increments, {} Newton iterations", round + 1, total.iterations);
         return total;
@@ -233,6 +229,15 @@ struct Simulator::Impl {
   /// `keep_factor`: keep the first factorisation while it contracts fast, as dynamics does.
   StepReport newton(double tolerance = 0, bool keep_factor = false) {
     apply_driven(Z);
+    const NewtonObjective f = objective();
+    const bool reuse = keep_factor || (inertia && options.solver.reuse_hessian);
+    StepReport report = newton_solver.minimise(f, Z, newton_tolerance(tolerance), reuse);
+    report.elastic_energy = elastic_only(Z);
+    return report;
+  }
+
+  /// The objective as Newton sees it, at the current stage (objective_term, hessian_term).
+  NewtonObjective objective() {
     NewtonObjective f;
     f.value = [this](const HandleMatrix& Zc, HandleMatrix* grad) { return evaluate(Zc, grad, nullptr, false); };
     f.hessian = [this](const HandleMatrix& Zc, MatrixX& H, bool project, bool model) {
@@ -247,16 +252,19 @@ struct Simulator::Impl {
         return alpha;
       };
     f.fixed = fixed_mask();
+    return f;
+  }
+
+  /// The Newton tolerance (m) for `tolerance` relative to L (0: the solver settings').
+  double newton_tolerance(double tolerance = 0) const {
     const double relative = tolerance > 0                  ? tolerance
                             : options.solver.tolerance > 0 ? options.solver.tolerance
                                                            : (inertia ? kDynamicTolerance : kStaticTolerance);
-    const bool reuse = keep_factor || (inertia && options.solver.reuse_hessian);
-    StepReport report = newton_solver.minimise(f, Z, relative * length, reuse);
-    report.elastic_energy = elastic_only(Z);
-    return report;
+    return relative * length;
   }
 
   double kinetic() const { return inertia_term.kinetic(V); }
+  double mass_total() const { return quad_density.cwiseProduct(quad_volumes).sum(); }
 
   double elastic_only(const HandleMatrix& Zc) const {
     return (objective_term ? *objective_term : elastic).evaluate(Zc, nullptr, nullptr, false);
@@ -484,7 +492,7 @@ void Simulator::set_ground(const Eigen::Vector3d& normal, double offset, const P
 
 void Simulator::set_ground(GroundContact contact, const Points& samples) {
   Impl& s = *impl_;
-  fill_automatic_contact(contact, s.length, s.quad_density.cwiseProduct(s.quad_volumes).sum(), s.options.gravity.norm());
+  fill_automatic_contact(contact, s.length, s.mass_total(), s.options.gravity.norm());
   s.ground = GroundContactTerm(contact, skin_points(samples, s.basis.evaluate(samples, s.m, false), false), s.Z);
   s.newton_solver.forget_factor();
 }
@@ -492,7 +500,7 @@ void Simulator::set_ground(GroundContact contact, const Points& samples) {
 int Simulator::add_collider(const geometry::TriangleMesh& mesh, ColliderContact contact, const Points& samples,
                             const Eigen::Isometry3d& pose, const std::string& name) {
   Impl& s = *impl_;
-  fill_automatic_contact(contact, s.length, s.quad_density.cwiseProduct(s.quad_volumes).sum(), s.options.gravity.norm());
+  fill_automatic_contact(contact, s.length, s.mass_total(), s.options.gravity.norm());
   SkinnedPoints skinned = skin_points(samples, s.basis.evaluate(samples, s.m, false), false);
   // a free body (its first mode constant) can be carried by a collider that strikes it
   const double w0 = skinned.a(3, 0);
@@ -557,23 +565,42 @@ void Simulator::add_energy_term(EnergyTerm term) {
 
 StepReport Simulator::step() {
   Impl& s = *impl_;
+  begin_step();
+  return end_step(s.colliders.empty() ? s.newton() : s.advance_colliders([&s] { return s.newton(); }));
+}
+
+void Simulator::begin_step() {
+  Impl& s = *impl_;
   require(s.inertia, "step() is for dynamic simulators; use solve_static()");
-  const HandleMatrix Z0 = s.Z;
+  const HandleMatrix& Z0 = s.Z_start = s.Z;
   s.Z_tilde = s.Z + s.options.time_step * s.V;
   s.time += s.options.time_step;
-  // warm start: the inertial prediction plus the last step's change of velocity (constant
-  // acceleration), which saves about one Newton iteration per step on smooth motion
   if (s.ground.active()) s.ground.begin_step(Z0, s.options.time_step);  // lags friction's normal forces
   for (ColliderContactTerm& c : s.colliders) c.begin_step(Z0, s.options.time_step);
+  // warm start: the inertial prediction plus the last step's change of velocity (constant
+  // acceleration), which saves about one Newton iteration per step on smooth motion
   s.Z = s.Z_tilde;
   if (s.V_previous.cols() == s.V.cols()) s.Z += s.options.time_step * (s.V - s.V_previous);
   // a warm start the contact does not admit starts where the last step ended
   if (!s.reachable(Z0, s.Z)) s.Z = Z0;
-  StepReport r = s.colliders.empty() ? s.newton() : s.advance_colliders([&s] { return s.newton(); });
+}
+
+bool Simulator::move_colliders(int round, bool carry) { return impl_->move_colliders(round, carry); }
+
+NewtonObjective Simulator::step_objective() {
+  impl_->apply_driven(impl_->Z);
+  return impl_->objective();
+}
+
+double Simulator::step_tolerance() const { return impl_->newton_tolerance(); }
+HandleMatrix& Simulator::step_state() { return impl_->Z; }
+
+StepReport Simulator::end_step(StepReport report) {
+  Impl& s = *impl_;
   s.V_previous = s.V;
-  s.V = (s.Z - Z0) / s.options.time_step;
-  r.kinetic_energy = s.kinetic();
-  return r;
+  s.V = (s.Z - s.Z_start) / s.options.time_step;
+  report.kinetic_energy = s.kinetic();
+  return report;
 }
 
 namespace {
@@ -645,6 +672,7 @@ double Simulator::time() const { return impl_->time; }
 long Simulator::handles() const { return impl_->n; }
 long Simulator::modes_used() const { return impl_->m; }
 const HandleMatrix& Simulator::state() const { return impl_->Z; }
+const HandleMatrix& Simulator::velocity() const { return impl_->V; }
 void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
   require(Z.cols() == impl_->N4 && velocity.cols() == impl_->N4, "state has the wrong number of handles");
   impl_->Z = Z;
@@ -697,5 +725,8 @@ double Simulator::objective(const HandleMatrix& Z, HandleMatrix* gradient, Matri
   return impl_->evaluate(Z, gradient, hessian, project);
 }
 std::vector<std::string> Simulator::notes() const { return impl_->notes; }
+double Simulator::mass() const { return impl_->mass_total(); }
+double Simulator::length() const { return impl_->length; }
+const SimulatorOptions& Simulator::options() const { return impl_->options; }
 
 }  // namespace freeform::sim

@@ -19,6 +19,10 @@ TriangleMesh read_triangle_mesh(const std::string& path);
 /// Number of undirected edges not shared by exactly two faces (0 for a closed manifold mesh).
 long count_open_edges(const TriangleMesh& mesh, long* example_edge_vertex = nullptr);
 
+/// Whether the surface is closed once vertices at equal positions are merged (meshes from files
+/// and generators often repeat a vertex per face): every edge then has two triangles.
+bool is_closed_surface(const TriangleMesh& mesh);
+
 /// Enclosed volume by the divergence theorem (positive for outward-oriented faces).
 double signed_volume(const TriangleMesh& mesh);
 

@@ -32,6 +32,7 @@ struct SceneObject {
   std::vector<BoundaryCondition> boundary;
   std::string probes;           ///< text file of rest points, one "x y z" per line
   std::string surface;          ///< surface mesh to deform for output ("" = the mode file's input)
+  bool contact = true;          ///< touches the other objects whose contact is on (dynamics)
 };
 
 /// A pose of a collider at a time (seconds; the load fraction in static scenes): world = R y + t.
@@ -82,8 +83,9 @@ struct Scene {
     double slip_velocity = 0;  ///< below it a contact sticks (m/s); 0: 1e-5 of each object's size per second
   };
   std::optional<Ground> ground;
-  /// Contact with the colliders (docs/scene.md): barrier distance and stiffness (0: automatic, as
-  /// the ground's), friction for colliders that give none, slip velocity.
+  /// Contact with the colliders and between objects (docs/scene.md): barrier distance and
+  /// stiffness (0: automatic, as the ground's), friction between objects and for colliders that
+  /// give none, slip velocity.
   struct Contact {
     double distance = 0;
     double stiffness = 0;

@@ -34,6 +34,10 @@ struct StepReport {
   std::vector<double> energy_history;  ///< total energy after each Newton iteration
 };
 
+/// Adds the report of one round of a step (a solve after a collider increment) to the step's:
+/// counts summed, the last round's state and energies, the first round's initial gradient.
+void add_round(StepReport& total, const StepReport& round, bool first);
+
 /// The objective as Newton sees it.
 struct NewtonObjective {
   /// E(Z); with `gradient` (3 x 4n, sized by the caller), dE/dZ written into it.

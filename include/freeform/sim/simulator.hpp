@@ -30,6 +30,9 @@ namespace freeform::sim {
 
 using geometry::RigidMotion;
 
+/// Increments a moving collider may take within one step (Simulator::set_collider_pose).
+inline constexpr int kColliderRounds = 400;
+
 /// The automatic Newton tolerances (SolverSettings::tolerance = 0), times the object's size L.
 inline constexpr double kStaticTolerance = 1e-9, kDynamicTolerance = 1e-6;
 
@@ -146,6 +149,7 @@ public:
   long handles() const;       ///< n = m' + driven handles of the file
   long modes_used() const;    ///< m'
   const HandleMatrix& state() const;  ///< Z, 3 x 4n
+  const HandleMatrix& velocity() const;  ///< dZ/dt, 3 x 4n
   void set_state(const HandleMatrix& Z, const HandleMatrix& velocity);
   /// The linear maps of arbitrary rest points for this simulator's handles.
   SkinnedPoints skin(const Points& rest, bool with_gradients = false) const;
@@ -163,6 +167,28 @@ public:
   /// Total energy, gradient (3 x 4n) and optionally Hessian of the current objective at Z, for tests.
   double objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project = false);
   std::vector<std::string> notes() const;  ///< what fell back to penalties, and similar
+
+  double mass() const;    ///< kg, over the quadrature
+  double length() const;  ///< L, the object's size (m)
+  const SimulatorOptions& options() const;
+
+  // ----- one time step in stages, for a World (sim/world.hpp) that solves several objects'
+  // steps in one Newton solve; step() is these stages with this object alone -----
+  /// Starts a step: the inertial prediction, the contacts' friction lagged, the warm start
+  /// (the last step's end when the path to the prediction crosses a contact).
+  void begin_step();
+  /// One increment of every collider toward its pose for the step (round `round` of at most
+  /// kColliderRounds); true when all have reached it. `carry`: a collider striking a free body
+  /// may start it carried along (only when nothing else constrains the body).
+  bool move_colliders(int round, bool carry);
+  /// The objective of the step begun (driven handles placed in step_state() first), and the
+  /// Newton tolerance (m) the solver settings ask for.
+  NewtonObjective step_objective();
+  double step_tolerance() const;
+  /// The state Newton works on during a step (the step's start until the solve moves it).
+  HandleMatrix& step_state();
+  /// Ends the step: velocity from the state reached, and the report's kinetic energy.
+  StepReport end_step(StepReport report);
 
 private:
   struct Impl;

@@ -12,6 +12,8 @@
 #include <sstream>
 
 #include "freeform/core/error.hpp"
+#include "freeform/geometry/triangle_distance.hpp"
+#include "freeform/geometry/triangle_grid.hpp"
 #include "freeform/sim/terms/contact_barrier.hpp"
 
 namespace freeform::sim {
@@ -23,40 +25,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // start's gap, is not stopped a tenth of the carry short)
 constexpr double kKeptGap = 0.1;
 
-/// The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5);
-/// `on_face` when it lies inside the triangle rather than on an edge or a vertex.
-Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                    const Eigen::Vector3d& c, bool& on_face) {
-  on_face = false;
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-  const double denom = 1 / (va + vb + vc);
-  on_face = true;
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
-
-/// The solid angle of triangle (a, b, c) seen from p (Van Oosterom and Strackee), for the
-/// winding number of a closed collider.
-double solid_angle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d x = a - p, y = b - p, z = c - p;
-  const double lx = x.norm(), ly = y.norm(), lz = z.norm();
-  const double numerator = x.dot(y.cross(z));
-  const double denominator = lx * ly * lz + x.dot(y) * lz + y.dot(z) * lx + z.dot(x) * ly;
-  return 2 * std::atan2(numerator, denominator);
-}
 }  // namespace
 
 struct ColliderContactTerm::Impl {
@@ -74,15 +42,11 @@ struct ColliderContactTerm::Impl {
     x.noalias() += a_transposed * Z.transpose();
     return x;
   }
-  // the collider in its own frame, and a uniform grid of its triangles' boxes
+  // the collider in its own frame, and the grid of its triangles' boxes
   Points V;
   Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> F;
+  geometry::TriangleGrid grid;
   Eigen::Vector3d lo, hi;  // the collider's box
-  double cell = 1;
-  Eigen::Vector3i dims;
-  std::vector<std::vector<int>> cells;
-  mutable std::vector<int> stamp;  // per triangle: the query that last saw it
-  mutable int query = 0;
 
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   // lagged at the step's start: per sample in contact, its normal force, normal and tangent
@@ -93,60 +57,8 @@ struct ColliderContactTerm::Impl {
   std::vector<Eigen::Matrix<double, 3, 2>> tangents;
   Points start, touched;
 
-  Eigen::Vector3i cell_of(const Eigen::Vector3d& q) const {
-    Eigen::Vector3i c;
-    for (int d = 0; d < 3; ++d) c(d) = std::clamp(int(std::floor((q(d) - lo(d)) / cell)), 0, dims(d) - 1);
-    return c;
-  }
-
-  void build_grid() {
-    lo = V.colwise().minCoeff().transpose();
-    hi = V.colwise().maxCoeff().transpose();
-    // cells about the size of a triangle, at most 64 per side: a query visits few cells and
-    // few triangles; a huge triangle (a floor) sits in every cell it covers
-    std::vector<double> extent(size_t(F.rows()));
-    for (long t = 0; t < F.rows(); ++t) {
-      Eigen::Vector3d a = V.row(F(t, 0)).transpose(), b = a;
-      for (int k = 1; k < 3; ++k) {
-        a = a.cwiseMin(V.row(F(t, k)).transpose());
-        b = b.cwiseMax(V.row(F(t, k)).transpose());
-      }
-      extent[size_t(t)] = (b - a).maxCoeff();
-    }
-    std::nth_element(extent.begin(), extent.begin() + long(extent.size() / 2), extent.end());
-    const double diagonal = (hi - lo).norm();
-    cell = std::max({extent[extent.size() / 2], diagonal / 64, 1e-9 * std::max(diagonal, 1.0)});
-    for (int d = 0; d < 3; ++d) dims(d) = std::max(1, int(std::ceil((hi(d) - lo(d)) / cell)));
-    cells.assign(size_t(dims.prod()), {});
-    for (long t = 0; t < F.rows(); ++t) {
-      Eigen::Vector3d a = V.row(F(t, 0)).transpose(), b = a;
-      for (int k = 1; k < 3; ++k) {
-        a = a.cwiseMin(V.row(F(t, k)).transpose());
-        b = b.cwiseMax(V.row(F(t, k)).transpose());
-      }
-      const Eigen::Vector3i ca = cell_of(a), cb = cell_of(b);
-      for (int x = ca(0); x <= cb(0); ++x)
-        for (int y = ca(1); y <= cb(1); ++y)
-          for (int z = ca(2); z <= cb(2); ++z) cells[size_t((x * dims(1) + y) * dims(2) + z)].push_back(int(t));
-    }
-    stamp.assign(size_t(F.rows()), -1);
-  }
-
-  /// The triangles whose cells meet the box [a - margin, b + margin] (own frame).
   void candidates(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double margin, std::vector<int>& out) const {
-    out.clear();
-    const Eigen::Vector3d qa = a.array() - margin, qb = b.array() + margin;
-    if ((qb.array() < lo.array()).any() || (qa.array() > hi.array()).any()) return;
-    const Eigen::Vector3i ca = cell_of(qa), cb = cell_of(qb);
-    ++query;
-    for (int x = ca(0); x <= cb(0); ++x)
-      for (int y = ca(1); y <= cb(1); ++y)
-        for (int z = ca(2); z <= cb(2); ++z)
-          for (int t : cells[size_t((x * dims(1) + y) * dims(2) + z)])
-            if (stamp[size_t(t)] != query) {
-              stamp[size_t(t)] = query;
-              out.push_back(t);
-            }
+    grid.candidates(a, b, margin, out);
   }
 
   struct Nearest {
@@ -158,11 +70,10 @@ struct ColliderContactTerm::Impl {
   Nearest nearest(const Eigen::Vector3d& q, const std::vector<int>& triangles) const {
     Nearest best;
     for (int t : triangles) {
-      bool face = false;
-      const Eigen::Vector3d c =
-          closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose(), face);
-      const double d = (q - c).norm();
-      if (d < best.distance) best = {d, c, face};
+      const geometry::ClosestPoint c =
+          geometry::closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose());
+      const double d = (q - c.point).norm();
+      if (d < best.distance) best = {d, c.point, c.on_face};
     }
     return best;
   }
@@ -179,8 +90,7 @@ struct ColliderContactTerm::Impl {
   Eigen::Vector3d to_own(const Eigen::Vector3d& x) const { return pose.inverse() * x; }
 
   double distance_to(int t, const Eigen::Vector3d& q) const {
-    bool face = false;
-    return (q - closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose(), face))
+    return (q - geometry::closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose()).point)
         .norm();
   }
 
@@ -284,29 +194,20 @@ ColliderContactTerm::ColliderContactTerm(const geometry::TriangleMesh& mesh, con
   s.weight = 1.0 / double(s.samples.size());
   s.V = mesh.V;
   s.F = mesh.F;
-  s.build_grid();
+  s.grid = geometry::TriangleGrid(geometry::TriangleGrid::boxes_of(s.V, s.F));
+  s.lo = s.grid.lo();
+  s.hi = s.grid.hi();
   s.pose = pose;
   // no sample may start on the collider or, for a closed one, inside it (winding number)
   const Points X = s.positions(Z);
-  // closed when every edge has two triangles once equal vertices are merged (meshes from
-  // files and generators often repeat a vertex per face)
-  geometry::TriangleMesh welded = mesh;
-  {
-    std::map<std::array<double, 3>, int> index;
-    std::vector<int> remap(size_t(mesh.V.rows()));
-    for (long v = 0; v < mesh.V.rows(); ++v)
-      remap[size_t(v)] = index.emplace(std::array<double, 3>{mesh.V(v, 0), mesh.V(v, 1), mesh.V(v, 2)}, int(index.size())).first->second;
-    for (long t = 0; t < welded.F.rows(); ++t)
-      for (int k = 0; k < 3; ++k) welded.F(t, k) = remap[size_t(mesh.F(t, k))];
-  }
-  const bool closed = geometry::count_open_edges(welded) == 0;
+  const bool closed = geometry::is_closed_surface(mesh);
   for (long i = 0; i < X.rows(); ++i) {
     const Eigen::Vector3d q = s.to_own(X.row(i).transpose());
     const double d = s.nearest_within(q, s.contact.distance).distance;
     double winding = 0;
     if (closed && (q.array() >= s.lo.array()).all() && (q.array() <= s.hi.array()).all())
       for (long t = 0; t < s.F.rows(); ++t)
-        winding += solid_angle(q, s.V.row(s.F(t, 0)).transpose(), s.V.row(s.F(t, 1)).transpose(), s.V.row(s.F(t, 2)).transpose());
+        winding += geometry::solid_angle(q, s.V.row(s.F(t, 0)).transpose(), s.V.row(s.F(t, 1)).transpose(), s.V.row(s.F(t, 2)).transpose());
     const bool inside = std::abs(winding) > 2 * M_PI;
     if (!(d > 0) || inside) {
       const Eigen::Vector3d x = X.row(i).transpose();

@@ -1,0 +1,74 @@
+#pragma once
+// Contact between deformable objects: incremental potential contact (IPC; Li et al. 2020) on
+// the distances between one object's skinned surface vertices and another's skinned surface
+// triangles, all in the world frame. Object b's vertex i sits at x_i = P_b (X_i + Z_b a_i) (P_b
+// its placement, Z_b its handles), so the distance d = |x_i - c| to the closest point c =
+// sum_k beta_k v_k of a triangle of object b' has the gradients
+//   dd/dZ_b = R_b^T n a_i^T,  dd/dZ_b' = -R_b'^T n (sum_k beta_k a_vk)^T,   n = (x_i - c) / d
+// (the closest point moves with the triangle's vertices, and its own derivative is orthogonal
+// to n). Per vertex and other object, the nearest triangle within dhat contributes
+//   kappa b(d) + mu lambda f0(|T^T ((x_i - x_i^0) - (c - c^0))|),
+// with b, f0 of contact_barrier.hpp; the normal force lambda = -kappa b'(d), the tangent frame T,
+// the triangle and beta are lagged to the start of the step, so friction acts on the relative
+// slip of the two surfaces. The Hessian is the Gauss-Newton part kappa b'' n n^T (positive
+// semi-definite; the distance's own curvature is left out) and IPC's friction Hessian, mapped to
+// the handles of both objects (the coupling blocks that make one solve of all objects' handles).
+//
+// Nothing crosses: max_step() bounds every Newton direction by additive continuous collision
+// detection (ACCD; Li et al. 2021) on each vertex-triangle pair whose swept boxes meet, so no
+// distance falls below a tenth of where it started. Only vertices against triangles are
+// tested: an edge of one object can pass between the vertices of another by up to their
+// spacing (docs/simulation.md).
+#include <Eigen/Geometry>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "freeform/sim/reduced_model.hpp"
+
+namespace freeform::sim {
+
+/// One object as contact sees it.
+struct ContactBody {
+  SkinnedPoints vertices;  ///< the contact surface's vertices (object rest frame), skinned with its handles
+  Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> faces;  ///< triangles over `vertices`
+  Eigen::Isometry3d placement = Eigen::Isometry3d::Identity();   ///< object frame -> world
+  long offset = 0;         ///< its first handle column in the joint state (3 x sum 4 n_b)
+  double stiffness = 0;    ///< kappa of one vertex's contact (N/m)
+  double distance = 0;     ///< dhat (m)
+  double slip_velocity = 0;  ///< v_slip (m/s)
+  bool closed = false;     ///< the surface encloses a volume (for the start's inside check)
+  std::string name;
+};
+
+class ObjectContactTerm {
+public:
+  /// Throws, naming both objects and the point, when a vertex of one starts on or inside
+  /// another (`Z` the joint state). `friction`: Coulomb mu between every pair.
+  ObjectContactTerm(std::vector<ContactBody> bodies, double friction, const HandleMatrix& Z);
+  ObjectContactTerm(ObjectContactTerm&&) noexcept;
+  ObjectContactTerm& operator=(ObjectContactTerm&&) noexcept;
+  ~ObjectContactTerm();
+
+  /// Lags the normal forces, frames, triangles and slip origins to the joint state Z.
+  void begin_step(const HandleMatrix& Z, double time_step);
+  /// E(Z) (+infinity when two surfaces touch); adds the gradient (3 x 4N) and the projected
+  /// Hessian (12N x 12N, the layout of the joint objective) when given.
+  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const;
+  /// The largest fraction (<= 1) of the joint change D from Z that keeps every vertex-triangle
+  /// distance above a tenth of itself (or of dhat, when farther).
+  double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
+  /// The total force of the other objects on object `body` at Z (N, world frame).
+  Eigen::Vector3d force_on(long body, const HandleMatrix& Z) const;
+  /// The smallest vertex-to-surface distance between two objects at Z (m), searched within a
+  /// tenth of the largest object's size (that radius when nothing is nearer).
+  double lowest_gap(const HandleMatrix& Z) const;
+  long bodies() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace freeform::sim

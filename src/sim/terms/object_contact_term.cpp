@@ -1,0 +1,416 @@
+// Definitions behind sim/terms/object_contact_term.hpp: world positions of every object's
+// contact vertices, a grid of each object's triangles rebuilt per evaluation (they move), the
+// nearest triangle of each other object per vertex, the contact rows that map a world-space
+// gradient and Hessian to the handles of the two objects, and additive CCD.
+#include "freeform/sim/terms/object_contact_term.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "freeform/core/error.hpp"
+#include "freeform/geometry/triangle_distance.hpp"
+#include "freeform/geometry/triangle_grid.hpp"
+#include "freeform/sim/terms/contact_barrier.hpp"
+
+namespace freeform::sim {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kKeptGap = 0.1;  // as the colliders' (collider_contact_term.cpp)
+
+using WorldPoints = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+
+/// A world-space contact between vertex `vertex` of body `a` and triangle `triangle` of body
+/// `b` at barycentric `beta`: its energy's gradient g and Hessian H in y = x - c.
+struct ContactRow {
+  long a = 0, vertex = 0, b = 0, triangle = 0;
+  Eigen::Vector3d beta = Eigen::Vector3d::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+};
+
+/// A contact lagged at the step's start, for friction.
+struct Lagged {
+  long a = 0, vertex = 0, b = 0, triangle = 0;
+  Eigen::Vector3d beta = Eigen::Vector3d::Zero();
+  double normal_force = 0, eps = 0;
+  Eigen::Matrix<double, 3, 2> tangent = Eigen::Matrix<double, 3, 2>::Zero();
+  Eigen::Vector3d x0 = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
+};
+
+struct Nearest {
+  long triangle = -1;
+  double distance = kInf;
+  geometry::ClosestPoint closest;
+};
+}  // namespace
+
+struct ObjectContactTerm::Impl {
+  std::vector<ContactBody> bodies;
+  std::vector<MatrixX> a_transposed;  // per body: vertices.a^T (tall product for positions)
+  double friction = 0;
+  long joint_columns = 0;
+  std::vector<Lagged> lagged;
+
+  /// Every body's vertex positions (world) at the joint state Z.
+  std::vector<WorldPoints> positions(const HandleMatrix& Z) const {
+    std::vector<WorldPoints> out(bodies.size());
+    for (size_t b = 0; b < bodies.size(); ++b) {
+      const ContactBody& body = bodies[b];
+      Points x = body.vertices.rest;
+      x.noalias() += a_transposed[b] * Z.middleCols(body.offset, body.vertices.a.rows()).transpose();
+      out[b] = (x * body.placement.linear().transpose()).rowwise() + body.placement.translation().transpose();
+    }
+    return out;
+  }
+  /// Changes of the vertex positions (world) under a joint change D.
+  std::vector<WorldPoints> moves(const HandleMatrix& D) const {
+    std::vector<WorldPoints> out(bodies.size());
+    for (size_t b = 0; b < bodies.size(); ++b) {
+      const ContactBody& body = bodies[b];
+      out[b] = a_transposed[b] * D.middleCols(body.offset, body.vertices.a.rows()).transpose() * body.placement.linear().transpose();
+    }
+    return out;
+  }
+
+  double pair_distance(long a, long b) const { return std::min(bodies[size_t(a)].distance, bodies[size_t(b)].distance); }
+  double pair_stiffness(long a, long b) const { return std::max(bodies[size_t(a)].stiffness, bodies[size_t(b)].stiffness); }
+
+  Eigen::Vector3d vertex(const std::vector<WorldPoints>& x, long b, long t, int k) const {
+    return x[size_t(b)].row(bodies[size_t(b)].faces(t, k)).transpose();
+  }
+
+  /// Body boxes (world) at x, grown by `margin`.
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> boxes(const std::vector<WorldPoints>& x, double margin) const {
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> out(x.size());
+    for (size_t b = 0; b < x.size(); ++b)
+      out[b] = {x[b].colwise().minCoeff().transpose().array() - margin, x[b].colwise().maxCoeff().transpose().array() + margin};
+    return out;
+  }
+  static bool overlap(const std::pair<Eigen::Vector3d, Eigen::Vector3d>& p, const std::pair<Eigen::Vector3d, Eigen::Vector3d>& q) {
+    return !((p.second.array() < q.first.array()).any() || (q.second.array() < p.first.array()).any());
+  }
+
+  /// The nearest triangle of body b to point p within `radius` (grid of b's triangles at x).
+  Nearest nearest(const std::vector<WorldPoints>& x, long b, const geometry::TriangleGrid& grid, const Eigen::Vector3d& p,
+                  double radius, std::vector<int>& scratch) const {
+    Nearest best;
+    grid.candidates(p, p, radius, scratch);
+    for (int t : scratch) {
+      const geometry::ClosestPoint c = geometry::closest_on_triangle(p, vertex(x, b, t, 0), vertex(x, b, t, 1), vertex(x, b, t, 2));
+      const double d = (p - c.point).norm();
+      if (d < best.distance) best = {t, d, c};
+    }
+    if (best.distance > radius) best = {};
+    return best;
+  }
+
+  /// Visits every (vertex of a, nearest triangle of b != a within the pair's dhat) at x; stops and
+  /// returns false when a distance is not positive.
+  template <class Visit>
+  bool for_each_contact(const std::vector<WorldPoints>& x, Visit&& visit) const {
+    double largest_distance = 0;
+    for (const ContactBody& body : bodies) largest_distance = std::max(largest_distance, body.distance);
+    const auto box = boxes(x, largest_distance);
+    std::vector<geometry::TriangleGrid> grids(bodies.size());
+    std::vector<char> built(bodies.size(), 0);
+    std::vector<int> scratch;
+    for (long b = 0; b < long(bodies.size()); ++b)
+      for (long a = 0; a < long(bodies.size()); ++a) {
+        if (a == b || !overlap(box[size_t(a)], box[size_t(b)])) continue;
+        if (!built[size_t(b)]) {
+          grids[size_t(b)] = geometry::TriangleGrid(geometry::TriangleGrid::boxes_of(x[size_t(b)], bodies[size_t(b)].faces));
+          built[size_t(b)] = 1;
+        }
+        const double dh = pair_distance(a, b);
+        for (long i = 0; i < x[size_t(a)].rows(); ++i) {
+          const Eigen::Vector3d p = x[size_t(a)].row(i).transpose();
+          if ((p.array() < box[size_t(b)].first.array()).any() || (p.array() > box[size_t(b)].second.array()).any()) continue;
+          const Nearest n = nearest(x, b, grids[size_t(b)], p, dh, scratch);
+          if (n.triangle < 0) continue;
+          if (!(n.distance > 0)) return false;
+          if (n.distance < dh) visit(a, i, b, n, p);
+        }
+      }
+    return true;
+  }
+
+  /// The rows of the barrier at x and of friction (lagged contacts); false when surfaces touch.
+  bool rows(const std::vector<WorldPoints>& x, std::vector<ContactRow>& out, double* energy) const {
+    out.clear();
+    double E = 0;
+    const bool clear = for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
+      const double dh = pair_distance(a, b), k = pair_stiffness(a, b), d = n.distance;
+      const Eigen::Vector3d normal = (p - n.closest.point) / d;
+      ContactRow row{a, i, b, n.triangle, n.closest.barycentric};
+      E += k * contact::barrier(d, dh);
+      row.g = k * contact::barrier_slope(d, dh) * normal;
+      row.H = k * contact::barrier_curvature(d, dh) * (normal * normal.transpose());
+      out.push_back(row);
+    });
+    if (!clear) return false;
+    for (const Lagged& l : lagged) {
+      const Eigen::Vector3d xi = x[size_t(l.a)].row(l.vertex).transpose();
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) c += l.beta(k) * vertex(x, l.b, l.triangle, k);
+      const Eigen::Vector2d u = l.tangent.transpose() * ((xi - l.x0) - (c - l.c0));
+      const contact::SlipPotential f = contact::slip_potential(u, l.eps);
+      const double scale = friction * l.normal_force;
+      E += scale * f.value;
+      ContactRow row{l.a, l.vertex, l.b, l.triangle, l.beta};
+      row.g = scale * (l.tangent * f.gradient);
+      row.H = scale * (l.tangent * f.hessian * l.tangent.transpose());
+      out.push_back(row);
+    }
+    if (energy) *energy = E;
+    return true;
+  }
+
+  /// u_a = a_i for the vertex's body, u_b = -sum_k beta_k a_vk for the triangle's.
+  VectorX vertex_map(const ContactRow& r) const { return bodies[size_t(r.a)].vertices.a.col(r.vertex); }
+  VectorX triangle_map(const ContactRow& r) const {
+    const ContactBody& body = bodies[size_t(r.b)];
+    VectorX u = VectorX::Zero(body.vertices.a.rows());
+    for (int k = 0; k < 3; ++k) u -= r.beta(k) * body.vertices.a.col(body.faces(r.triangle, k));
+    return u;
+  }
+
+  /// Adds the rows' gradients and Hessians to the joint ones: dE/dZ_b = R_b^T g u_b^T, and
+  /// block (b, b') of rows (r, r') = sum_rows (R_b^T H R_b')(r, r') u_b u_b'^T, one product
+  /// U_b diag(.) U_b'^T per body pair and coefficient pair.
+  void assemble(const std::vector<ContactRow>& rows, HandleMatrix* gradient, MatrixX* hessian) const {
+    if (rows.empty()) return;
+    const long N4 = joint_columns;
+    // group the rows by (vertex body, triangle body)
+    std::vector<std::vector<size_t>> groups(bodies.size() * bodies.size());
+    for (size_t j = 0; j < rows.size(); ++j) groups[size_t(rows[j].a) * bodies.size() + size_t(rows[j].b)].push_back(j);
+    for (size_t gi = 0; gi < groups.size(); ++gi) {
+      const std::vector<size_t>& group = groups[gi];
+      if (group.empty()) continue;
+      const long A = long(gi / bodies.size()), B = long(gi % bodies.size());
+      const ContactBody &ba = bodies[size_t(A)], &bb = bodies[size_t(B)];
+      const long na = ba.vertices.a.rows(), nb = bb.vertices.a.rows(), k = long(group.size());
+      const Eigen::Matrix3d Ra = ba.placement.linear(), Rb = bb.placement.linear();
+      MatrixX Ua(na, k), Ub(nb, k);
+      for (long j = 0; j < k; ++j) {
+        Ua.col(j) = vertex_map(rows[group[size_t(j)]]);
+        Ub.col(j) = triangle_map(rows[group[size_t(j)]]);
+      }
+      if (gradient) {
+        Eigen::Matrix<double, 3, Eigen::Dynamic> Ga(3, k), Gb(3, k);
+        for (long j = 0; j < k; ++j) {
+          Ga.col(j) = Ra.transpose() * rows[group[size_t(j)]].g;
+          Gb.col(j) = Rb.transpose() * rows[group[size_t(j)]].g;
+        }
+        gradient->middleCols(ba.offset, na).noalias() += Ga * Ua.transpose();
+        gradient->middleCols(bb.offset, nb).noalias() += Gb * Ub.transpose();
+      }
+      if (!hessian) continue;
+      std::vector<Eigen::Matrix3d> caa(static_cast<size_t>(k)), cab(caa), cbb(caa);
+      for (long j = 0; j < k; ++j) {
+        const Eigen::Matrix3d& H = rows[group[size_t(j)]].H;
+        caa[size_t(j)] = Ra.transpose() * H * Ra;
+        cab[size_t(j)] = Ra.transpose() * H * Rb;
+        cbb[size_t(j)] = Rb.transpose() * H * Rb;
+      }
+      VectorX c(k);
+      for (int r = 0; r < 3; ++r)
+        for (int rr = 0; rr < 3; ++rr) {
+          for (long j = 0; j < k; ++j) c(j) = caa[size_t(j)](r, rr);
+          hessian->block(r * N4 + ba.offset, rr * N4 + ba.offset, na, na).noalias() += Ua * c.asDiagonal() * Ua.transpose();
+          for (long j = 0; j < k; ++j) c(j) = cbb[size_t(j)](r, rr);
+          hessian->block(r * N4 + bb.offset, rr * N4 + bb.offset, nb, nb).noalias() += Ub * c.asDiagonal() * Ub.transpose();
+          for (long j = 0; j < k; ++j) c(j) = cab[size_t(j)](r, rr);
+          const MatrixX cross = Ua * c.asDiagonal() * Ub.transpose();
+          hessian->block(r * N4 + ba.offset, rr * N4 + bb.offset, na, nb) += cross;
+          hessian->block(rr * N4 + bb.offset, r * N4 + ba.offset, nb, na) += cross.transpose();
+        }
+    }
+  }
+
+  /// ACCD of a point against a triangle moving linearly over s in [0, 1]: the distance falls at
+  /// most at the rate max_k |dp - dv_k| (it is 1-Lipschitz in the point relative to each vertex),
+  /// so advancing by 0.9 (d - floor) / rate keeps it above `floor`; the largest s reached.
+  double advance(const Eigen::Vector3d& p, const Eigen::Vector3d& dp, const std::array<Eigen::Vector3d, 3>& v,
+                 const std::array<Eigen::Vector3d, 3>& dv, double floor_gap) const {
+    double rate = 0;
+    for (int k = 0; k < 3; ++k) rate = std::max(rate, (dp - dv[size_t(k)]).norm());
+    if (rate == 0) return 1;
+    double s = 0;
+    for (int it = 0; it < 200; ++it) {
+      const Eigen::Vector3d q = p + s * dp;
+      const double d = (q - geometry::closest_on_triangle(q, v[0] + s * dv[0], v[1] + s * dv[1], v[2] + s * dv[2]).point).norm();
+      if (d <= floor_gap) return s;
+      const double ds = 0.9 * (d - floor_gap) / rate;
+      if (s + ds >= 1) return 1;
+      s += ds;
+      if (ds < 1e-9) break;
+    }
+    return s;
+  }
+};
+
+ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double friction, const HandleMatrix& Z)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  require(friction >= 0 && std::isfinite(friction), "contact.friction must be >= 0");
+  s.friction = friction;
+  s.joint_columns = Z.cols();
+  for (const ContactBody& b : bodies) {
+    require(b.vertices.size() > 0 && b.faces.rows() > 0, b.name + ": contact needs a surface with triangles");
+    require(b.stiffness > 0 && b.distance > 0 && std::isfinite(b.stiffness) && std::isfinite(b.distance),
+            b.name + ": the contact stiffness and distance must be positive");
+    require(friction == 0 || b.slip_velocity > 0, b.name + ": friction needs a positive slip velocity");
+    require(b.faces.minCoeff() >= 0 && b.faces.maxCoeff() < b.vertices.size(), b.name + ": a contact triangle names a missing vertex");
+    require(b.offset >= 0 && b.offset + b.vertices.a.rows() <= Z.cols(), b.name + ": its handles lie outside the joint state");
+  }
+  s.bodies = std::move(bodies);
+  for (const ContactBody& b : s.bodies) s.a_transposed.push_back(b.vertices.a.transpose());
+  // no vertex may start on another object or inside a closed one (winding number)
+  const std::vector<WorldPoints> x = s.positions(Z);
+  const auto box = s.boxes(x, 0);
+  std::vector<int> scratch;
+  for (long b = 0; b < long(s.bodies.size()); ++b) {
+    const geometry::TriangleGrid grid(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces));
+    for (long a = 0; a < long(s.bodies.size()); ++a) {
+      if (a == b || !Impl::overlap(s.boxes(x, s.pair_distance(a, b))[size_t(a)], box[size_t(b)])) continue;
+      for (long i = 0; i < x[size_t(a)].rows(); ++i) {
+        const Eigen::Vector3d p = x[size_t(a)].row(i).transpose();
+        const double d = s.nearest(x, b, grid, p, s.pair_distance(a, b), scratch).distance;
+        double winding = 0;
+        if (s.bodies[size_t(b)].closed && (p.array() >= box[size_t(b)].first.array()).all() &&
+            (p.array() <= box[size_t(b)].second.array()).all())
+          for (long t = 0; t < s.bodies[size_t(b)].faces.rows(); ++t)
+            winding += geometry::solid_angle(p, s.vertex(x, b, t, 0), s.vertex(x, b, t, 1), s.vertex(x, b, t, 2));
+        const bool inside = std::abs(winding) > 2 * M_PI;
+        if (!(d > 0) || inside) {
+          std::ostringstream msg;
+          msg << s.bodies[size_t(a)].name << " starts " << (inside ? "inside " : "touching ") << s.bodies[size_t(b)].name
+              << ": its surface point (" << p.x() << ", " << p.y() << ", " << p.z() << ") (world) is "
+              << (inside ? "inside it" : "on it") << "; move one of them apart (contact needs a positive gap at the start)";
+          throw Error(msg.str());
+        }
+      }
+    }
+  }
+  begin_step(Z, 0);
+}
+
+ObjectContactTerm::ObjectContactTerm(ObjectContactTerm&&) noexcept = default;
+ObjectContactTerm& ObjectContactTerm::operator=(ObjectContactTerm&&) noexcept = default;
+ObjectContactTerm::~ObjectContactTerm() = default;
+
+long ObjectContactTerm::bodies() const { return long(impl_->bodies.size()); }
+
+void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
+  Impl& s = *impl_;
+  s.lagged.clear();
+  if (!(s.friction > 0 && time_step > 0)) return;
+  const std::vector<WorldPoints> x = s.positions(Z);
+  s.for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
+    Lagged l;
+    l.a = a, l.vertex = i, l.b = b, l.triangle = n.triangle, l.beta = n.closest.barycentric;
+    l.normal_force = -s.pair_stiffness(a, b) * contact::barrier_slope(n.distance, s.pair_distance(a, b));
+    l.eps = std::min(s.bodies[size_t(a)].slip_velocity, s.bodies[size_t(b)].slip_velocity) * time_step;
+    const Eigen::Vector3d normal = (p - n.closest.point) / n.distance;
+    const Eigen::Vector3d helper = std::abs(normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    l.tangent.col(0) = normal.cross(helper).normalized();
+    l.tangent.col(1) = normal.cross(l.tangent.col(0));
+    l.x0 = p;
+    l.c0 = n.closest.point;
+    s.lagged.push_back(l);
+  });
+}
+
+double ObjectContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const {
+  const Impl& s = *impl_;
+  std::vector<ContactRow> rows;
+  double E = 0;
+  if (!s.rows(s.positions(Z), rows, &E)) return kInf;
+  s.assemble(rows, gradient, hessian);
+  return E;
+}
+
+double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {
+  const Impl& s = *impl_;
+  const std::vector<WorldPoints> x = s.positions(Z), dx = s.moves(D);
+  // swept boxes of bodies and of each body's triangles over the whole step
+  std::vector<WorldPoints> x1(x.size());
+  for (size_t b = 0; b < x.size(); ++b) x1[b] = x[b] + dx[b];
+  const auto box0 = s.boxes(x, 0), box1 = s.boxes(x1, 0);
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> swept(x.size());
+  for (size_t b = 0; b < x.size(); ++b) swept[b] = {box0[b].first.cwiseMin(box1[b].first), box0[b].second.cwiseMax(box1[b].second)};
+  double alpha = 1;
+  std::vector<int> tri, scratch;
+  for (long b = 0; b < long(s.bodies.size()); ++b) {
+    const ContactBody& body = s.bodies[size_t(b)];
+    std::unique_ptr<geometry::TriangleGrid> grid;
+    for (long a = 0; a < long(s.bodies.size()); ++a) {
+      if (a == b || !Impl::overlap(swept[size_t(a)], swept[size_t(b)])) continue;
+      if (!grid) {
+        geometry::TriangleGrid::Boxes boxes = geometry::TriangleGrid::boxes_of(x[size_t(b)], body.faces);
+        const geometry::TriangleGrid::Boxes end = geometry::TriangleGrid::boxes_of(x1[size_t(b)], body.faces);
+        boxes.leftCols<3>() = boxes.leftCols<3>().cwiseMin(end.leftCols<3>());
+        boxes.rightCols<3>() = boxes.rightCols<3>().cwiseMax(end.rightCols<3>());
+        grid = std::make_unique<geometry::TriangleGrid>(boxes);
+      }
+      const double dh = s.pair_distance(a, b);
+      for (long i = 0; i < x[size_t(a)].rows(); ++i) {
+        const Eigen::Vector3d p = x[size_t(a)].row(i).transpose(), dp = dx[size_t(a)].row(i).transpose();
+        grid->candidates(p.cwiseMin(p + dp), p.cwiseMax(p + dp), 0, tri);
+        for (int t : tri) {
+          std::array<Eigen::Vector3d, 3> v, dv;
+          for (int k = 0; k < 3; ++k) {
+            v[size_t(k)] = s.vertex(x, b, t, k);
+            dv[size_t(k)] = dx[size_t(b)].row(body.faces(t, k)).transpose();
+          }
+          const double d0 = (p - geometry::closest_on_triangle(p, v[0], v[1], v[2]).point).norm();
+          if (!(d0 > 0)) return 0;
+          // only the part of the step not yet excluded matters
+          std::array<Eigen::Vector3d, 3> dva = dv;
+          for (auto& d : dva) d *= alpha;
+          alpha *= s.advance(p, alpha * dp, v, dva, kKeptGap * std::min(d0, dh));
+        }
+      }
+    }
+  }
+  return alpha;
+}
+
+Eigen::Vector3d ObjectContactTerm::force_on(long body, const HandleMatrix& Z) const {
+  const Impl& s = *impl_;
+  require(body >= 0 && body < long(s.bodies.size()), "contact force: no object " + std::to_string(body));
+  std::vector<ContactRow> rows;
+  if (!s.rows(s.positions(Z), rows, nullptr)) return Eigen::Vector3d::Constant(kInf);
+  // the energy's gradient in y = x - c is the force on the triangle's body; minus it on the vertex's
+  Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  for (const ContactRow& r : rows) {
+    if (r.a == body) total -= r.g;
+    if (r.b == body) total += r.g;
+  }
+  return total;
+}
+
+double ObjectContactTerm::lowest_gap(const HandleMatrix& Z) const {
+  const Impl& s = *impl_;
+  const std::vector<WorldPoints> x = s.positions(Z);
+  double size = 0;
+  for (const WorldPoints& p : x) size = std::max(size, (p.colwise().maxCoeff() - p.colwise().minCoeff()).norm());
+  const double radius = 0.1 * size;
+  double lowest = radius;
+  const auto box = s.boxes(x, radius);
+  std::vector<int> scratch;
+  for (long b = 0; b < long(s.bodies.size()); ++b) {
+    const geometry::TriangleGrid grid(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces));
+    for (long a = 0; a < long(s.bodies.size()); ++a) {
+      if (a == b || !Impl::overlap(box[size_t(a)], box[size_t(b)])) continue;
+      for (long i = 0; i < x[size_t(a)].rows(); ++i)
+        lowest = std::min(lowest, s.nearest(x, b, grid, x[size_t(a)].row(i).transpose(), radius, scratch).distance);
+    }
+  }
+  return lowest;
+}
+
+}  // namespace freeform::sim

@@ -1,0 +1,235 @@
+// Objects in contact with each other (sim/world.hpp, sim/terms/object_contact_term.hpp) against
+// independent answers: a world of one object steps exactly as its simulator alone; the contact
+// gradient against finite differences of its energy; a head-on collision conserves momentum
+// (the contact's forces are equal and opposite) and the cubes never overlap; a stack of five
+// cubes comes to rest with the ground carrying their weight; objects that start inside each
+// other are refused, naming both.
+#include "test_support.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <random>
+
+#include "freeform/io/surface_output.hpp"
+#include "freeform/sim/simulator.hpp"
+#include "freeform/sim/terms/object_contact_term.hpp"
+#include "freeform/sim/world.hpp"
+#include "contact_support.hpp"
+#include "surface_intersection.hpp"
+
+using namespace freeform;
+using sim::HandleMatrix;
+
+namespace {
+
+using fft::stiff_cube;
+
+constexpr double kSide = 0.5;
+
+/// The cube's contact surface (rest frame): 6 x 6 cells per face.
+geometry::TriangleMesh cube_surface() { return io::box_surface({0, 0, 0}, {kSide, kSide, kSide}, 6); }
+
+Eigen::Isometry3d placed_at(const Eigen::Vector3d& t) {
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.translation() = t;
+  return p;
+}
+
+/// The object's contact surface where its state puts it (world frame).
+geometry::TriangleMesh deformed(const sim::Simulator& S, const sim::SkinnedPoints& surface, const Eigen::Isometry3d& placement) {
+  geometry::TriangleMesh m = cube_surface();
+  const Points x = surface.positions(S.state());
+  for (long v = 0; v < x.rows(); ++v) m.V.row(v) = (placement * Eigen::Vector3d(x.row(v).transpose())).transpose();
+  return m;
+}
+
+/// The linear momentum of a simulator's object (rest frame): sum_q rho_q V_q (V a_q).
+Eigen::Vector3d momentum(const sim::Simulator& S, const modes::ModeSet& ms) {
+  const sim::SkinnedPoints q = S.skin(ms.quadrature.points);
+  const VectorX rv = ms.materials.density.cwiseProduct(ms.quadrature.volumes);
+  return S.velocity() * (q.a * rv);
+}
+
+}  // namespace
+
+TEST(World, OneObjectStepsExactlyAsItsSimulatorAlone) {
+  // the same cube falling onto the ground with friction, stepped alone and in a world
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  o.initial_velocity = {0.3, 0, 0};
+  sim::Simulator alone(ms, o), inside(ms, o);
+  sim::GroundContact ground;
+  ground.offset = -0.01;
+  ground.friction = 0.4;
+  const Points samples = fft::surface_samples(kSide);
+  alone.set_ground(ground, samples);
+  inside.set_ground(ground, samples);
+  sim::World world;
+  world.add_object(inside, Eigen::Isometry3d::Identity(), cube_surface(), "cube");
+  for (int k = 0; k < 40; ++k) {
+    const auto a = alone.step(), b = world.step();
+    ASSERT_TRUE(a.converged && b.converged) << k;
+    EXPECT_EQ(a.iterations, b.iterations) << k;
+    ASSERT_LT((alone.state() - inside.state()).cwiseAbs().maxCoeff(), 1e-12) << k;
+  }
+  EXPECT_GT(alone.ground_force().y(), 0);  // it landed
+}
+
+TEST(World, ContactGradientMatchesFiniteDifferencesOfItsEnergy) {
+  // two cubes 0.02 m apart, one turned, inside a 0.05 m barrier band, friction lagged at the
+  // start; a random state near it: faces, edges and vertices of both meet
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.use_modes = 6;
+  sim::Simulator A(ms, o), B(ms, o);
+  const long n4 = A.state().cols();
+  auto body = [&](sim::Simulator& S, const Eigen::Isometry3d& placement, long offset, const std::string& name) {
+    sim::ContactBody b;
+    const geometry::TriangleMesh s = cube_surface();
+    b.vertices = S.skin(Points(s.V));
+    b.faces = s.F;
+    b.placement = placement;
+    b.offset = offset;
+    b.stiffness = 10;
+    b.distance = 0.05;
+    b.slip_velocity = 0.05;
+    b.closed = true;
+    b.name = name;
+    return b;
+  };
+  // turned, its lowest corner 0.02 above the lower cube's top face, over it
+  Eigen::Isometry3d turned(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, 0.4).normalized()));
+  double lowest = 1;
+  for (int c = 0; c < 8; ++c) lowest = std::min(lowest, (turned.linear() * Eigen::Vector3d(c & 1, (c >> 1) & 1, (c >> 2) & 1) * kSide).y());
+  turned.pretranslate(Eigen::Vector3d(0.05, kSide + 0.02 - lowest, 0.05));
+  std::vector<sim::ContactBody> bodies = {body(A, Eigen::Isometry3d::Identity(), 0, "lower"), body(B, turned, n4, "upper")};
+  HandleMatrix Z = HandleMatrix::Zero(3, 2 * n4);
+  sim::ObjectContactTerm term(bodies, 0.4, Z);
+  term.begin_step(Z, 1.0 / 60);
+  std::mt19937 gen(3);
+  std::normal_distribution<double> n(0, 0.002);
+  for (long k = 0; k < Z.size(); ++k) Z.data()[k] += n(gen);
+  HandleMatrix G = HandleMatrix::Zero(3, 2 * n4);
+  const double E = term.evaluate(Z, &G, nullptr);
+  ASSERT_TRUE(std::isfinite(E));
+  ASSERT_GT(G.norm(), 0);
+  double worst = 0;
+  const double h = 1e-7;
+  for (long k = 0; k < Z.size(); ++k) {
+    HandleMatrix Zp = Z, Zm = Z;
+    Zp.data()[k] += h;
+    Zm.data()[k] -= h;
+    const double fd = (term.evaluate(Zp, nullptr, nullptr) - term.evaluate(Zm, nullptr, nullptr)) / (2 * h);
+    worst = std::max(worst, std::abs(fd - G.data()[k]));
+  }
+  EXPECT_LT(worst, 1e-5 * G.cwiseAbs().maxCoeff()) << "largest gradient entry " << G.cwiseAbs().maxCoeff();
+  // the Hessian given is symmetric positive semi-definite (barrier Gauss-Newton, IPC friction)
+  MatrixX H = MatrixX::Zero(6 * n4, 6 * n4);
+  term.evaluate(Z, nullptr, &H);
+  EXPECT_LT((H - H.transpose()).cwiseAbs().maxCoeff(), 1e-9 * H.cwiseAbs().maxCoeff());
+  const Eigen::SelfAdjointEigenSolver<MatrixX> eig(H);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-9 * eig.eigenvalues().maxCoeff());
+  EXPECT_GT(eig.eigenvalues().maxCoeff(), 0);
+}
+
+TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {
+  // two equal cubes in free flight at +-2 m/s along x, 0.1 m apart: they meet in the first
+  // steps and bounce. The contact's forces are equal and opposite, so the total momentum stays
+  // where it was (to the Newton tolerance, set tight here); no triangle of one surface meets
+  // one of the other (CGAL's exact test) after any step
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.solver.tolerance = 1e-10;
+  o.initial_velocity = {2, 0, 0};
+  sim::Simulator A(ms, o);
+  o.initial_velocity = {-2, 0, 0};
+  sim::Simulator B(ms, o);
+  sim::World world;
+  world.add_object(A, Eigen::Isometry3d::Identity(), cube_surface(), "left cube");
+  world.add_object(B, placed_at({kSide + 0.1, 0, 0}), cube_surface(), "right cube");
+  const Eigen::Vector3d p0 = momentum(A, ms) + momentum(B, ms);
+  const double scale = momentum(A, ms).norm();
+  ASSERT_GT(scale, 0);
+  const auto sa = A.skin(cube_surface().V), sb = B.skin(cube_surface().V);
+  const Eigen::Isometry3d right = placed_at({kSide + 0.1, 0, 0});
+  double closest = 1;
+  for (int k = 0; k < 30; ++k) {
+    const auto r = world.step();
+    ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    const Eigen::Vector3d p = momentum(A, ms) + momentum(B, ms);
+    EXPECT_LT((p - p0).norm(), 1e-6 * scale) << "step " << k;
+    ASSERT_EQ(fft::intersecting_triangle_pairs(deformed(A, sa, Eigen::Isometry3d::Identity()), deformed(B, sb, right)), 0)
+        << "step " << k;
+    const double gap = world.contact_gap();
+    ASSERT_GT(gap, 0) << "step " << k;
+    closest = std::min(closest, gap);
+  }
+  EXPECT_LT(closest, 1e-3 * kSide);  // they touched (within the barrier's band)
+  EXPECT_LT(momentum(A, ms).x(), 0);  // and bounced back
+  EXPECT_GT(momentum(B, ms).x(), 0);
+}
+
+TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
+  // five cubes 1 mm apart above the ground fall and settle in 2 s: at the end the stack moves
+  // less than 1e-4 of a cube per second, no two neighbours' surfaces meet (CGAL's exact test)
+  // after any step, the ground carries the whole weight and each contact the cubes above it
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  std::vector<std::unique_ptr<sim::Simulator>> cubes;
+  sim::WorldContact contact;
+  contact.friction = 0.5;
+  sim::World world(contact);
+  const double spacing = kSide + 1e-3;
+  for (int k = 0; k < 5; ++k) {
+    cubes.push_back(std::make_unique<sim::Simulator>(ms, o));
+    sim::GroundContact ground;
+    ground.offset = -(1e-3 + k * spacing);  // the ground at world y = -1 mm, in this cube's frame
+    ground.friction = 0.5;
+    if (k == 0) cubes.back()->set_ground(ground, fft::surface_samples(kSide));
+    world.add_object(*cubes.back(), placed_at({0, k * spacing, 0}), cube_surface(), "cube " + std::to_string(k));
+  }
+  std::vector<sim::SkinnedPoints> surfaces;
+  for (const auto& c : cubes) surfaces.push_back(c->skin(cube_surface().V));
+  Points centre(1, 3);
+  centre << 0.25, 0.25, 0.25;
+  const auto probe = cubes[4]->skin(centre);
+  double top_before = 0;
+  for (int k = 0; k < 120; ++k) {
+    const auto r = world.step();
+    ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    for (int c = 0; c + 1 < 5; ++c)
+      ASSERT_EQ(fft::intersecting_triangle_pairs(deformed(*cubes[size_t(c)], surfaces[size_t(c)], placed_at({0, c * spacing, 0})),
+                                                 deformed(*cubes[size_t(c + 1)], surfaces[size_t(c + 1)], placed_at({0, (c + 1) * spacing, 0}))),
+                0)
+          << "cubes " << c << " and " << c + 1 << " at step " << k;
+    ASSERT_GT(cubes[0]->ground_gap(), 0);
+    if (k == 89) top_before = probe.positions(cubes[4]->state())(0, 1);
+  }
+  const double drift = std::abs(probe.positions(cubes[4]->state())(0, 1) - top_before);  // over the last 0.5 s
+  EXPECT_LT(drift, 0.5 * 1e-4 * kSide) << "the top cube still moves " << drift << " m in 0.5 s";
+  const double weight = 5 * cubes[0]->mass() * 9.81;
+  EXPECT_NEAR(cubes[0]->ground_force().y() / weight, 1.0, 0.01);
+  // each cube carries the ones above it
+  EXPECT_NEAR(world.contact_force(4).y() / (weight / 5), 1.0, 0.01);
+  EXPECT_NEAR(-world.contact_force(0).y() / (4 * weight / 5), 1.0, 0.01);
+}
+
+TEST(World, ObjectsThatStartInsideEachOtherAreRefusedNamingBoth) {
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  sim::Simulator A(ms, o), B(ms, o);
+  sim::World world;
+  world.add_object(A, Eigen::Isometry3d::Identity(), cube_surface(), "objects[0] (cube.h5)");
+  try {
+    world.add_object(B, placed_at({0.2, 0.1, 0.05}), cube_surface(), "objects[1] (cube.h5)");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("objects[1] (cube.h5) starts inside objects[0] (cube.h5)"), std::string::npos) << m;
+    EXPECT_NE(m.find("move one of them apart"), std::string::npos) << m;
+  }
+  EXPECT_EQ(world.objects(), 1);  // the refused object is not kept
+}
