@@ -3,10 +3,14 @@
 // every frame, push the middle with a force the engine computes every frame, keep the bar above
 // a floor with an energy term of the engine's own and above FreeForm's ground (a contact barrier
 // with friction), stop it with a plate the engine moves every frame (a collider), step, and read
-// deformed positions of arbitrary points and the ground's and the plate's forces.
+// deformed positions of arbitrary points and the ground's and the plate's forces. Then two free
+// blocks thrown at each other in a world (one solve of both, contact between them), with the
+// force of one on the other read back.
 //   engine_example [modes.h5]
 #include <freeform/freeform.hpp>
+#include <freeform/io/surface_output.hpp>
 #include <freeform/sim/simulator.hpp>
+#include <freeform/sim/world.hpp>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -102,5 +106,34 @@ int main(int argc, char** argv) {
       if ((x.row(1).transpose() - expected).norm() > 1e-9) return 1;
     }
   }
-  return 0;
+
+  // two free blocks in a world: each its own simulator (its own frame, gravity off), placed
+  // apart along x and thrown at each other; the world solves both together with the contact
+  ff::modes::BuildSettings block;
+  block.input = "box:0.3x0.3x0.3";
+  block.modes = 6;
+  block.complete_clusters = true;
+  block.material = {1e6, 0.3, 800};
+  const ff::modes::ModeSet block_modes = ff::pipeline::build(block);
+  ff::sim::SimulatorOptions free_flight;
+  free_flight.initial_velocity = {1.5, 0, 0};
+  ff::sim::Simulator left(block_modes, free_flight);
+  free_flight.initial_velocity = {-1.5, 0, 0};
+  ff::sim::Simulator right(block_modes, free_flight);
+  const ff::geometry::TriangleMesh surface = ff::io::box_surface({0, 0, 0}, {0.3, 0.3, 0.3}, 6);
+  ff::sim::World world;
+  world.add_object(left, Eigen::Isometry3d::Identity(), surface, "left block");
+  world.add_object(right, Eigen::Isometry3d(Eigen::Translation3d(0.4, 0.05, 0)), surface, "right block");
+  double hardest = 0;
+  for (int frame = 1; frame <= 30; ++frame) {
+    const auto report = world.step();
+    if (!report.converged || !(world.contact_gap() > 0)) {
+      std::fprintf(stderr, "world frame %d: %s\n", frame, report.message.c_str());
+      return 1;
+    }
+    hardest = std::max(hardest, -world.contact_force(0).x());
+  }
+  std::printf("blocks: largest push of the right block on the left %.3g N, smallest gap %.3g m at the end\n", hardest,
+              world.contact_gap());
+  return hardest > 0 ? 0 : 1;
 }

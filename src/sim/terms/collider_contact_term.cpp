@@ -20,10 +20,8 @@ namespace freeform::sim {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// a step or a collider move keeps every gap above this fraction of what it was, or of the
-// barrier distance for a sample farther away (so a body carried by a collider, which ends at its
-// start's gap, is not stopped a tenth of the carry short)
-constexpr double kKeptGap = 0.1;
+using contact::kKeptGap;
+using contact::kTouching;
 
 }  // namespace
 
@@ -39,7 +37,7 @@ struct ColliderContactTerm::Impl {
   /// step in a profile.
   Points positions(const HandleMatrix& Z) const {
     Points x = samples.rest;
-    x.noalias() += a_transposed * Z.transpose();
+    x += contact::sample_moves(a_transposed, Z);
     return x;
   }
   // the collider in its own frame, and the grid of its triangles' boxes
@@ -47,6 +45,8 @@ struct ColliderContactTerm::Impl {
   Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> F;
   geometry::TriangleGrid grid;
   Eigen::Vector3d lo, hi;  // the collider's box
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> normals;  // unit normal per triangle (zero when degenerate)
+  VectorX offsets;                                                     // normal . vertex
 
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   // lagged at the step's start: per sample in contact, its normal force, normal and tangent
@@ -78,13 +78,22 @@ struct ColliderContactTerm::Impl {
     return best;
   }
 
-  /// The nearest point within `radius` of q (own frame); distance infinity when none is.
+  /// The nearest point within `radius` of q (own frame); distance infinity when none is. A
+  /// triangle farther from q than `radius` along its normal is skipped before its closest point
+  /// is found: large triangles (a floor, a box's walls) are candidates of every query near them.
   Nearest nearest_within(const Eigen::Vector3d& q, double radius) const {
-    std::vector<int> tri;
+    thread_local std::vector<int> tri;
     candidates(q, q, radius, tri);
-    Nearest n = nearest(q, tri);
-    if (n.distance > radius) n.distance = kInf;
-    return n;
+    Nearest best;
+    for (int t : tri) {
+      if (std::abs(normals.row(t).dot(q) - offsets(t)) > radius) continue;
+      const geometry::ClosestPoint c =
+          geometry::closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose());
+      const double d = (q - c.point).norm();
+      if (d < best.distance) best = {d, c.point, c.on_face};
+    }
+    if (best.distance > radius) best.distance = kInf;
+    return best;
   }
 
   Eigen::Vector3d to_own(const Eigen::Vector3d& x) const { return pose.inverse() * x; }
@@ -197,6 +206,14 @@ ColliderContactTerm::ColliderContactTerm(const geometry::TriangleMesh& mesh, con
   s.grid = geometry::TriangleGrid(geometry::TriangleGrid::boxes_of(s.V, s.F));
   s.lo = s.grid.lo();
   s.hi = s.grid.hi();
+  s.normals.setZero(s.F.rows(), 3);
+  s.offsets.setZero(s.F.rows());
+  for (long t = 0; t < s.F.rows(); ++t) {
+    const Eigen::Vector3d a = s.V.row(s.F(t, 0)).transpose();
+    const Eigen::Vector3d n = (s.V.row(s.F(t, 1)).transpose() - a).cross(s.V.row(s.F(t, 2)).transpose() - a);
+    if (n.norm() > 0) s.normals.row(t) = n.normalized().transpose();
+    s.offsets(t) = s.normals.row(t).dot(a);
+  }
   s.pose = pose;
   // no sample may start on the collider or, for a closed one, inside it (winding number)
   const Points X = s.positions(Z);
@@ -209,12 +226,12 @@ ColliderContactTerm::ColliderContactTerm(const geometry::TriangleMesh& mesh, con
       for (long t = 0; t < s.F.rows(); ++t)
         winding += geometry::solid_angle(q, s.V.row(s.F(t, 0)).transpose(), s.V.row(s.F(t, 1)).transpose(), s.V.row(s.F(t, 2)).transpose());
     const bool inside = std::abs(winding) > 2 * M_PI;
-    if (!(d > 0) || inside) {
+    if (!(d > kTouching * s.contact.distance) || inside) {
       const Eigen::Vector3d x = X.row(i).transpose();
       std::ostringstream msg;
       msg << "the object starts " << (inside ? "inside " : "touching ") << s.name << ": its surface point (" << x.x() << ", "
           << x.y() << ", " << x.z() << ") is " << (inside ? "inside it" : "on it")
-          << "; move the object or the collider (contact needs a positive gap at the start)";
+          << "; move the object or the collider (contact needs a gap of at least a thousandth of the barrier distance at the start)";
       throw Error(msg.str());
     }
   }
@@ -282,7 +299,7 @@ double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradie
 double ColliderContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {
   const Impl& s = *impl_;
   const Points X = s.positions(Z);
-  const Points dX = s.a_transposed * D.transpose();
+  const Points dX = contact::sample_moves(s.a_transposed, D);
   const Eigen::Matrix3d Rt = s.pose.linear().transpose();
   double alpha = 1;
   std::vector<int> tri;

@@ -18,7 +18,8 @@ namespace freeform::sim {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kKeptGap = 0.1;  // as the colliders' (collider_contact_term.cpp)
+using contact::kKeptGap;
+using contact::kTouching;
 
 using WorldPoints = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
@@ -60,7 +61,7 @@ struct ObjectContactTerm::Impl {
     for (size_t b = 0; b < bodies.size(); ++b) {
       const ContactBody& body = bodies[b];
       Points x = body.vertices.rest;
-      x.noalias() += a_transposed[b] * Z.middleCols(body.offset, body.vertices.a.rows()).transpose();
+      x += contact::sample_moves(a_transposed[b], Z.middleCols(body.offset, body.vertices.a.rows()));
       out[b] = (x * body.placement.linear().transpose()).rowwise() + body.placement.translation().transpose();
     }
     return out;
@@ -70,7 +71,7 @@ struct ObjectContactTerm::Impl {
     std::vector<WorldPoints> out(bodies.size());
     for (size_t b = 0; b < bodies.size(); ++b) {
       const ContactBody& body = bodies[b];
-      out[b] = a_transposed[b] * D.middleCols(body.offset, body.vertices.a.rows()).transpose() * body.placement.linear().transpose();
+      out[b] = contact::sample_moves(a_transposed[b], D.middleCols(body.offset, body.vertices.a.rows())) * body.placement.linear().transpose();
     }
     return out;
   }
@@ -233,15 +234,17 @@ struct ObjectContactTerm::Impl {
   /// ACCD of a point against a triangle moving linearly over s in [0, 1]: the distance falls at
   /// most at the rate max_k |dp - dv_k| (it is 1-Lipschitz in the point relative to each vertex),
   /// so advancing by 0.9 (d - floor) / rate keeps it above `floor`; the largest s reached.
+  /// `d0`: the distance at s = 0.
   double advance(const Eigen::Vector3d& p, const Eigen::Vector3d& dp, const std::array<Eigen::Vector3d, 3>& v,
-                 const std::array<Eigen::Vector3d, 3>& dv, double floor_gap) const {
+                 const std::array<Eigen::Vector3d, 3>& dv, double d0, double floor_gap) const {
     double rate = 0;
     for (int k = 0; k < 3; ++k) rate = std::max(rate, (dp - dv[size_t(k)]).norm());
-    if (rate == 0) return 1;
+    if (rate == 0 || d0 - rate > floor_gap) return 1;
     double s = 0;
     for (int it = 0; it < 200; ++it) {
       const Eigen::Vector3d q = p + s * dp;
-      const double d = (q - geometry::closest_on_triangle(q, v[0] + s * dv[0], v[1] + s * dv[1], v[2] + s * dv[2]).point).norm();
+      const double d =
+          it == 0 ? d0 : (q - geometry::closest_on_triangle(q, v[0] + s * dv[0], v[1] + s * dv[1], v[2] + s * dv[2]).point).norm();
       if (d <= floor_gap) return s;
       const double ds = 0.9 * (d - floor_gap) / rate;
       if (s + ds >= 1) return 1;
@@ -285,11 +288,11 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
           for (long t = 0; t < s.bodies[size_t(b)].faces.rows(); ++t)
             winding += geometry::solid_angle(p, s.vertex(x, b, t, 0), s.vertex(x, b, t, 1), s.vertex(x, b, t, 2));
         const bool inside = std::abs(winding) > 2 * M_PI;
-        if (!(d > 0) || inside) {
+        if (!(d > kTouching * s.pair_distance(a, b)) || inside) {
           std::ostringstream msg;
           msg << s.bodies[size_t(a)].name << " starts " << (inside ? "inside " : "touching ") << s.bodies[size_t(b)].name
               << ": its surface point (" << p.x() << ", " << p.y() << ", " << p.z() << ") (world) is "
-              << (inside ? "inside it" : "on it") << "; move one of them apart (contact needs a positive gap at the start)";
+              << (inside ? "inside it" : "on it") << "; move one of them apart (contact needs a gap of at least a thousandth of the barrier distance at the start)";
           throw Error(msg.str());
         }
       }
@@ -347,31 +350,35 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   for (long b = 0; b < long(s.bodies.size()); ++b) {
     const ContactBody& body = s.bodies[size_t(b)];
     std::unique_ptr<geometry::TriangleGrid> grid;
+    geometry::TriangleGrid::Boxes swept_boxes;
     for (long a = 0; a < long(s.bodies.size()); ++a) {
       if (a == b || !Impl::overlap(swept[size_t(a)], swept[size_t(b)])) continue;
       if (!grid) {
-        geometry::TriangleGrid::Boxes boxes = geometry::TriangleGrid::boxes_of(x[size_t(b)], body.faces);
+        swept_boxes = geometry::TriangleGrid::boxes_of(x[size_t(b)], body.faces);
         const geometry::TriangleGrid::Boxes end = geometry::TriangleGrid::boxes_of(x1[size_t(b)], body.faces);
-        boxes.leftCols<3>() = boxes.leftCols<3>().cwiseMin(end.leftCols<3>());
-        boxes.rightCols<3>() = boxes.rightCols<3>().cwiseMax(end.rightCols<3>());
-        grid = std::make_unique<geometry::TriangleGrid>(boxes);
+        swept_boxes.leftCols<3>() = swept_boxes.leftCols<3>().cwiseMin(end.leftCols<3>());
+        swept_boxes.rightCols<3>() = swept_boxes.rightCols<3>().cwiseMax(end.rightCols<3>());
+        grid = std::make_unique<geometry::TriangleGrid>(swept_boxes);
       }
       const double dh = s.pair_distance(a, b);
       for (long i = 0; i < x[size_t(a)].rows(); ++i) {
         const Eigen::Vector3d p = x[size_t(a)].row(i).transpose(), dp = dx[size_t(a)].row(i).transpose();
-        grid->candidates(p.cwiseMin(p + dp), p.cwiseMax(p + dp), 0, tri);
+        const Eigen::Vector3d lo = p.cwiseMin(p + dp), hi = p.cwiseMax(p + dp);
+        if ((hi.array() < swept[size_t(b)].first.array()).any() || (lo.array() > swept[size_t(b)].second.array()).any()) continue;
+        grid->candidates(lo, hi, 0, tri);
         for (int t : tri) {
+          // the swept boxes of the vertex and the triangle apart: they cannot meet in this step
+          if ((hi.array() < swept_boxes.row(t).head<3>().transpose().array()).any() ||
+              (lo.array() > swept_boxes.row(t).tail<3>().transpose().array()).any())
+            continue;
           std::array<Eigen::Vector3d, 3> v, dv;
           for (int k = 0; k < 3; ++k) {
             v[size_t(k)] = s.vertex(x, b, t, k);
-            dv[size_t(k)] = dx[size_t(b)].row(body.faces(t, k)).transpose();
+            dv[size_t(k)] = alpha * dx[size_t(b)].row(body.faces(t, k)).transpose();  // the part of the step not yet excluded
           }
           const double d0 = (p - geometry::closest_on_triangle(p, v[0], v[1], v[2]).point).norm();
           if (!(d0 > 0)) return 0;
-          // only the part of the step not yet excluded matters
-          std::array<Eigen::Vector3d, 3> dva = dv;
-          for (auto& d : dva) d *= alpha;
-          alpha *= s.advance(p, alpha * dp, v, dva, kKeptGap * std::min(d0, dh));
+          alpha *= s.advance(p, alpha * dp, v, dv, d0, kKeptGap * std::min(d0, dh));
         }
       }
     }

@@ -16,6 +16,14 @@
 
 namespace freeform::sim::contact {
 
+/// A Newton step or a collider move keeps every gap above this fraction of what it was, or of
+/// the barrier distance for a point farther away (so a body carried by a collider, which ends at
+/// its start's gap, is not stopped a tenth of the carry short).
+inline constexpr double kKeptGap = 0.1;
+/// A start closer than this fraction of the barrier distance counts as touching: rounding
+/// decides whether a point on a surface is at distance 0 or 1e-17 from it, and neither is a gap.
+inline constexpr double kTouching = 1e-3;
+
 inline double barrier(double d, double dh) { return -(d - dh) * (d - dh) * std::log(d / dh); }
 inline double barrier_slope(double d, double dh) { return -2 * (d - dh) * std::log(d / dh) - (d - dh) * (d - dh) / d; }
 inline double barrier_curvature(double d, double dh) {
@@ -45,6 +53,16 @@ inline SlipPotential slip_potential(const Eigen::Vector2d& u, double eps) {
     out.hessian = f1_over_y * Eigen::Matrix2d::Identity();
     if (y > 0) out.hessian -= u * u.transpose() / (eps * eps * y);
   }
+  return out;
+}
+
+/// The change of k sample positions (k x 3) under a change D of the handles, from a^T (k x 4n,
+/// column-major): one matrix-vector product per row of D. Each reads a^T once, contiguously;
+/// a matrix product with three columns packs a^T (or a) into blocks first, which took a quarter
+/// of a contact scene's time in a profile (docs/benchmarks.md).
+inline Points sample_moves(const MatrixX& a_transposed, const HandleMatrix& D) {
+  Points out(a_transposed.rows(), 3);
+  for (int r = 0; r < 3; ++r) out.col(r).noalias() = a_transposed * D.row(r).transpose();
   return out;
 }
 
