@@ -57,8 +57,8 @@ def main():
     cow = "../../out/spot_small_modes.h5"
     # the first 8 of each file's 16 modes: four objects in one solve (docs/benchmarks.md)
     objects = [
-        {"modes": udon, "use_modes": 8, "rest_transform": placed(UDON_LO, UDON_HI, (0.0, -0.4), 0.02)},
-        {"modes": udon, "use_modes": 8, "rest_transform": placed(UDON_LO, UDON_HI, (0.0, 0.4), 0.15, 8.0)},
+        {"modes": udon, "use_modes": 8, "rest_transform": placed(UDON_LO, UDON_HI, (0.0, -0.5), 0.02)},
+        {"modes": udon, "use_modes": 8, "rest_transform": placed(UDON_LO, UDON_HI, (0.0, 0.5), 0.15, 8.0)},
         {"modes": cow, "use_modes": 8, "rest_transform": placed(COW_LO, COW_HI, (-0.3, -0.25), 1.05)},
         {"modes": cow, "use_modes": 8, "rest_transform": placed(COW_LO, COW_HI, (0.3, 0.3), 1.4, 90.0)},
     ]

@@ -3,7 +3,7 @@
 // gradient against finite differences of its energy; a head-on collision conserves momentum
 // (the contact's forces are equal and opposite) and the cubes never overlap; a stack of five
 // cubes comes to rest with the ground carrying their weight; objects that start inside each
-// other are refused, naming both.
+// other are refused, naming both; cubes meeting edge on edge do not pass through each other.
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -26,6 +26,7 @@ namespace {
 using fft::stiff_cube;
 
 constexpr double kSide = 0.5;
+constexpr double kPi = 3.14159265358979323846;
 
 /// The cube's contact surface (rest frame): 6 x 6 cells per face.
 geometry::TriangleMesh cube_surface() { return io::box_surface({0, 0, 0}, {kSide, kSide, kSide}, 6); }
@@ -171,6 +172,36 @@ TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {
   EXPECT_GT(momentum(B, ms).x(), 0);
 }
 
+TEST(World, CubesMeetingEdgeOnEdgeDoNotPassThroughEachOther) {
+  // the left cube turned 45 degrees about y leads with a vertical edge, the right one turned about
+  // y and then x leads with an edge across it: they meet edge against edge, no vertex first. At
+  // 3 m/s each, after every step no triangles of the two meet (CGAL's exact test)
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.solver.max_iterations = 200;  // the edge-on-edge impact takes 60 to 200 (docs/simulation.md)
+  o.initial_velocity = {3, 0, 0};
+  sim::Simulator A(ms, o);
+  o.initial_velocity = {-3, 0, 0};
+  sim::Simulator B(ms, o);
+  const Eigen::Vector3d c(0.25, 0.25, 0.25);
+  Eigen::Isometry3d left = Eigen::Isometry3d::Identity(), right = Eigen::Isometry3d::Identity();
+  left.rotate(Eigen::AngleAxisd(kPi / 4, Eigen::Vector3d::UnitY()));
+  left.translate(-c);
+  right.pretranslate(Eigen::Vector3d(0.8, 0, 0));
+  right.rotate(Eigen::AngleAxisd(kPi / 4, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(kPi / 4, Eigen::Vector3d::UnitY()));
+  right.translate(-c);
+  sim::World world;
+  world.add_object(A, left, cube_surface(), "left cube");
+  world.add_object(B, right, cube_surface(), "right cube");
+  const auto sa = A.skin(cube_surface().V), sb = B.skin(cube_surface().V);
+  for (int k = 0; k < 20; ++k) {
+    const auto r = world.step();
+    ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    ASSERT_EQ(fft::intersecting_triangle_pairs(deformed(A, sa, left), deformed(B, sb, right)), 0) << "step " << k;
+  }
+  EXPECT_LT(momentum(A, ms).x(), 0.9 * 3 * A.mass());  // they met: the left cube lost momentum to the right one
+}
+
 TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
   // five cubes 1 mm apart above the ground fall and settle in 2 s: at the end the stack moves
   // less than 1e-4 of a cube per second, no two neighbours' surfaces meet (CGAL's exact test)
@@ -178,6 +209,7 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
   const auto& ms = stiff_cube();
   sim::SimulatorOptions o;
   o.gravity = {0, -9.81, 0};
+  o.solver.max_iterations = 200;  // the step the falling stack lands takes 61 (contact scenes: docs/scene.md)
   std::vector<std::unique_ptr<sim::Simulator>> cubes;
   sim::WorldContact contact;
   contact.friction = 0.5;
@@ -197,9 +229,11 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
   centre << 0.25, 0.25, 0.25;
   const auto probe = cubes[4]->skin(centre);
   double top_before = 0;
+  int most = 0;
   for (int k = 0; k < 120; ++k) {
     const auto r = world.step();
     ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    most = std::max(most, r.iterations);
     for (int c = 0; c + 1 < 5; ++c)
       ASSERT_EQ(fft::intersecting_triangle_pairs(deformed(*cubes[size_t(c)], surfaces[size_t(c)], placed_at({0, c * spacing, 0})),
                                                  deformed(*cubes[size_t(c + 1)], surfaces[size_t(c + 1)], placed_at({0, (c + 1) * spacing, 0}))),
@@ -208,6 +242,7 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
     ASSERT_GT(cubes[0]->ground_gap(), 0);
     if (k == 89) top_before = probe.positions(cubes[4]->state())(0, 1);
   }
+  std::printf("most Newton iterations in a step: %d\n", most);
   const double drift = std::abs(probe.positions(cubes[4]->state())(0, 1) - top_before);  // over the last 0.5 s
   EXPECT_LT(drift, 0.5 * 1e-4 * kSide) << "the top cube still moves " << drift << " m in 0.5 s";
   const double weight = 5 * cubes[0]->mass() * 9.81;

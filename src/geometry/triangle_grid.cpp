@@ -31,7 +31,17 @@ TriangleGrid::TriangleGrid(const Boxes& boxes) {
   std::nth_element(extent.begin(), extent.begin() + long(extent.size() / 2), extent.end());
   const double diagonal = (hi_ - lo_).norm();
   cell_ = std::max({extent[extent.size() / 2], diagonal / 64, 1e-9 * std::max(diagonal, 1.0)});
-  for (int d = 0; d < 3; ++d) dims_(d) = std::max(1, int(std::ceil((hi_(d) - lo_(d)) / cell_)));
+  // at most about two cells per triangle: a surface fills a thin shell of its box, and the
+  // grids of moving bodies are rebuilt every evaluation, where clearing and summing millions of
+  // empty cells (a 1 m object with 1 cm triangles) took a third of a contact scene's time
+  auto size_dims = [&] {
+    for (int d = 0; d < 3; ++d) dims_(d) = std::max(1, int(std::ceil((hi_(d) - lo_(d)) / cell_)));
+  };
+  size_dims();
+  while (double(dims_(0)) * dims_(1) * dims_(2) > 2.0 * double(triangles_) + 64) {
+    cell_ *= 1.25;
+    size_dims();
+  }
   // two passes: count per cell, then fill
   start_.assign(size_t(dims_.prod()) + 1, 0);
   auto for_cells = [&](long t, auto&& visit) {

@@ -131,7 +131,13 @@ int World::add_object(Simulator& simulator, const Eigen::Isometry3d& placement, 
   w.offsets.push_back(w.columns);
   w.columns = columns;
   w.term = std::move(term);
-  w.newton.forget_factor();
+  // one solver for all: the largest iteration budget of the objects' settings, the first's others
+  NewtonSettings newton;
+  newton.max_iterations = 0;
+  for (const Simulator* s : w.objects) newton.max_iterations = std::max(newton.max_iterations, s->options().solver.max_iterations);
+  newton.quasi_newton_pairs = w.objects[0]->options().solver.quasi_newton_pairs;
+  newton.watchdog = w.objects[0]->options().solver.watchdog;
+  w.newton = NewtonSolver(newton);
   return int(w.objects.size()) - 1;
 }
 
@@ -149,11 +155,7 @@ StepReport World::step() {
   w.term->begin_step(Z0, h);
   const bool alone = w.objects.size() == 1;
   double tolerance = std::numeric_limits<double>::infinity();
-  NewtonSettings settings;
-  for (const Simulator* s : w.objects) {
-    tolerance = std::min(tolerance, s->step_tolerance());
-    settings.max_iterations = std::max(settings.max_iterations, s->options().solver.max_iterations);
-  }
+  for (const Simulator* s : w.objects) tolerance = std::min(tolerance, s->step_tolerance());
   const bool reuse = w.objects[0]->options().solver.reuse_hessian;
   StepReport total;
   for (int round = 0;; ++round) {

@@ -4,6 +4,7 @@
 // numbers (is a point inside a closed surface).
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 
 namespace freeform::geometry {
@@ -52,6 +53,31 @@ inline ClosestPoint closest_on_triangle(const Eigen::Vector3d& p, const Eigen::V
   at(1 - (vb + vc) * denom, vb * denom, vc * denom);
   out.on_face = true;
   return out;
+}
+
+/// The parameters (s, t) in [0, 1] of the closest points p0 + s (p1 - p0) and q0 + t (q1 - q0)
+/// of two segments, parallel and degenerate ones included (Ericson, section 5.1.9).
+inline Eigen::Vector2d closest_between_segments(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& q0,
+                                                const Eigen::Vector3d& q1) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  constexpr double tiny = 1e-300;
+  double s = 0, t = 0;
+  if (a <= tiny && e <= tiny) return {0, 0};
+  if (a <= tiny) return {0, std::clamp(f / e, 0.0, 1.0)};
+  const double c = d1.dot(r);
+  if (e <= tiny) return {std::clamp(-c / a, 0.0, 1.0), 0};
+  const double b = d1.dot(d2), denom = a * e - b * b;
+  s = denom > 1e-14 * a * e ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;  // parallel: any s, take 0
+  t = (b * s + f) / e;
+  if (t < 0) {
+    t = 0;
+    s = std::clamp(-c / a, 0.0, 1.0);
+  } else if (t > 1) {
+    t = 1;
+    s = std::clamp((b - c) / a, 0.0, 1.0);
+  }
+  return {s, t};
 }
 
 /// The solid angle of triangle (a, b, c) seen from p (Van Oosterom and Strackee 1983): summed

@@ -1,9 +1,9 @@
 #pragma once
 // A uniform grid over the boxes of a set of triangles, the broad phase of the contact terms
 // (sim/terms/): a query box visits the cells it meets and returns each triangle found there
-// once. Cells are about a triangle's size (the median box extent), at most 64 per side, so a
-// query near a surface visits a few cells and a few triangles; a huge triangle (a floor) sits
-// in every cell it covers. A uniform grid rather than a tree: contact surfaces are meshes of
+// once. Cells are about a triangle's size (the median box extent), at most 64 per side and
+// about two per triangle, so a query near a surface visits a few cells and a few triangles; a
+// huge triangle (a floor) sits in every cell it covers. A uniform grid rather than a tree: contact surfaces are meshes of
 // similar triangles, rebuilt every evaluation for moving bodies, which a grid does in one pass.
 #include <Eigen/Core>
 

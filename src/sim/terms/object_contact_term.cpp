@@ -1,12 +1,17 @@
 // Definitions behind sim/terms/object_contact_term.hpp: world positions of every object's
-// contact vertices, a grid of each object's triangles rebuilt per evaluation (they move), the
-// nearest triangle of each other object per vertex, the contact rows that map a world-space
-// gradient and Hessian to the handles of the two objects, and additive CCD.
+// contact vertices, grids of the triangles and edges where two objects' boxes overlap (rebuilt
+// per evaluation: they move), the nearest triangle of each other object per vertex and the
+// close edge pairs, the contact rows that map a world-space gradient and Hessian to the handles
+// of the two objects, and additive CCD. It is one unit: the energy, the forces, the CCD and the
+// start's check read the same positions, patches and rows (Impl), which splitting would pass
+// between files.
 #include "freeform/sim/terms/object_contact_term.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <set>
 #include <sstream>
 
 #include "freeform/core/error.hpp"
@@ -23,11 +28,13 @@ using contact::kTouching;
 
 using WorldPoints = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
-/// A world-space contact between vertex `vertex` of body `a` and triangle `triangle` of body
-/// `b` at barycentric `beta`: its energy's gradient g and Hessian H in y = x - c.
+/// A world-space contact between a point of body `a` and one of body `b`, each a combination of
+/// up to three of its vertices (a vertex and a triangle's closest point, or two edges' closest
+/// points): its energy's gradient g and Hessian H in y = sum_k wa_k x_va_k - sum_k wb_k x_vb_k.
 struct ContactRow {
-  long a = 0, vertex = 0, b = 0, triangle = 0;
-  Eigen::Vector3d beta = Eigen::Vector3d::Zero();
+  long a = 0, b = 0;
+  std::array<long, 3> va{}, vb{};
+  Eigen::Vector3d wa = Eigen::Vector3d::Zero(), wb = Eigen::Vector3d::Zero();
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
 };
@@ -49,7 +56,9 @@ struct Nearest {
 }  // namespace
 
 struct ObjectContactTerm::Impl {
+  using EdgeList = Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor>;
   std::vector<ContactBody> bodies;
+  std::vector<EdgeList> edges;  // per body: each undirected edge of its triangles once
   std::vector<MatrixX> a_transposed;  // per body: vertices.a^T (tall product for positions)
   double friction = 0;
   long joint_columns = 0;
@@ -94,12 +103,32 @@ struct ObjectContactTerm::Impl {
     return !((p.second.array() < q.first.array()).any() || (q.second.array() < p.first.array()).any());
   }
 
-  /// The nearest triangle of body b to point p within `radius` (grid of b's triangles at x).
-  Nearest nearest(const std::vector<WorldPoints>& x, long b, const geometry::TriangleGrid& grid, const Eigen::Vector3d& p,
-                  double radius, std::vector<int>& scratch) const {
+  /// The triangles of body b whose boxes (rows of `boxes`) meet [lo, hi], in a grid of their
+  /// own: the contact between two objects is looked up among the triangles where their boxes
+  /// overlap, not over their whole surfaces.
+  struct Patch {
+    geometry::TriangleGrid grid;
+    std::vector<int> triangles;  // the grid's triangle k is body b's triangles[k]
+  };
+  static Patch patch(const geometry::TriangleGrid::Boxes& boxes, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+    Patch out;
+    for (long t = 0; t < boxes.rows(); ++t)
+      if (!((boxes.row(t).tail<3>().transpose().array() < lo.array()).any() ||
+            (boxes.row(t).head<3>().transpose().array() > hi.array()).any()))
+        out.triangles.push_back(int(t));
+    geometry::TriangleGrid::Boxes kept(long(out.triangles.size()), 6);
+    for (size_t k = 0; k < out.triangles.size(); ++k) kept.row(long(k)) = boxes.row(out.triangles[k]);
+    out.grid = geometry::TriangleGrid(kept);
+    return out;
+  }
+
+  /// The nearest triangle of body b to point p within `radius` among a patch's.
+  Nearest nearest(const std::vector<WorldPoints>& x, long b, const Patch& patch, const Eigen::Vector3d& p, double radius,
+                  std::vector<int>& scratch) const {
     Nearest best;
-    grid.candidates(p, p, radius, scratch);
-    for (int t : scratch) {
+    patch.grid.candidates(p, p, radius, scratch);
+    for (int k : scratch) {
+      const int t = patch.triangles[size_t(k)];
       const geometry::ClosestPoint c = geometry::closest_on_triangle(p, vertex(x, b, t, 0), vertex(x, b, t, 1), vertex(x, b, t, 2));
       const double d = (p - c.point).norm();
       if (d < best.distance) best = {t, d, c};
@@ -108,28 +137,31 @@ struct ObjectContactTerm::Impl {
     return best;
   }
 
+  /// Where the boxes of a and b overlap, grown by `margin`.
+  static std::pair<Eigen::Vector3d, Eigen::Vector3d> overlap_of(const std::pair<Eigen::Vector3d, Eigen::Vector3d>& p,
+                                                                const std::pair<Eigen::Vector3d, Eigen::Vector3d>& q, double margin) {
+    return {p.first.cwiseMax(q.first).array() - margin, p.second.cwiseMin(q.second).array() + margin};
+  }
+
   /// Visits every (vertex of a, nearest triangle of b != a within the pair's dhat) at x; stops and
   /// returns false when a distance is not positive.
   template <class Visit>
   bool for_each_contact(const std::vector<WorldPoints>& x, Visit&& visit) const {
-    double largest_distance = 0;
-    for (const ContactBody& body : bodies) largest_distance = std::max(largest_distance, body.distance);
-    const auto box = boxes(x, largest_distance);
-    std::vector<geometry::TriangleGrid> grids(bodies.size());
-    std::vector<char> built(bodies.size(), 0);
+    const auto box = boxes(x, 0);
+    std::vector<geometry::TriangleGrid::Boxes> triangle_boxes(bodies.size());
     std::vector<int> scratch;
     for (long b = 0; b < long(bodies.size()); ++b)
       for (long a = 0; a < long(bodies.size()); ++a) {
-        if (a == b || !overlap(box[size_t(a)], box[size_t(b)])) continue;
-        if (!built[size_t(b)]) {
-          grids[size_t(b)] = geometry::TriangleGrid(geometry::TriangleGrid::boxes_of(x[size_t(b)], bodies[size_t(b)].faces));
-          built[size_t(b)] = 1;
-        }
         const double dh = pair_distance(a, b);
+        const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], dh);
+        if (a == b || (lo.array() > hi.array()).any()) continue;
+        if (triangle_boxes[size_t(b)].rows() == 0) triangle_boxes[size_t(b)] = geometry::TriangleGrid::boxes_of(x[size_t(b)], bodies[size_t(b)].faces);
+        const Patch near = patch(triangle_boxes[size_t(b)], lo, hi);
+        if (near.triangles.empty()) continue;
         for (long i = 0; i < x[size_t(a)].rows(); ++i) {
           const Eigen::Vector3d p = x[size_t(a)].row(i).transpose();
-          if ((p.array() < box[size_t(b)].first.array()).any() || (p.array() > box[size_t(b)].second.array()).any()) continue;
-          const Nearest n = nearest(x, b, grids[size_t(b)], p, dh, scratch);
+          if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
+          const Nearest n = nearest(x, b, near, p, dh, scratch);
           if (n.triangle < 0) continue;
           if (!(n.distance > 0)) return false;
           if (n.distance < dh) visit(a, i, b, n, p);
@@ -145,13 +177,29 @@ struct ObjectContactTerm::Impl {
     const bool clear = for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
       const double dh = pair_distance(a, b), k = pair_stiffness(a, b), d = n.distance;
       const Eigen::Vector3d normal = (p - n.closest.point) / d;
-      ContactRow row{a, i, b, n.triangle, n.closest.barycentric};
+      ContactRow row = vertex_triangle(a, i, b, n.triangle, n.closest.barycentric);
       E += k * contact::barrier(d, dh);
       row.g = k * contact::barrier_slope(d, dh) * normal;
       row.H = k * contact::barrier_curvature(d, dh) * (normal * normal.transpose());
       out.push_back(row);
     });
     if (!clear) return false;
+    const bool edges_clear = for_each_edge_contact(
+        x, [&](long a, long e, long b, long f, const Eigen::Vector2d& st, double d, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+          const double dh = pair_distance(a, b), k = pair_stiffness(a, b);
+          const Eigen::Vector3d normal = (p - q) / d;
+          ContactRow row;
+          row.a = a, row.b = b;
+          row.va = {edges[size_t(a)](e, 0), edges[size_t(a)](e, 1), 0};
+          row.wa = Eigen::Vector3d(1 - st(0), st(0), 0);
+          row.vb = {edges[size_t(b)](f, 0), edges[size_t(b)](f, 1), 0};
+          row.wb = Eigen::Vector3d(1 - st(1), st(1), 0);
+          E += k * contact::barrier(d, dh);
+          row.g = k * contact::barrier_slope(d, dh) * normal;
+          row.H = k * contact::barrier_curvature(d, dh) * (normal * normal.transpose());
+          out.push_back(row);
+        });
+    if (!edges_clear) return false;
     for (const Lagged& l : lagged) {
       const Eigen::Vector3d xi = x[size_t(l.a)].row(l.vertex).transpose();
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -160,7 +208,7 @@ struct ObjectContactTerm::Impl {
       const contact::SlipPotential f = contact::slip_potential(u, l.eps);
       const double scale = friction * l.normal_force;
       E += scale * f.value;
-      ContactRow row{l.a, l.vertex, l.b, l.triangle, l.beta};
+      ContactRow row = vertex_triangle(l.a, l.vertex, l.b, l.triangle, l.beta);
       row.g = scale * (l.tangent * f.gradient);
       row.H = scale * (l.tangent * f.hessian * l.tangent.transpose());
       out.push_back(row);
@@ -169,13 +217,77 @@ struct ObjectContactTerm::Impl {
     return true;
   }
 
-  /// u_a = a_i for the vertex's body, u_b = -sum_k beta_k a_vk for the triangle's.
-  VectorX vertex_map(const ContactRow& r) const { return bodies[size_t(r.a)].vertices.a.col(r.vertex); }
-  VectorX triangle_map(const ContactRow& r) const {
-    const ContactBody& body = bodies[size_t(r.b)];
-    VectorX u = VectorX::Zero(body.vertices.a.rows());
-    for (int k = 0; k < 3; ++k) u -= r.beta(k) * body.vertices.a.col(body.faces(r.triangle, k));
+  ContactRow vertex_triangle(long a, long i, long b, long t, const Eigen::Vector3d& beta) const {
+    ContactRow r;
+    r.a = a, r.b = b;
+    r.va = {i, i, i};
+    r.wa = Eigen::Vector3d(1, 0, 0);
+    for (int k = 0; k < 3; ++k) r.vb[size_t(k)] = bodies[size_t(b)].faces(t, k);
+    r.wb = beta;
+    return r;
+  }
+
+  /// u_a = sum_k wa_k a_va_k for the first body, u_b = -sum_k wb_k a_vb_k for the second.
+  VectorX vertex_map(const ContactRow& r) const {
+    const MatrixX& A = bodies[size_t(r.a)].vertices.a;
+    VectorX u = VectorX::Zero(A.rows());
+    for (int k = 0; k < 3; ++k)
+      if (r.wa(k) != 0) u += r.wa(k) * A.col(r.va[size_t(k)]);
     return u;
+  }
+  VectorX triangle_map(const ContactRow& r) const {
+    const MatrixX& A = bodies[size_t(r.b)].vertices.a;
+    VectorX u = VectorX::Zero(A.rows());
+    for (int k = 0; k < 3; ++k)
+      if (r.wb(k) != 0) u -= r.wb(k) * A.col(r.vb[size_t(k)]);
+    return u;
+  }
+
+  /// Visits every pair of edges (one of a, one of b, a < b) closer than the pair's dhat at x,
+  /// with the closest points' parameters; false when two edges touch.
+  template <class Visit>
+  bool for_each_edge_contact(const std::vector<WorldPoints>& x, Visit&& visit) const {
+    const auto box = boxes(x, 0);
+    std::vector<int> near;
+    for (long a = 0; a < long(bodies.size()); ++a)
+      for (long b = a + 1; b < long(bodies.size()); ++b) {
+        const double dh = pair_distance(a, b);
+        const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], dh);
+        if ((lo.array() > hi.array()).any()) continue;
+        const Patch patch_b = patch(edge_boxes(x, b), lo, hi);
+        if (patch_b.triangles.empty()) continue;
+        const EdgeList& ea = edges[size_t(a)];
+        const EdgeList& eb = edges[size_t(b)];
+        for (long e = 0; e < ea.rows(); ++e) {
+          const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
+          const Eigen::Vector3d elo = p0.cwiseMin(p1), ehi = p0.cwiseMax(p1);
+          if ((ehi.array() < lo.array()).any() || (elo.array() > hi.array()).any()) continue;
+          patch_b.grid.candidates(elo, ehi, dh, near);
+          for (int k : near) {
+            const long f = patch_b.triangles[size_t(k)];
+            const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
+            // closest points inside both edges only: at an endpoint the contact is a vertex's, which
+            // the vertex-triangle terms hold
+            const Eigen::Vector2d st = geometry::closest_between_segments(p0, p1, q0, q1);
+            if (st(0) <= 0 || st(0) >= 1 || st(1) <= 0 || st(1) >= 1) continue;
+            const Eigen::Vector3d p = p0 + st(0) * (p1 - p0), q = q0 + st(1) * (q1 - q0);
+            const double d = (p - q).norm();
+            if (!(d > 0)) return false;
+            if (d < dh) visit(a, e, b, f, st, d, p, q);
+          }
+        }
+      }
+    return true;
+  }
+
+  geometry::TriangleGrid::Boxes edge_boxes(const std::vector<WorldPoints>& x, long b) const {
+    const EdgeList& e = edges[size_t(b)];
+    geometry::TriangleGrid::Boxes out(e.rows(), 6);
+    for (long k = 0; k < e.rows(); ++k) {
+      const Eigen::Vector3d p = x[size_t(b)].row(e(k, 0)).transpose(), q = x[size_t(b)].row(e(k, 1)).transpose();
+      out.row(k) << p.cwiseMin(q).transpose(), p.cwiseMax(q).transpose();
+    }
+    return out;
   }
 
   /// Adds the rows' gradients and Hessians to the joint ones: dE/dZ_b = R_b^T g u_b^T, and
@@ -231,20 +343,17 @@ struct ObjectContactTerm::Impl {
     }
   }
 
-  /// ACCD of a point against a triangle moving linearly over s in [0, 1]: the distance falls at
-  /// most at the rate max_k |dp - dv_k| (it is 1-Lipschitz in the point relative to each vertex),
-  /// so advancing by 0.9 (d - floor) / rate keeps it above `floor`; the largest s reached.
-  /// `d0`: the distance at s = 0.
-  double advance(const Eigen::Vector3d& p, const Eigen::Vector3d& dp, const std::array<Eigen::Vector3d, 3>& v,
-                 const std::array<Eigen::Vector3d, 3>& dv, double d0, double floor_gap) const {
-    double rate = 0;
-    for (int k = 0; k < 3; ++k) rate = std::max(rate, (dp - dv[size_t(k)]).norm());
+  /// ACCD (Li et al. 2021) along a step s in [0, 1] of points moving linearly: the distance
+  /// between a point and a triangle, or two segments, falls at most at `rate` (the largest
+  /// relative move of a pair of their vertices: the distance is 1-Lipschitz in each point's
+  /// position relative to the other's), so advancing by 0.9 (d - floor) / rate keeps it above
+  /// `floor`; the largest s reached. `d0`: the distance at s = 0.
+  template <class Distance>
+  static double advance(Distance&& distance_at, double rate, double d0, double floor_gap) {
     if (rate == 0 || d0 - rate > floor_gap) return 1;
     double s = 0;
     for (int it = 0; it < 200; ++it) {
-      const Eigen::Vector3d q = p + s * dp;
-      const double d =
-          it == 0 ? d0 : (q - geometry::closest_on_triangle(q, v[0] + s * dv[0], v[1] + s * dv[1], v[2] + s * dv[2]).point).norm();
+      const double d = it == 0 ? d0 : distance_at(s);
       if (d <= floor_gap) return s;
       const double ds = 0.9 * (d - floor_gap) / rate;
       if (s + ds >= 1) return 1;
@@ -270,13 +379,26 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
     require(b.offset >= 0 && b.offset + b.vertices.a.rows() <= Z.cols(), b.name + ": its handles lie outside the joint state");
   }
   s.bodies = std::move(bodies);
-  for (const ContactBody& b : s.bodies) s.a_transposed.push_back(b.vertices.a.transpose());
+  for (const ContactBody& b : s.bodies) {
+    s.a_transposed.push_back(b.vertices.a.transpose());
+    std::set<std::pair<int, int>> unique;
+    for (long t = 0; t < b.faces.rows(); ++t)
+      for (int k = 0; k < 3; ++k) {
+        const int u = b.faces(t, k), v = b.faces(t, (k + 1) % 3);
+        if (u != v) unique.emplace(std::min(u, v), std::max(u, v));
+      }
+    Impl::EdgeList e(long(unique.size()), 2);
+    long row = 0;
+    for (const auto& [u, v] : unique) e.row(row++) << u, v;
+    s.edges.push_back(std::move(e));
+  }
   // no vertex may start on another object or inside a closed one (winding number)
   const std::vector<WorldPoints> x = s.positions(Z);
   const auto box = s.boxes(x, 0);
   std::vector<int> scratch;
   for (long b = 0; b < long(s.bodies.size()); ++b) {
-    const geometry::TriangleGrid grid(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces));
+    const Impl::Patch grid = Impl::patch(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces),
+                                         Eigen::Vector3d::Constant(-kInf), Eigen::Vector3d::Constant(kInf));
     for (long a = 0; a < long(s.bodies.size()); ++a) {
       if (a == b || !Impl::overlap(s.boxes(x, s.pair_distance(a, b))[size_t(a)], box[size_t(b)])) continue;
       for (long i = 0; i < x[size_t(a)].rows(); ++i) {
@@ -349,40 +471,91 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   std::vector<int> tri, scratch;
   for (long b = 0; b < long(s.bodies.size()); ++b) {
     const ContactBody& body = s.bodies[size_t(b)];
-    std::unique_ptr<geometry::TriangleGrid> grid;
     geometry::TriangleGrid::Boxes swept_boxes;
     for (long a = 0; a < long(s.bodies.size()); ++a) {
-      if (a == b || !Impl::overlap(swept[size_t(a)], swept[size_t(b)])) continue;
-      if (!grid) {
+      const auto [lo_ab, hi_ab] = Impl::overlap_of(swept[size_t(a)], swept[size_t(b)], 0);
+      if (a == b || (lo_ab.array() > hi_ab.array()).any()) continue;
+      if (swept_boxes.rows() == 0) {
         swept_boxes = geometry::TriangleGrid::boxes_of(x[size_t(b)], body.faces);
         const geometry::TriangleGrid::Boxes end = geometry::TriangleGrid::boxes_of(x1[size_t(b)], body.faces);
         swept_boxes.leftCols<3>() = swept_boxes.leftCols<3>().cwiseMin(end.leftCols<3>());
         swept_boxes.rightCols<3>() = swept_boxes.rightCols<3>().cwiseMax(end.rightCols<3>());
-        grid = std::make_unique<geometry::TriangleGrid>(swept_boxes);
       }
+      const Impl::Patch near = Impl::patch(swept_boxes, lo_ab, hi_ab);
+      if (near.triangles.empty()) continue;
       const double dh = s.pair_distance(a, b);
       for (long i = 0; i < x[size_t(a)].rows(); ++i) {
         const Eigen::Vector3d p = x[size_t(a)].row(i).transpose(), dp = dx[size_t(a)].row(i).transpose();
         const Eigen::Vector3d lo = p.cwiseMin(p + dp), hi = p.cwiseMax(p + dp);
-        if ((hi.array() < swept[size_t(b)].first.array()).any() || (lo.array() > swept[size_t(b)].second.array()).any()) continue;
-        grid->candidates(lo, hi, 0, tri);
-        for (int t : tri) {
+        if ((hi.array() < lo_ab.array()).any() || (lo.array() > hi_ab.array()).any()) continue;
+        near.grid.candidates(lo, hi, 0, tri);
+        for (int k : tri) {
+          const int t = near.triangles[size_t(k)];
           // the swept boxes of the vertex and the triangle apart: they cannot meet in this step
           if ((hi.array() < swept_boxes.row(t).head<3>().transpose().array()).any() ||
               (lo.array() > swept_boxes.row(t).tail<3>().transpose().array()).any())
             continue;
           std::array<Eigen::Vector3d, 3> v, dv;
-          for (int k = 0; k < 3; ++k) {
-            v[size_t(k)] = s.vertex(x, b, t, k);
-            dv[size_t(k)] = alpha * dx[size_t(b)].row(body.faces(t, k)).transpose();  // the part of the step not yet excluded
+          for (int c = 0; c < 3; ++c) {
+            v[size_t(c)] = s.vertex(x, b, t, c);
+            dv[size_t(c)] = alpha * dx[size_t(b)].row(body.faces(t, c)).transpose();  // the part of the step not yet excluded
           }
           const double d0 = (p - geometry::closest_on_triangle(p, v[0], v[1], v[2]).point).norm();
           if (!(d0 > 0)) return 0;
-          alpha *= s.advance(p, alpha * dp, v, dv, d0, kKeptGap * std::min(d0, dh));
+          const Eigen::Vector3d move = alpha * dp;
+          double rate = 0;
+          for (int c = 0; c < 3; ++c) rate = std::max(rate, (move - dv[size_t(c)]).norm());
+          alpha *= Impl::advance(
+              [&](double t) {
+                const Eigen::Vector3d q = p + t * move;
+                return (q - geometry::closest_on_triangle(q, v[0] + t * dv[0], v[1] + t * dv[1], v[2] + t * dv[2]).point).norm();
+              },
+              rate, d0, kKeptGap * std::min(d0, dh));
         }
       }
     }
   }
+  // edges against edges, each pair of objects once
+  for (long a = 0; a < long(s.bodies.size()); ++a)
+    for (long b = a + 1; b < long(s.bodies.size()); ++b) {
+      const auto [lo_ab, hi_ab] = Impl::overlap_of(swept[size_t(a)], swept[size_t(b)], 0);
+      if ((lo_ab.array() > hi_ab.array()).any()) continue;
+      geometry::TriangleGrid::Boxes swept_b = s.edge_boxes(x, b);
+      {
+        const geometry::TriangleGrid::Boxes end = s.edge_boxes(x1, b);
+        swept_b.leftCols<3>() = swept_b.leftCols<3>().cwiseMin(end.leftCols<3>());
+        swept_b.rightCols<3>() = swept_b.rightCols<3>().cwiseMax(end.rightCols<3>());
+      }
+      const Impl::Patch near = Impl::patch(swept_b, lo_ab, hi_ab);
+      if (near.triangles.empty()) continue;
+      const double dh = s.pair_distance(a, b);
+      const Impl::EdgeList &ea = s.edges[size_t(a)], &eb = s.edges[size_t(b)];
+      for (long e = 0; e < ea.rows(); ++e) {
+        const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
+        const Eigen::Vector3d dp0 = alpha * dx[size_t(a)].row(ea(e, 0)).transpose(), dp1 = alpha * dx[size_t(a)].row(ea(e, 1)).transpose();
+        const Eigen::Vector3d lo = p0.cwiseMin(p1).cwiseMin(p0 + dp0).cwiseMin(p1 + dp1);
+        const Eigen::Vector3d hi = p0.cwiseMax(p1).cwiseMax(p0 + dp0).cwiseMax(p1 + dp1);
+        if ((hi.array() < lo_ab.array()).any() || (lo.array() > hi_ab.array()).any()) continue;
+        near.grid.candidates(lo, hi, 0, tri);
+        for (int k : tri) {
+          const int f = near.triangles[size_t(k)];
+          if ((hi.array() < swept_b.row(f).head<3>().transpose().array()).any() ||
+              (lo.array() > swept_b.row(f).tail<3>().transpose().array()).any())
+            continue;
+          const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
+          const Eigen::Vector3d dq0 = alpha * dx[size_t(b)].row(eb(f, 0)).transpose(), dq1 = alpha * dx[size_t(b)].row(eb(f, 1)).transpose();
+          auto distance_at = [&](double t) {
+            const Eigen::Vector3d a0 = p0 + t * dp0, a1 = p1 + t * dp1, b0 = q0 + t * dq0, b1 = q1 + t * dq1;
+            const Eigen::Vector2d st = geometry::closest_between_segments(a0, a1, b0, b1);
+            return ((a0 + st(0) * (a1 - a0)) - (b0 + st(1) * (b1 - b0))).norm();
+          };
+          const double d0 = distance_at(0);
+          if (!(d0 > 0)) return 0;
+          const double rate = std::max({(dp0 - dq0).norm(), (dp0 - dq1).norm(), (dp1 - dq0).norm(), (dp1 - dq1).norm()});
+          alpha *= Impl::advance(distance_at, rate, d0, kKeptGap * std::min(d0, dh));
+        }
+      }
+    }
   return alpha;
 }
 
@@ -410,7 +583,8 @@ double ObjectContactTerm::lowest_gap(const HandleMatrix& Z) const {
   const auto box = s.boxes(x, radius);
   std::vector<int> scratch;
   for (long b = 0; b < long(s.bodies.size()); ++b) {
-    const geometry::TriangleGrid grid(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces));
+    const Impl::Patch grid = Impl::patch(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces),
+                                         Eigen::Vector3d::Constant(-kInf), Eigen::Vector3d::Constant(kInf));
     for (long a = 0; a < long(s.bodies.size()); ++a) {
       if (a == b || !Impl::overlap(box[size_t(a)], box[size_t(b)])) continue;
       for (long i = 0; i < x[size_t(a)].rows(); ++i)
