@@ -10,6 +10,8 @@ import json
 import math
 import os
 
+from obj_mesh import write_obj
+
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "scenes")
 
 
@@ -20,12 +22,7 @@ def box_obj(path, lo, hi):
     v = [(x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0), (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)]
     f = [(1, 3, 2), (1, 4, 3), (5, 6, 7), (5, 7, 8), (1, 2, 6), (1, 6, 5), (4, 8, 7), (4, 7, 3), (1, 5, 8), (1, 8, 4),
          (2, 3, 7), (2, 7, 6)]
-    with open(path, "w") as out:
-        out.write("# written by scripts/make_arm_scene.py\n")
-        for p in v:
-            out.write("v %.6g %.6g %.6g\n" % p)
-        for t in f:
-            out.write("f %d %d %d\n" % t)
+    write_obj(path, v, f, "scripts/make_arm_scene.py")
 
 
 def rot_y(angle):

@@ -11,6 +11,8 @@ import json
 import math
 import os
 
+from obj_mesh import write_obj
+
 HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "scenes")
 
 HALF = 0.9      # inner half-width of the box (m), x and z
@@ -29,12 +31,7 @@ def open_box(path):
          (3, 4, 8), (3, 8, 7),   # z = +h wall, normal -z
          (4, 1, 5), (4, 5, 8),   # x = -h wall, normal +x
          (2, 3, 7), (2, 7, 6)]   # x = +h wall, normal -x
-    with open(path, "w") as out:
-        out.write("# written by scripts/make_box_scene.py\n")
-        for p in v:
-            out.write("v %.6g %.6g %.6g\n" % p)
-        for tri in f:
-            out.write("f %d %d %d\n" % tri)
+    write_obj(path, v, f, "scripts/make_box_scene.py")
 
 
 def placed(lo, hi, centre_xz, bottom, angle_deg=0.0):
