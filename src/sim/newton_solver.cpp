@@ -1,6 +1,8 @@
 // Definitions behind sim/newton_solver.hpp.
 #include "freeform/sim/newton_solver.hpp"
 
+#include "freeform/core/log.hpp"
+
 #include <cmath>
 #include <sstream>
 
@@ -230,6 +232,8 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     }
     const HandleMatrix step = Z_new - Z;
     const double step_move = f.largest_move(step);
+    logger()->debug("newton {}: energy {:.9g} -> {:.9g}, |g| {:.3e}, step {:.3g} of {:.3g} allowed by contact, move {:.3e} m{}", it, E,
+                    E_new, G.norm(), alpha, alpha_start, step_move, watched ? " (watchdog)" : "");
     const HandleMatrix G_old = G;
     Z = Z_new;
     E = E_new;

@@ -71,12 +71,16 @@ struct World::Impl {
       return move;
     };
     f.max_step = [this, shared](const HandleMatrix& Z, const HandleMatrix& D) {
-      double alpha = term->max_step(Z, D);
+      const double between = term->max_step(Z, D);
+      double alpha = between;
       for (size_t b = 0; b < shared->size(); ++b)
         if ((*shared)[b].max_step) {
           const long n4 = objects[b]->state().cols();
-          alpha = std::min(alpha, (*shared)[b].max_step(Z.middleCols(offsets[b], n4), D.middleCols(offsets[b], n4)));
+          const double own = (*shared)[b].max_step(Z.middleCols(offsets[b], n4), D.middleCols(offsets[b], n4));
+          if (own < alpha) logger()->debug("world: object {}'s own contact allows {:.3g} of the step", b, own);
+          alpha = std::min(alpha, own);
         }
+      if (between < 1) logger()->debug("world: contact between objects allows {:.3g} of the step", between);
       return alpha;
     };
     f.fixed.assign(size_t(3 * columns), 0);

@@ -25,6 +25,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 using contact::kKeptGap;
 using contact::kTouching;
+constexpr double kMostBoost = 1024;  // the adaptive stiffness's largest factor
 
 using WorldPoints = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
@@ -62,6 +63,7 @@ struct ObjectContactTerm::Impl {
   std::vector<MatrixX> a_transposed;  // per body: vertices.a^T (tall product for positions)
   double friction = 0;
   long joint_columns = 0;
+  std::vector<double> boost;  // per pair of objects: its stiffness's factor, doubled while a gap is below kKeptGap dhat
   std::vector<Lagged> lagged;
 
   /// Every body's vertex positions (world) at the joint state Z.
@@ -86,7 +88,10 @@ struct ObjectContactTerm::Impl {
   }
 
   double pair_distance(long a, long b) const { return std::min(bodies[size_t(a)].distance, bodies[size_t(b)].distance); }
-  double pair_stiffness(long a, long b) const { return std::max(bodies[size_t(a)].stiffness, bodies[size_t(b)].stiffness); }
+  double pair_stiffness(long a, long b) const {
+    return std::max(bodies[size_t(a)].stiffness, bodies[size_t(b)].stiffness) * boost[pair_index(a, b)];
+  }
+  size_t pair_index(long a, long b) const { return size_t(std::min(a, b)) * bodies.size() + size_t(std::max(a, b)); }
 
   Eigen::Vector3d vertex(const std::vector<WorldPoints>& x, long b, long t, int k) const {
     return x[size_t(b)].row(bodies[size_t(b)].faces(t, k)).transpose();
@@ -379,6 +384,7 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
     require(b.offset >= 0 && b.offset + b.vertices.a.rows() <= Z.cols(), b.name + ": its handles lie outside the joint state");
   }
   s.bodies = std::move(bodies);
+  s.boost.assign(s.bodies.size() * s.bodies.size(), 1.0);
   for (const ContactBody& b : s.bodies) {
     s.a_transposed.push_back(b.vertices.a.transpose());
     std::set<std::pair<int, int>> unique;
@@ -432,8 +438,23 @@ long ObjectContactTerm::bodies() const { return long(impl_->bodies.size()); }
 void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   Impl& s = *impl_;
   s.lagged.clear();
-  if (!(s.friction > 0 && time_step > 0)) return;
+  if (!(time_step > 0)) return;
   const std::vector<WorldPoints> x = s.positions(Z);
+  // a pair whose gap fell below a tenth of dhat gets twice the stiffness (IPC's adaptive kappa,
+  // Li et al. 2020 section 4.3): a load on a few vertices (a cow's hooves) otherwise settles at
+  // gaps so small that the CCD of any sliding along them cuts every Newton step to a fraction of
+  // a percent (docs/simulation.md, "Objects in contact")
+  std::vector<double> lowest(s.boost.size(), kInf);
+  s.for_each_contact(x, [&](long a, long, long b, const Nearest& n, const Eigen::Vector3d&) {
+    double& l = lowest[s.pair_index(a, b)];
+    l = std::min(l, n.distance);
+  });
+  for (long a = 0; a < long(s.bodies.size()); ++a)
+    for (long b = a + 1; b < long(s.bodies.size()); ++b) {
+      const size_t k = s.pair_index(a, b);
+      if (lowest[k] < kKeptGap * s.pair_distance(a, b) && s.boost[k] < kMostBoost) s.boost[k] *= 2;
+    }
+  if (!(s.friction > 0)) return;
   s.for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
     Lagged l;
     l.a = a, l.vertex = i, l.b = b, l.triangle = n.triangle, l.beta = n.closest.barycentric;

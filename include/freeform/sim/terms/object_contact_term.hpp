@@ -13,6 +13,9 @@
 // slip of the two surfaces. The Hessian is the Gauss-Newton part kappa b'' n n^T (positive
 // semi-definite; the distance's own curvature is left out) and IPC's friction Hessian, mapped to
 // the handles of both objects (the coupling blocks that make one solve of all objects' handles).
+// Edges of two objects whose closest points are inside both add kappa b(d) on their distance. A
+// pair of objects whose gap fell below a tenth of dhat at a step's start has its kappa doubled
+// from then on (IPC's adaptive stiffness), up to 1024 times the automatic one.
 //
 // Nothing crosses: max_step() bounds every Newton direction by additive continuous collision
 // detection (ACCD; Li et al. 2021) on each vertex-triangle pair whose swept boxes meet, so no
@@ -51,7 +54,8 @@ public:
   ObjectContactTerm& operator=(ObjectContactTerm&&) noexcept;
   ~ObjectContactTerm();
 
-  /// Lags the normal forces, frames, triangles and slip origins to the joint state Z.
+  /// Lags the normal forces, frames, triangles and slip origins to the joint state Z, and
+  /// doubles the stiffness of pairs closer than a tenth of dhat (time_step > 0).
   void begin_step(const HandleMatrix& Z, double time_step);
   /// E(Z) (+infinity when two surfaces touch); adds the gradient (3 x 4N) and the projected
   /// Hessian (12N x 12N, the layout of the joint objective) when given.
