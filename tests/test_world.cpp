@@ -178,7 +178,7 @@ TEST(World, CubesMeetingEdgeOnEdgeDoNotPassThroughEachOther) {
   // 3 m/s each, after every step no triangles of the two meet (CGAL's exact test)
   const auto& ms = stiff_cube();
   sim::SimulatorOptions o;
-  o.solver.max_iterations = 200;  // the edge-on-edge impact takes 60 to 200 (docs/simulation.md)
+  o.solver.max_iterations = 200;  // the edge-on-edge impact does not converge in the default 60 (docs/simulation.md)
   o.initial_velocity = {3, 0, 0};
   sim::Simulator A(ms, o);
   o.initial_velocity = {-3, 0, 0};
@@ -209,7 +209,7 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
   const auto& ms = stiff_cube();
   sim::SimulatorOptions o;
   o.gravity = {0, -9.81, 0};
-  o.solver.max_iterations = 200;  // the step the falling stack lands takes 61 (contact scenes: docs/scene.md)
+  o.solver.max_iterations = 200;  // the landing step took 61 here (contact scenes: docs/scene.md)
   std::vector<std::unique_ptr<sim::Simulator>> cubes;
   sim::WorldContact contact;
   contact.friction = 0.5;
@@ -229,11 +229,9 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
   centre << 0.25, 0.25, 0.25;
   const auto probe = cubes[4]->skin(centre);
   double top_before = 0;
-  int most = 0;
   for (int k = 0; k < 120; ++k) {
     const auto r = world.step();
     ASSERT_TRUE(r.converged) << k << ": " << r.message;
-    most = std::max(most, r.iterations);
     for (int c = 0; c + 1 < 5; ++c)
       ASSERT_EQ(fft::intersecting_triangle_pairs(deformed(*cubes[size_t(c)], surfaces[size_t(c)], placed_at({0, c * spacing, 0})),
                                                  deformed(*cubes[size_t(c + 1)], surfaces[size_t(c + 1)], placed_at({0, (c + 1) * spacing, 0}))),
@@ -242,7 +240,6 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
     ASSERT_GT(cubes[0]->ground_gap(), 0);
     if (k == 89) top_before = probe.positions(cubes[4]->state())(0, 1);
   }
-  std::printf("most Newton iterations in a step: %d\n", most);
   const double drift = std::abs(probe.positions(cubes[4]->state())(0, 1) - top_before);  // over the last 0.5 s
   EXPECT_LT(drift, 0.5 * 1e-4 * kSide) << "the top cube still moves " << drift << " m in 0.5 s";
   const double weight = 5 * cubes[0]->mass() * 9.81;

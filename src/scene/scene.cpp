@@ -507,7 +507,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   long touching = 0;
   for (const SceneObject& o : scene.objects) touching += o.contact;
   const bool object_contact = !scene.is_static && touching >= 2;
-  if (scene.is_static && touching >= 2 && scene.objects.size() >= 2)
+  if (scene.is_static && touching >= 2)
     log->info("a static scene solves each object alone: its objects do not touch each other");
   for (size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& o = scene.objects[i];

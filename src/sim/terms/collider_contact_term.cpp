@@ -67,9 +67,13 @@ struct ColliderContactTerm::Impl {
     bool on_face = false;
   };
 
-  Nearest nearest(const Eigen::Vector3d& q, const std::vector<int>& triangles) const {
+  /// The nearest point of `triangles` to q (own frame). A triangle farther from q than `radius`
+  /// along its normal is skipped before its closest point is found: large triangles (a floor, a
+  /// box's walls) are candidates of every query near them.
+  Nearest nearest(const Eigen::Vector3d& q, const std::vector<int>& triangles, double radius = kInf) const {
     Nearest best;
     for (int t : triangles) {
+      if (std::abs(normals.row(t).dot(q) - offsets(t)) > radius) continue;
       const geometry::ClosestPoint c =
           geometry::closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose());
       const double d = (q - c.point).norm();
@@ -78,20 +82,11 @@ struct ColliderContactTerm::Impl {
     return best;
   }
 
-  /// The nearest point within `radius` of q (own frame); distance infinity when none is. A
-  /// triangle farther from q than `radius` along its normal is skipped before its closest point
-  /// is found: large triangles (a floor, a box's walls) are candidates of every query near them.
+  /// The nearest point within `radius` of q (own frame); distance infinity when none is.
   Nearest nearest_within(const Eigen::Vector3d& q, double radius) const {
     thread_local std::vector<int> tri;
     candidates(q, q, radius, tri);
-    Nearest best;
-    for (int t : tri) {
-      if (std::abs(normals.row(t).dot(q) - offsets(t)) > radius) continue;
-      const geometry::ClosestPoint c =
-          geometry::closest_on_triangle(q, V.row(F(t, 0)).transpose(), V.row(F(t, 1)).transpose(), V.row(F(t, 2)).transpose());
-      const double d = (q - c.point).norm();
-      if (d < best.distance) best = {d, c.point, c.on_face};
-    }
+    Nearest best = nearest(q, tri, radius);
     if (best.distance > radius) best.distance = kInf;
     return best;
   }
