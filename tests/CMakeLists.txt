@@ -23,6 +23,7 @@ add_executable(freeform_tests
   test_contact.cpp
   test_colliders.cpp
   test_world.cpp
+  test_conservative_advance.cpp
   test_settings.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp CGAL::CGAL)

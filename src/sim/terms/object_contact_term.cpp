@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "freeform/core/error.hpp"
+#include "freeform/geometry/conservative_advance.hpp"
 #include "freeform/geometry/triangle_distance.hpp"
 #include "freeform/geometry/triangle_grid.hpp"
 #include "freeform/sim/terms/contact_barrier.hpp"
@@ -347,26 +348,6 @@ struct ObjectContactTerm::Impl {
         }
     }
   }
-
-  /// ACCD (Li et al. 2021) along a step s in [0, 1] of points moving linearly: the distance
-  /// between a point and a triangle, or two segments, falls at most at `rate` (the largest
-  /// relative move of a pair of their vertices: the distance is 1-Lipschitz in each point's
-  /// position relative to the other's), so advancing by 0.9 (d - floor) / rate keeps it above
-  /// `floor`; the largest s reached. `d0`: the distance at s = 0.
-  template <class Distance>
-  static double advance(Distance&& distance_at, double rate, double d0, double floor_gap) {
-    if (rate == 0 || d0 - rate > floor_gap) return 1;
-    double s = 0;
-    for (int it = 0; it < 200; ++it) {
-      const double d = it == 0 ? d0 : distance_at(s);
-      if (d <= floor_gap) return s;
-      const double ds = 0.9 * (d - floor_gap) / rate;
-      if (s + ds >= 1) return 1;
-      s += ds;
-      if (ds < 1e-9) break;
-    }
-    return s;
-  }
 };
 
 ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double friction, const HandleMatrix& Z)
@@ -452,7 +433,10 @@ void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   for (long a = 0; a < long(s.bodies.size()); ++a)
     for (long b = a + 1; b < long(s.bodies.size()); ++b) {
       const size_t k = s.pair_index(a, b);
-      if (lowest[k] < kKeptGap * s.pair_distance(a, b) && s.boost[k] < kMostBoost) s.boost[k] *= 2;
+      // near the wall the barrier's force goes as kappa / gap, so the boost that restores a gap
+      // of dhat/10 under the same force is the ratio of the two gaps
+      if (lowest[k] < kKeptGap * s.pair_distance(a, b))
+        s.boost[k] = std::min(kMostBoost, s.boost[k] * std::max(2.0, kKeptGap * s.pair_distance(a, b) / lowest[k]));
     }
   if (!(s.friction > 0)) return;
   s.for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
@@ -516,22 +500,27 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
           if ((hi.array() < swept_boxes.row(t).head<3>().transpose().array()).any() ||
               (lo.array() > swept_boxes.row(t).tail<3>().transpose().array()).any())
             continue;
-          std::array<Eigen::Vector3d, 3> v, dv;
+          geometry::MovingHull<1> point;
+          geometry::MovingHull<3> triangle;
+          point.at[0] = p;
+          point.move[0] = alpha * dp;  // the part of the step not yet excluded
           for (int c = 0; c < 3; ++c) {
-            v[size_t(c)] = s.vertex(x, b, t, c);
-            dv[size_t(c)] = alpha * dx[size_t(b)].row(body.faces(t, c)).transpose();  // the part of the step not yet excluded
+            triangle.at[size_t(c)] = s.vertex(x, b, t, c);
+            triangle.move[size_t(c)] = alpha * dx[size_t(b)].row(body.faces(t, c)).transpose();
           }
-          const double d0 = (p - geometry::closest_on_triangle(p, v[0], v[1], v[2]).point).norm();
+          const auto closest = [&](double at) {
+            const Eigen::Vector3d q = point.vertex(0, at);
+            return std::pair{q, geometry::closest_on_triangle(q, triangle.vertex(0, at), triangle.vertex(1, at), triangle.vertex(2, at)).point};
+          };
+          const auto [on_point, on_triangle] = closest(0);
+          const double d0 = (on_point - on_triangle).norm();
           if (!(d0 > 0)) return 0;
-          const Eigen::Vector3d move = alpha * dp;
-          double rate = 0;
-          for (int c = 0; c < 3; ++c) rate = std::max(rate, (move - dv[size_t(c)]).norm());
-          alpha *= Impl::advance(
-              [&](double t) {
-                const Eigen::Vector3d q = p + t * move;
-                return (q - geometry::closest_on_triangle(q, v[0] + t * dv[0], v[1] + t * dv[1], v[2] + t * dv[2]).point).norm();
-              },
-              rate, d0, kKeptGap * std::min(d0, dh));
+          const double floor_gap = kKeptGap * std::min(d0, dh);
+          const auto& [v, dv] = triangle;
+          alpha *= geometry::conservative_advance(point, triangle, closest, floor_gap, [&] {
+            return geometry::plane_advance(p - v[0], point.move[0] - dv[0], v[1] - v[0], dv[1] - dv[0], v[2] - v[0], dv[2] - dv[0],
+                                           floor_gap);
+          });
         }
       }
     }
@@ -552,10 +541,13 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
       const double dh = s.pair_distance(a, b);
       const Impl::EdgeList &ea = s.edges[size_t(a)], &eb = s.edges[size_t(b)];
       for (long e = 0; e < ea.rows(); ++e) {
-        const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
-        const Eigen::Vector3d dp0 = alpha * dx[size_t(a)].row(ea(e, 0)).transpose(), dp1 = alpha * dx[size_t(a)].row(ea(e, 1)).transpose();
-        const Eigen::Vector3d lo = p0.cwiseMin(p1).cwiseMin(p0 + dp0).cwiseMin(p1 + dp1);
-        const Eigen::Vector3d hi = p0.cwiseMax(p1).cwiseMax(p0 + dp0).cwiseMax(p1 + dp1);
+        geometry::MovingHull<2> edge;
+        for (int c = 0; c < 2; ++c) {
+          edge.at[size_t(c)] = x[size_t(a)].row(ea(e, c)).transpose();
+          edge.move[size_t(c)] = alpha * dx[size_t(a)].row(ea(e, c)).transpose();
+        }
+        const Eigen::Vector3d lo = edge.vertex(0, 0).cwiseMin(edge.vertex(1, 0)).cwiseMin(edge.vertex(0, 1)).cwiseMin(edge.vertex(1, 1));
+        const Eigen::Vector3d hi = edge.vertex(0, 0).cwiseMax(edge.vertex(1, 0)).cwiseMax(edge.vertex(0, 1)).cwiseMax(edge.vertex(1, 1));
         if ((hi.array() < lo_ab.array()).any() || (lo.array() > hi_ab.array()).any()) continue;
         near.grid.candidates(lo, hi, 0, tri);
         for (int k : tri) {
@@ -563,17 +555,27 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
           if ((hi.array() < swept_b.row(f).head<3>().transpose().array()).any() ||
               (lo.array() > swept_b.row(f).tail<3>().transpose().array()).any())
             continue;
-          const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
-          const Eigen::Vector3d dq0 = alpha * dx[size_t(b)].row(eb(f, 0)).transpose(), dq1 = alpha * dx[size_t(b)].row(eb(f, 1)).transpose();
-          auto distance_at = [&](double t) {
-            const Eigen::Vector3d a0 = p0 + t * dp0, a1 = p1 + t * dp1, b0 = q0 + t * dq0, b1 = q1 + t * dq1;
+          geometry::MovingHull<2> other;
+          for (int c = 0; c < 2; ++c) {
+            edge.move[size_t(c)] = alpha * dx[size_t(a)].row(ea(e, c)).transpose();  // the part of the step not yet excluded
+            other.at[size_t(c)] = x[size_t(b)].row(eb(f, c)).transpose();
+            other.move[size_t(c)] = alpha * dx[size_t(b)].row(eb(f, c)).transpose();
+          }
+          const auto closest = [&](double at) {
+            const Eigen::Vector3d a0 = edge.vertex(0, at), a1 = edge.vertex(1, at), b0 = other.vertex(0, at), b1 = other.vertex(1, at);
             const Eigen::Vector2d st = geometry::closest_between_segments(a0, a1, b0, b1);
-            return ((a0 + st(0) * (a1 - a0)) - (b0 + st(1) * (b1 - b0))).norm();
+            return std::pair<Eigen::Vector3d, Eigen::Vector3d>{a0 + st(0) * (a1 - a0), b0 + st(1) * (b1 - b0)};
           };
-          const double d0 = distance_at(0);
+          const auto [on_edge, on_other] = closest(0);
+          const double d0 = (on_edge - on_other).norm();
           if (!(d0 > 0)) return 0;
-          const double rate = std::max({(dp0 - dq0).norm(), (dp0 - dq1).norm(), (dp1 - dq0).norm(), (dp1 - dq1).norm()});
-          alpha *= Impl::advance(distance_at, rate, d0, kKeptGap * std::min(d0, dh));
+          const double floor_gap = kKeptGap * std::min(d0, dh);
+          const auto &[p, dp] = edge;
+          const auto &[q, dq] = other;
+          alpha *= geometry::conservative_advance(edge, other, closest, floor_gap, [&] {
+            return geometry::plane_advance(q[0] - p[0], dq[0] - dp[0], p[1] - p[0], dp[1] - dp[0], q[1] - q[0], dq[1] - dq[0],
+                                           floor_gap);
+          });
         }
       }
     }
