@@ -3,7 +3,10 @@
 // gradient against finite differences of its energy; a head-on collision conserves momentum
 // (the contact's forces are equal and opposite) and the cubes never overlap; a stack of five
 // cubes comes to rest with the ground carrying their weight; objects that start inside each
-// other are refused, naming both; cubes meeting edge on edge do not pass through each other.
+// other are refused, naming both; cubes meeting edge on edge do not pass through each other;
+// the bundled box scene (two splats and two cows dropped into an open box) converges on every
+// step and leaves no two surfaces crossing, every object inside the box; a collision in
+// millimetres is the one in metres scaled.
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -11,7 +14,11 @@
 #include <cmath>
 #include <random>
 
+#include "freeform/io/build_config.hpp"
+#include "freeform/io/mode_file.hpp"
 #include "freeform/io/surface_output.hpp"
+#include "freeform/pipeline/build.hpp"
+#include "freeform/scene/scene.hpp"
 #include "freeform/sim/simulator.hpp"
 #include "freeform/sim/terms/object_contact_term.hpp"
 #include "freeform/sim/world.hpp"
@@ -264,4 +271,93 @@ TEST(World, ObjectsThatStartInsideEachOtherAreRefusedNamingBoth) {
     EXPECT_NE(m.find("move one of them apart"), std::string::npos) << m;
   }
   EXPECT_EQ(world.objects(), 1);  // the refused object is not kept
+}
+
+TEST(World, BundledBoxDropLandsEveryObjectInTheBoxWithoutCrossings) {
+  fft::TempDir dir;
+  const std::string scenes = std::string(FREEFORM_SOURCE_DIR) + "/data/scenes/";
+  for (const char* name : {"spot_small_modes", "udon_free_modes"})
+    io::write_mode_file(pipeline::build(io::read_build_config(scenes + name + ".json", {})), dir.file(std::string(name) + ".h5"));
+  scene::Scene sc = scene::read_scene(scenes + "box_drop.json");
+  ASSERT_EQ(sc.objects.size(), 4u);
+  for (auto& o : sc.objects)
+    o.modes = dir.file(o.modes.find("udon") != std::string::npos ? "udon_free_modes.h5" : "spot_small_modes.h5");
+  sc.output.vtu = false;
+  sc.output.png_frames.clear();
+  sc.output.every = 5;
+  const auto summary = scene::run_scene(sc, dir.file("out"));
+  EXPECT_EQ(summary.not_converged, 0);
+  auto mesh = [&](const std::string& body, long frame) {
+    char name[64];
+    std::snprintf(name, sizeof name, "%s_%05ld.obj", body.c_str(), frame);
+    return geometry::read_triangle_mesh(dir.file("out/meshes/" + std::string(name)));
+  };
+  const geometry::TriangleMesh box = mesh("collider_0", 0);
+  const Eigen::Vector3d lo = box.V.colwise().minCoeff().transpose(), hi = box.V.colwise().maxCoeff().transpose();
+  for (long f = 0; f <= 120; f += 5) {
+    std::vector<geometry::TriangleMesh> objects;
+    for (int i = 0; i < 4; ++i) objects.push_back(mesh("object_" + std::to_string(i), f));
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(fft::intersecting_triangle_pairs(objects[size_t(i)], box), 0) << "frame " << f << ": object " << i << " crosses the box";
+      for (int j = i + 1; j < 4; ++j)
+        EXPECT_EQ(fft::intersecting_triangle_pairs(objects[size_t(i)], objects[size_t(j)]), 0)
+            << "frame " << f << ": objects " << i << " and " << j << " cross";
+    }
+    if (f == 120) {
+      for (int i = 0; i < 4; ++i) {
+        const auto& V = objects[size_t(i)].V;
+        // inside the box's walls, down on its floor
+        EXPECT_GT(V.col(0).minCoeff(), lo.x()) << i;
+        EXPECT_LT(V.col(0).maxCoeff(), hi.x()) << i;
+        EXPECT_GT(V.col(2).minCoeff(), lo.z()) << i;
+        EXPECT_LT(V.col(2).maxCoeff(), hi.z()) << i;
+        EXPECT_GT(V.col(1).minCoeff(), lo.y()) << i;
+        EXPECT_LT(V.col(1).minCoeff(), lo.y() + 0.3) << i;
+      }
+    }
+  }
+}
+
+TEST(World, TheSameCollisionInMillimetresIsTheMetresOneScaled) {
+  // two cubes thrown at each other while falling, once in metres (0.5 m, E 1e8 Pa, 500 kg/m^3,
+  // 2 m/s, g 9.81 m/s^2) and once in millimetres and kilograms (500 mm, E 1e5 kg/(mm s^2),
+  // 5e-7 kg/mm^3, 2000 mm/s, g 9810 mm/s^2): the automatic contact settings (dhat, kappa, slip)
+  // and the Newton tolerance follow the object's size and weight, so every surface point in
+  // millimetres is the metres one times 1000: to 5e-8 of the size with the stiffness fixed, to
+  // 3.5e-7 with it adapted during the solve (its decisions depend on the path Newton takes,
+  // which rounding changes); a fitted cubature's greedy choice of points also follows rounding
+  // (1.4e-5 apart), so both use the full quadrature
+  const modes::ModeSet metres = fft::contact_cube(0.5, 1e8, 500), millimetres = fft::contact_cube(500, 1e5, 5e-7);
+  auto run = [](const modes::ModeSet& ms, double unit) {
+    sim::SimulatorOptions o;
+    o.solver.tolerance = 1e-10;
+    o.solver.max_iterations = 200;  // the impact, at this tolerance
+    o.cubature = sim::CubatureMethod::Full;
+    o.gravity = {0, -9.81 * unit, 0};
+    sim::WorldContact contact;
+    contact.friction = 0.3;
+    sim::World world(contact);
+    o.initial_velocity = {2 * unit, 0.5 * unit, 0};
+    auto A = std::make_unique<sim::Simulator>(ms, o);
+    o.initial_velocity = {-2 * unit, 0, 0};
+    auto B = std::make_unique<sim::Simulator>(ms, o);
+    const geometry::TriangleMesh surface = io::box_surface({0, 0, 0}, Eigen::Vector3d::Constant(0.5 * unit), 6);
+    const Eigen::Isometry3d right = placed_at({0.6 * unit, 0.1 * unit, 0.2 * unit});
+    world.add_object(*A, Eigen::Isometry3d::Identity(), surface, "left cube");
+    world.add_object(*B, right, surface, "right cube");
+    for (int k = 0; k < 30; ++k) {
+      const auto r = world.step();
+      EXPECT_TRUE(r.converged) << k << ": " << r.message;
+    }
+    Points out(2 * surface.V.rows(), 3);
+    out.topRows(surface.V.rows()) = A->skin(surface.V).positions(A->state());
+    const Points xb = B->skin(surface.V).positions(B->state());
+    for (long v = 0; v < xb.rows(); ++v) out.row(surface.V.rows() + v) = (right * Eigen::Vector3d(xb.row(v).transpose())).transpose();
+    return Points(out / unit);
+  };
+  ASSERT_EQ(metres.weights.cols(), millimetres.weights.cols());
+  const Points in_metres = run(metres, 1), in_millimetres = run(millimetres, 1000);
+  const Points at_start = io::box_surface({0, 0, 0}, Eigen::Vector3d::Constant(0.5), 6).V;
+  EXPECT_GT((in_metres.topRows(at_start.rows()) - at_start).rowwise().norm().minCoeff(), 0.1);  // they moved
+  EXPECT_LT((in_millimetres - in_metres).rowwise().norm().maxCoeff(), 1e-6 * 0.5);
 }

@@ -483,6 +483,33 @@ void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const s
   fs::create_directories(fs::path(out_dir) / "points");
   geometry::write_point_cloud((fs::path(out_dir) / "points" / (stem + (c.text_format ? ".xyz" : ".ply"))).string(), c, x, n);
 }
+/// One picture per previewed frame of every object (deformed, a colour each) and the colliders,
+/// seen from above the scene's horizon (against gravity) so that the inside of a box shows.
+template <class FrameTime>
+void write_scene_previews(const Scene& scene, const std::vector<ObjectRun>& runs, const std::vector<ColliderRun>& collider_runs,
+                          const std::string& out_dir, const FrameTime& frame_time) {
+  static const std::array<std::array<unsigned char, 3>, 6> palette = {
+      {{70, 130, 220}, {220, 110, 70}, {90, 180, 110}, {200, 170, 60}, {150, 100, 200}, {80, 190, 200}}};
+  const Eigen::Vector3d up = scene.gravity.norm() > 0 ? Eigen::Vector3d(-scene.gravity.normalized()) : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d view = Eigen::Vector3d(0.35, 0.3, 1.0).normalized() + 1.2 * up;
+  for (size_t p = 0; p < runs[0].previews.size(); ++p) {
+    const long frame = runs[0].previews[p].first;
+    std::vector<geometry::TriangleMesh> shown;
+    std::vector<std::array<unsigned char, 3>> colours;
+    for (size_t i = 0; i < runs.size(); ++i) {
+      shown.push_back(runs[i].previews[p].second);
+      colours.push_back(palette[i % palette.size()]);
+    }
+    for (size_t k = 0; k < collider_runs.size(); ++k) {
+      shown.push_back(posed(collider_runs[k].mesh, collider_pose_at(scene.colliders[k], frame_time(frame))));
+      colours.push_back({190, 140, 90});
+    }
+    const std::string file = (fs::path(out_dir) / ("scene_preview_" + std::to_string(frame) + ".png")).string();
+    io::write_png_preview(file, shown, colours, view);
+    logger()->info("preview {}", file);
+  }
+}
+
 }  // namespace
 
 RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
@@ -799,6 +826,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       io::write_png_preview(file, shown, colours, Eigen::Vector3d(0.35, 0.3, 1.0));
       log->info("preview {}", file);
     }
+  if (runs.size() > 1) write_scene_previews(scene, runs, collider_runs, out_dir, frame_time);
   return summary;
 }
 

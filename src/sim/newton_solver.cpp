@@ -150,7 +150,8 @@ bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, con
   return ok;
 }
 
-StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, double tol, bool reuse) {
+StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, double tol, bool reuse, int iterations) {
+  const int budget = iterations > 0 ? iterations : settings_.max_iterations;
   StepReport report;
   const long N4 = Z.cols();
   model_hessian_ = true;
@@ -167,7 +168,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
   report.initial_gradient_norm = G.norm();
   double previous_gnorm = report.initial_gradient_norm;
   bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
-  for (int it = 0; it < settings_.max_iterations; ++it) {
+  for (int it = 0; it < budget; ++it) {
     bool fresh = !have_factor_;  // the factorisation is of the Hessian at this Z
     if (!have_factor_ && !refactor(f, Z, report)) {
       report.message = "the Hessian could not be factored (not positive definite even after projection)";
@@ -182,8 +183,9 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     double move = f.largest_move(D);
     if (move <= tol) {  // converged, whatever the age of the factorisation
       // the last correction is still taken (one solve, no evaluation): a warm start that is
-      // already within tolerance (an inertial prediction) would otherwise carry its error on
-      Z += D;
+      // already within tolerance (an inertial prediction) would otherwise carry its error on;
+      // bounded by collision detection as every step is (a gap can be far below the tolerance)
+      Z += (f.max_step ? std::min(1.0, f.max_step(Z, D)) : 1.0) * D;
       report.converged = true;
       report.iterations = it;
       break;
@@ -252,7 +254,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
   }
   if (!report.converged && report.message.empty()) {
     std::ostringstream msg;
-    msg << "Newton did not converge in " << settings_.max_iterations << " iterations (gradient norm " << G.norm()
+    msg << "Newton did not converge in " << budget << " iterations (gradient norm " << G.norm()
         << " from " << report.initial_gradient_norm << "); raise solver.max_iterations, use more load steps "
         << "or a smaller time step";
     report.message = msg.str();

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
@@ -35,6 +36,33 @@ struct World::Impl {
   }
   void scatter(const HandleMatrix& Z) {
     for (size_t b = 0; b < objects.size(); ++b) objects[b]->step_state() = Z.middleCols(offsets[b], objects[b]->step_state().cols());
+  }
+
+  /// Newton on the joint objective in pieces of kStiffenEvery iterations, the contact stiffened
+  /// between them where a gap fell below a tenth of dhat (IPC updates kappa within the solve, Li
+  /// et al. 2020 section 4.3): a stiff reduced body taking an impact on one vertex pushes it to
+  /// the touching distance, where the barrier at the step's stiffness cannot hold it, and Newton
+  /// then crawls along the collision detection's floor until its budget ends.
+  StepReport stiffening_minimise(const NewtonObjective& f, HandleMatrix& Z, double tolerance, bool reuse) {
+    constexpr int kStiffenEvery = 10;
+    const int budget = newton.settings().max_iterations;
+    if (objects.size() == 1) return newton.minimise(f, Z, tolerance, reuse);  // nothing to touch: as the simulator alone
+    StepReport total;
+    for (int used = 0; used < budget;) {
+      const int piece = std::min(kStiffenEvery, budget - used);
+      const StepReport r = newton.minimise(f, Z, tolerance, reuse || used > 0, piece);
+      add_round(total, r, used == 0);
+      used += r.iterations;
+      if (r.converged || r.iterations < piece) break;  // done, or failed otherwise
+      if (term->stiffen(Z)) newton.forget_factor();
+    }
+    if (!total.converged && total.iterations >= budget) {
+      std::ostringstream msg;
+      msg << "Newton did not converge in " << budget << " iterations (gradient norm " << total.gradient_norm << " from "
+          << total.initial_gradient_norm << "); raise solver.max_iterations, use more load steps or a smaller time step";
+      total.message = msg.str();
+    }
+    return total;
   }
 
   /// The joint objective of every object's own objective `parts` and the contact.
@@ -169,7 +197,7 @@ StepReport World::step() {
     for (Simulator* s : w.objects) parts.push_back(s->step_objective());
     const NewtonObjective f = w.joint(std::move(parts));
     HandleMatrix Z = w.joint_step_state();
-    const StepReport r = w.newton.minimise(f, Z, tolerance, reuse);
+    const StepReport r = w.stiffening_minimise(f, Z, tolerance, reuse);
     w.scatter(Z);
     add_round(total, r, round == 0);
     if (reached || !r.converged) break;

@@ -67,8 +67,9 @@ public:
 
   /// Minimises `f` from Z until a step moves no point more than `tolerance` (m). `reuse`: keep
   /// the factorisation from the last call, and this call's first one, while Newton contracts
-  /// fast (refactoring when it does not).
-  StepReport minimise(const NewtonObjective& f, HandleMatrix& Z, double tolerance, bool reuse);
+  /// fast (refactoring when it does not). `iterations`: this call's budget (0: the settings').
+  StepReport minimise(const NewtonObjective& f, HandleMatrix& Z, double tolerance, bool reuse, int iterations = 0);
+  const NewtonSettings& settings() const { return settings_; }
 
   /// Drops the kept factorisation (the objective's Hessian changed: a term added, say).
   void forget_factor() { have_factor_ = false; }

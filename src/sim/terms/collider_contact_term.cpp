@@ -305,7 +305,7 @@ double ColliderContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& 
     if (tri.empty()) continue;
     const double d0 = s.nearest(q0, tri).distance;
     if (!(d0 > 0)) return 0;
-    alpha = std::min(alpha, alpha * s.advance(q0, alpha * dq, tri, kKeptGap * std::min(d0, s.contact.distance)));
+    alpha = std::min(alpha, alpha * s.advance(q0, alpha * dq, tri, contact::floor_gap(d0, s.contact.distance)));
   }
   return alpha;
 }
@@ -338,7 +338,7 @@ double ColliderContactTerm::max_pose_fraction(const HandleMatrix& Z, const Eigen
       const double s0 = double(k) / pieces;
       if (s0 >= fraction) break;
       const Eigen::Vector3d qa = inverse[size_t(k)] * x, qb = inverse[size_t(k) + 1] * x;
-      const double t = s.advance(qa, qb - qa, tri, kKeptGap * std::min(d0, s.contact.distance));
+      const double t = s.advance(qa, qb - qa, tri, contact::floor_gap(d0, s.contact.distance));
       if (t < 1) {
         fraction = std::min(fraction, s0 + t / pieces);
         break;

@@ -122,7 +122,11 @@ double GroundContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   const Eigen::RowVectorXd approach = -(n_.transpose() * D) * samples_.a;  // gap lost per unit step
   const VectorX d = gaps(Z);
   for (long i = 0; i < samples_.size(); ++i)
-    if (approach(i) > 0) alpha = std::min(alpha, 0.9 * d(i) / approach(i));
+    if (approach(i) > 0) {
+      // a tenth of the gap kept, as contact::floor_gap, of the gap itself also beyond dhat
+      const double kept = std::max(contact::kKeptGap * d(i), contact::floor_gap(d(i), contact_.distance));
+      alpha = std::min(alpha, (d(i) - kept) / approach(i));
+    }
   return alpha;
 }
 

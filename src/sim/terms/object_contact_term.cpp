@@ -416,28 +416,38 @@ ObjectContactTerm::~ObjectContactTerm() = default;
 
 long ObjectContactTerm::bodies() const { return long(impl_->bodies.size()); }
 
-void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
+bool ObjectContactTerm::stiffen(const HandleMatrix& Z) {
   Impl& s = *impl_;
-  s.lagged.clear();
-  if (!(time_step > 0)) return;
   const std::vector<WorldPoints> x = s.positions(Z);
-  // a pair whose gap fell below a tenth of dhat gets twice the stiffness (IPC's adaptive kappa,
-  // Li et al. 2020 section 4.3): a load on a few vertices (a cow's hooves) otherwise settles at
-  // gaps so small that the CCD of any sliding along them cuts every Newton step to a fraction of
-  // a percent (docs/simulation.md, "Objects in contact")
+  // IPC's adaptive kappa (Li et al. 2020 section 4.3): near the wall the barrier's force goes as
+  // kappa / gap, so a pair whose gap fell below a tenth of dhat gets the factor that restores that
+  // gap under the same force (the ratio of the two gaps, at least 2). A load on a few vertices
+  // (a cow landing on a hoof) otherwise settles at gaps so small that the CCD of any sliding
+  // along them cuts every Newton step to a fraction of a percent (docs/simulation.md)
   std::vector<double> lowest(s.boost.size(), kInf);
   s.for_each_contact(x, [&](long a, long, long b, const Nearest& n, const Eigen::Vector3d&) {
     double& l = lowest[s.pair_index(a, b)];
     l = std::min(l, n.distance);
   });
+  bool changed = false;
   for (long a = 0; a < long(s.bodies.size()); ++a)
     for (long b = a + 1; b < long(s.bodies.size()); ++b) {
       const size_t k = s.pair_index(a, b);
-      // near the wall the barrier's force goes as kappa / gap, so the boost that restores a gap
-      // of dhat/10 under the same force is the ratio of the two gaps
-      if (lowest[k] < kKeptGap * s.pair_distance(a, b))
-        s.boost[k] = std::min(kMostBoost, s.boost[k] * std::max(2.0, kKeptGap * s.pair_distance(a, b) / lowest[k]));
+      const double kept = kKeptGap * s.pair_distance(a, b);
+      if (lowest[k] < kept && s.boost[k] < kMostBoost) {
+        s.boost[k] = std::min(kMostBoost, s.boost[k] * std::max(2.0, kept / lowest[k]));
+        changed = true;
+      }
     }
+  return changed;
+}
+
+void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
+  Impl& s = *impl_;
+  s.lagged.clear();
+  if (!(time_step > 0)) return;
+  const std::vector<WorldPoints> x = s.positions(Z);
+  stiffen(Z);
   if (!(s.friction > 0)) return;
   s.for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
     Lagged l;
@@ -515,7 +525,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
           const auto [on_point, on_triangle] = closest(0);
           const double d0 = (on_point - on_triangle).norm();
           if (!(d0 > 0)) return 0;
-          const double floor_gap = kKeptGap * std::min(d0, dh);
+          const double floor_gap = contact::floor_gap(d0, dh);
           const auto& [v, dv] = triangle;
           alpha *= geometry::conservative_advance(point, triangle, closest, floor_gap, [&] {
             return geometry::plane_advance(p - v[0], point.move[0] - dv[0], v[1] - v[0], dv[1] - dv[0], v[2] - v[0], dv[2] - dv[0],
@@ -569,7 +579,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
           const auto [on_edge, on_other] = closest(0);
           const double d0 = (on_edge - on_other).norm();
           if (!(d0 > 0)) return 0;
-          const double floor_gap = kKeptGap * std::min(d0, dh);
+          const double floor_gap = contact::floor_gap(d0, dh);
           const auto &[p, dp] = edge;
           const auto &[q, dq] = other;
           alpha *= geometry::conservative_advance(edge, other, closest, floor_gap, [&] {

@@ -8,6 +8,7 @@
 //   while its tangential force stays below mu lambda and slides with mu lambda otherwise.
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -23,6 +24,16 @@ inline constexpr double kKeptGap = 0.1;
 /// A start closer than this fraction of the barrier distance counts as touching: rounding
 /// decides whether a point on a surface is at distance 0 or 1e-17 from it, and neither is a gap.
 inline constexpr double kTouching = 1e-3;
+
+/// The gap a step may close a pair's gap d0 down to (dh: the barrier distance): a tenth of it
+/// (kKeptGap), but never below the touching distance kTouching dh. The log barrier gains only
+/// about kappa dh^2 ln 10 per decade the gap closes, so a single vertex taking an impact (a
+/// stiff reduced body lands on one vertex) could otherwise lose a decade every Newton iteration
+/// until rounding lets the surfaces cross: the box scene's cow reached gaps of 1e-20 m.
+inline double floor_gap(double d0, double dh) {
+  const double tenth = kKeptGap * std::min(d0, dh);
+  return d0 > kTouching * dh ? std::max(tenth, kTouching * dh) : tenth;
+}
 
 inline double barrier(double d, double dh) { return -(d - dh) * (d - dh) * std::log(d / dh); }
 inline double barrier_slope(double d, double dh) { return -2 * (d - dh) * std::log(d / dh) - (d - dh) * (d - dh) / d; }

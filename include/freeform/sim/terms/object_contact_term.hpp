@@ -55,8 +55,12 @@ public:
   ~ObjectContactTerm();
 
   /// Lags the normal forces, frames, triangles and slip origins to the joint state Z, and
-  /// doubles the stiffness of pairs closer than a tenth of dhat (time_step > 0).
+  /// stiffens the pairs closer than a tenth of dhat (time_step > 0).
   void begin_step(const HandleMatrix& Z, double time_step);
+  /// Raises the stiffness of every pair of objects whose gap at Z is below a tenth of dhat (by
+  /// the ratio of the two, at least 2, at most 1024 in all); true when one changed, so the
+  /// objective did.
+  bool stiffen(const HandleMatrix& Z);
   /// E(Z) (+infinity when two surfaces touch); adds the gradient (3 x 4N) and the projected
   /// Hessian (12N x 12N, the layout of the joint objective) when given.
   double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const;
