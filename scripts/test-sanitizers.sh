@@ -22,6 +22,6 @@ skip='installed_package_consumer'
 if [[ "${1:-}" != "--all" ]]; then
   skip+='|BeamAccuracy\.|HardCases\.(StiffnessContrast|NearlyIncompressible|ThinPlate|RandomKernelPlacements|SparsePointCloud)'
   skip+='|FemSolver\.TipConverges|FittedCubature\.(StaticSag|StoredRuleIsReused|APoorRule)|FfbuildCli\.(BundledSplat|DefaultsScale)'
-  skip+='|Scene\.TwoObjects|Simulator\.QuasiNewton|LockingFree\.StaticSolve|Colliders\.BundledArm|World\.AStack'
+  skip+='|Scene\.TwoObjects|Simulator\.QuasiNewton|LockingFree\.StaticSolve|Colliders\.BundledArm|World\.(AStack|BundledBox|TheSameCollision)'
 fi
 ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -E "$skip" --timeout 1200
