@@ -56,4 +56,17 @@ ax.grid(True, which="both", alpha=0.3)
 ax.legend()
 fig.tight_layout()
 fig.savefig(results / "sim_speed_error.png", dpi=110)
-print("wrote", results / "build_scale.png", results / "sim_speed_error.png")
+
+# objects in contact: steps per second of a world of N cubes against N, with the targets
+world = [r for r in rows("world_scaling.csv") if r["ground"] == "1"]
+fig, ax = plt.subplots(figsize=(6, 4))
+ax.loglog([int(r["objects"]) for r in world], [float(r["steps_per_second"]) for r in world], "o-", label="measured (m = 16)")
+ax.loglog([10, 100], [60, 10], "r*", markersize=12, label="targets: 10 objects 60/s, 100 objects 10/s")
+ax.set_xlabel("objects in the world")
+ax.set_ylabel("implicit Euler steps / s (1 thread)")
+ax.set_title("a row of cubes on the ground, neighbours colliding (ffbench_world)", fontsize=9)
+ax.grid(True, which="both", alpha=0.3)
+ax.legend(fontsize=8)
+fig.tight_layout()
+fig.savefig(results / "world_scaling.png", dpi=110)
+print("wrote", results / "build_scale.png", results / "sim_speed_error.png", results / "world_scaling.png")

@@ -781,6 +781,11 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       world_report = world->step();
       solve_seconds += step_clock.seconds();
       iterations += world_report.iterations;
+      if (!world_report.converged) {  // one solve for all of them: said once
+        const std::string msg = "the objects in contact, step " + std::to_string(f) + ": " + world_report.message;
+        summary.failures.push_back(msg);
+        log->error("{}", msg);
+      }
     }
     for (size_t i = 0; i < runs.size(); ++i) {
       sim::StepReport r;
@@ -797,15 +802,18 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       ++summary.steps;
       if (!r.converged) {
         ++summary.not_converged;
-        const std::string msg = "objects[" + std::to_string(i) + "] " + (scene.is_static ? "load step " : "step ") +
-                                std::to_string(f) + ": " + r.message;
-        summary.failures.push_back(msg);
-        log->error("{}", msg);
+        if (runs[i].world_index < 0) {
+          const std::string msg = "objects[" + std::to_string(i) + "] " + (scene.is_static ? "load step " : "step ") +
+                                  std::to_string(f) + ": " + r.message;
+          summary.failures.push_back(msg);
+          log->error("{}", msg);
+        }
       }
       emit(runs[i], f, scene.is_static ? double(f) / double(steps) : runs[i].sim->time(), &r);
       if (f == steps || f % std::max<long>(1, steps / 10) == 0)
-        log->info("frame {}/{}: {} Newton iterations, {} factorisations, |g| {:.3e}, elastic energy {:.6g} J{}", f, steps,
-                  r.iterations, r.factorizations, r.gradient_norm, r.elastic_energy, r.converged ? "" : " NOT CONVERGED");
+        log->info("{}frame {}/{}: {} Newton iterations, {} factorisations, |g| {:.3e}, elastic energy {:.6g} J{}",
+                  runs.size() > 1 ? "objects[" + std::to_string(i) + "] " : std::string(), f, steps, r.iterations, r.factorizations,
+                  r.gradient_norm, r.elastic_energy, r.converged ? "" : " NOT CONVERGED");
     }
     emit_colliders(f);
   }
