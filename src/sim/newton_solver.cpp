@@ -30,6 +30,13 @@ void zero_fixed(HandleMatrix& M, const std::vector<char>& fixed) {
 }
 }  // namespace
 
+std::string not_converged_message(int iterations, double gradient_norm, double initial_gradient_norm) {
+  std::ostringstream msg;
+  msg << "Newton did not converge in " << iterations << " iterations (gradient norm " << gradient_norm << " from "
+      << initial_gradient_norm << "); raise solver.max_iterations, use more load steps or a smaller time step";
+  return msg.str();
+}
+
 void add_round(StepReport& total, const StepReport& r, bool first) {
   total.iterations += r.iterations;
   total.factorizations += r.factorizations;
@@ -252,13 +259,8 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     report.iterations = it + 1;
     if (step_move <= tol) { report.converged = true; break; }
   }
-  if (!report.converged && report.message.empty()) {
-    std::ostringstream msg;
-    msg << "Newton did not converge in " << budget << " iterations (gradient norm " << G.norm()
-        << " from " << report.initial_gradient_norm << "); raise solver.max_iterations, use more load steps "
-        << "or a smaller time step";
-    report.message = msg.str();
-  }
+  if (!report.converged && report.message.empty())
+    report.message = not_converged_message(budget, G.norm(), report.initial_gradient_norm);
   report.gradient_norm = G.norm();
   report.energy = E;  // the objective at the final Z, kept up to date by the line search
   return report;

@@ -6,7 +6,6 @@
 
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
@@ -56,12 +55,8 @@ struct World::Impl {
       if (r.converged || r.iterations < piece) break;  // done, or failed otherwise
       if (term->stiffen(Z)) newton.forget_factor();
     }
-    if (!total.converged && total.iterations >= budget) {
-      std::ostringstream msg;
-      msg << "Newton did not converge in " << budget << " iterations (gradient norm " << total.gradient_norm << " from "
-          << total.initial_gradient_norm << "); raise solver.max_iterations, use more load steps or a smaller time step";
-      total.message = msg.str();
-    }
+    if (!total.converged && total.iterations >= budget)
+      total.message = not_converged_message(budget, total.gradient_norm, total.initial_gradient_norm);
     return total;
   }
 

@@ -34,6 +34,9 @@ struct StepReport {
   std::vector<double> energy_history;  ///< total energy after each Newton iteration
 };
 
+/// "Newton did not converge in `iterations` iterations (gradient norm ... from ...)", with the hint.
+std::string not_converged_message(int iterations, double gradient_norm, double initial_gradient_norm);
+
 /// Adds the report of one round of a step (a solve after a collider increment) to the step's:
 /// counts summed, the last round's state and energies, the first round's initial gradient.
 void add_round(StepReport& total, const StepReport& round, bool first);

@@ -2,7 +2,7 @@
 // contact vertices, grids of the triangles and edges where two objects' boxes overlap (rebuilt
 // per evaluation: they move), the nearest triangle of each other object per vertex and the
 // close edge pairs, the contact rows that map a world-space gradient and Hessian to the handles
-// of the two objects, and additive CCD. It is one unit: the energy, the forces, the CCD and the
+// of the two objects, and the collision detection's broad phase. It is one unit: the energy, the forces, the CCD and the
 // start's check read the same positions, patches and rows (Impl), which splitting would pass
 // between files.
 #include "freeform/sim/terms/object_contact_term.hpp"
@@ -64,7 +64,7 @@ struct ObjectContactTerm::Impl {
   std::vector<MatrixX> a_transposed;  // per body: vertices.a^T (tall product for positions)
   double friction = 0;
   long joint_columns = 0;
-  std::vector<double> boost;  // per pair of objects: its stiffness's factor, doubled while a gap is below kKeptGap dhat
+  std::vector<double> boost;  // per pair of objects: its stiffness's factor, raised while a gap is below kKeptGap dhat
   std::vector<Lagged> lagged;
 
   /// Every body's vertex positions (world) at the joint state Z.
@@ -348,6 +348,31 @@ struct ObjectContactTerm::Impl {
         }
     }
   }
+
+  /// ObjectContactTerm::stiffen at positions x.
+  bool stiffen(const std::vector<WorldPoints>& x) {
+    // IPC's adaptive kappa (Li et al. 2020 section 4.3): near the wall the barrier's force goes as
+    // kappa / gap, so a pair whose gap fell below a tenth of dhat gets the factor that restores that
+    // gap under the same force (the ratio of the two gaps, at least 2). A load on a few vertices
+    // (a cow landing on a hoof) otherwise settles at gaps so small that the CCD of any sliding
+    // along them cuts every Newton step to a fraction of a percent (docs/simulation.md)
+    std::vector<double> lowest(boost.size(), kInf);
+    for_each_contact(x, [&](long a, long, long b, const Nearest& n, const Eigen::Vector3d&) {
+      double& l = lowest[pair_index(a, b)];
+      l = std::min(l, n.distance);
+    });
+    bool changed = false;
+    for (long a = 0; a < long(bodies.size()); ++a)
+      for (long b = a + 1; b < long(bodies.size()); ++b) {
+        const size_t k = pair_index(a, b);
+        const double kept = kKeptGap * pair_distance(a, b);
+        if (lowest[k] < kept && boost[k] < kMostBoost) {
+          boost[k] = std::min(kMostBoost, boost[k] * std::max(2.0, kept / lowest[k]));
+          changed = true;
+        }
+      }
+    return changed;
+  }
 };
 
 ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double friction, const HandleMatrix& Z)
@@ -416,38 +441,14 @@ ObjectContactTerm::~ObjectContactTerm() = default;
 
 long ObjectContactTerm::bodies() const { return long(impl_->bodies.size()); }
 
-bool ObjectContactTerm::stiffen(const HandleMatrix& Z) {
-  Impl& s = *impl_;
-  const std::vector<WorldPoints> x = s.positions(Z);
-  // IPC's adaptive kappa (Li et al. 2020 section 4.3): near the wall the barrier's force goes as
-  // kappa / gap, so a pair whose gap fell below a tenth of dhat gets the factor that restores that
-  // gap under the same force (the ratio of the two gaps, at least 2). A load on a few vertices
-  // (a cow landing on a hoof) otherwise settles at gaps so small that the CCD of any sliding
-  // along them cuts every Newton step to a fraction of a percent (docs/simulation.md)
-  std::vector<double> lowest(s.boost.size(), kInf);
-  s.for_each_contact(x, [&](long a, long, long b, const Nearest& n, const Eigen::Vector3d&) {
-    double& l = lowest[s.pair_index(a, b)];
-    l = std::min(l, n.distance);
-  });
-  bool changed = false;
-  for (long a = 0; a < long(s.bodies.size()); ++a)
-    for (long b = a + 1; b < long(s.bodies.size()); ++b) {
-      const size_t k = s.pair_index(a, b);
-      const double kept = kKeptGap * s.pair_distance(a, b);
-      if (lowest[k] < kept && s.boost[k] < kMostBoost) {
-        s.boost[k] = std::min(kMostBoost, s.boost[k] * std::max(2.0, kept / lowest[k]));
-        changed = true;
-      }
-    }
-  return changed;
-}
+bool ObjectContactTerm::stiffen(const HandleMatrix& Z) { return impl_->stiffen(impl_->positions(Z)); }
 
 void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   Impl& s = *impl_;
   s.lagged.clear();
   if (!(time_step > 0)) return;
   const std::vector<WorldPoints> x = s.positions(Z);
-  stiffen(Z);
+  s.stiffen(x);
   if (!(s.friction > 0)) return;
   s.for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
     Lagged l;

@@ -13,9 +13,9 @@
 // kappa w_i (b'' n n^T + b' / d (I - n n^T)), whose second part is negative (b' < 0) and is
 // dropped when a projected Hessian is asked for.
 //
-// Nothing crosses: every Newton direction is cut by additive continuous collision detection
-// (max_step), and a moving collider advances only as far as keeps every gap above a tenth of
-// itself (max_pose_fraction); the simulator then lets the object respond and advances again.
+// Nothing crosses: every Newton direction is cut by continuous collision detection
+// (max_step), and a moving collider advances only as far as keeps every gap above
+// contact::floor_gap of itself (max_pose_fraction); the simulator then lets the object respond and advances again.
 // Only sample points against triangles are tested: a collider's sharp edge can reach between
 // the object's samples by up to their spacing (docs/simulation.md).
 #include <Eigen/Geometry>
@@ -56,8 +56,8 @@ public:
   double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) const;
 
   /// The largest fraction (<= 1) of the change D from Z that keeps every sample's distance to
-  /// the collider above a tenth of what it is (additive CCD: distances are 1-Lipschitz along
-  /// the straight path of each sample).
+  /// the collider above contact::floor_gap of what it is (along the straight path of each sample,
+  /// where the distance to a triangle is convex).
   double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
   /// The largest fraction (<= 1) of the way from the current pose to `target` (translation
   /// interpolated linearly, rotation by slerp) that keeps every gap at Z above a tenth of itself.

@@ -14,14 +14,13 @@
 // semi-definite; the distance's own curvature is left out) and IPC's friction Hessian, mapped to
 // the handles of both objects (the coupling blocks that make one solve of all objects' handles).
 // Edges of two objects whose closest points are inside both add kappa b(d) on their distance. A
-// pair of objects whose gap fell below a tenth of dhat at a step's start has its kappa doubled
-// from then on (IPC's adaptive stiffness), up to 1024 times the automatic one.
+// pair of objects whose gap falls below a tenth of dhat has its kappa raised (stiffen(): IPC's
+// adaptive stiffness), up to 1024 times the automatic one.
 //
-// Nothing crosses: max_step() bounds every Newton direction by additive continuous collision
-// detection (ACCD; Li et al. 2021) on each vertex-triangle pair whose swept boxes meet, so no
-// distance falls below a tenth of where it started. Only vertices against triangles are
-// tested: an edge of one object can pass between the vertices of another by up to their
-// spacing (docs/simulation.md).
+// Nothing crosses: max_step() bounds every Newton direction by continuous collision detection
+// (geometry/conservative_advance.hpp) on each vertex-triangle and edge-edge pair whose swept
+// boxes meet, so no distance falls below contact::floor_gap of where it started (a tenth of
+// it, never below a thousandth of dhat; docs/simulation.md).
 #include <Eigen/Geometry>
 
 #include <memory>
@@ -65,7 +64,7 @@ public:
   /// Hessian (12N x 12N, the layout of the joint objective) when given.
   double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const;
   /// The largest fraction (<= 1) of the joint change D from Z that keeps every vertex-triangle
-  /// distance above a tenth of itself (or of dhat, when farther).
+  /// and edge-edge distance above contact::floor_gap of itself.
   double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
   /// The total force of the other objects on object `body` at Z (N, world frame).
   Eigen::Vector3d force_on(long body, const HandleMatrix& Z) const;
