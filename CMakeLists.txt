@@ -61,6 +61,7 @@ add_library(freeform SHARED
   src/assembly/weight_hessian.cpp
   src/eigen/eigen_result.cpp
   src/eigen/dense_eigen.cpp
+  src/eigen/block_cholesky.cpp
   src/modes/skinning_basis.cpp
   src/modes/pressure_space.cpp
   src/modes/eigen_clusters.cpp

@@ -24,6 +24,7 @@ add_executable(freeform_tests
   test_colliders.cpp
   test_world.cpp
   test_conservative_advance.cpp
+  test_block_cholesky.cpp
   test_settings.cpp
 )
 target_link_libraries(freeform_tests PRIVATE FreeForm::freeform GTest::gtest_main HDF5::HDF5 assimp::assimp CGAL::CGAL)

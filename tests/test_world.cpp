@@ -134,8 +134,14 @@ TEST(World, ContactGradientMatchesFiniteDifferencesOfItsEnergy) {
   }
   EXPECT_LT(worst, 1e-5 * G.cwiseAbs().maxCoeff()) << "largest gradient entry " << G.cwiseAbs().maxCoeff();
   // the Hessian given is symmetric positive semi-definite (barrier Gauss-Newton, IPC friction)
-  MatrixX H = MatrixX::Zero(6 * n4, 6 * n4);
-  term.evaluate(Z, nullptr, &H);
+  std::vector<std::vector<long>> parts(2);  // the joint layout r * 2n4 + offset + c, per body
+  for (long b = 0; b < 2; ++b)
+    for (long r = 0; r < 3; ++r)
+      for (long c = 0; c < n4; ++c) parts[size_t(b)].push_back(r * 2 * n4 + b * n4 + c);
+  eigen::BlockSparseMatrix blocks(parts);
+  term.evaluate(Z, nullptr, &blocks);
+  ASSERT_EQ(blocks.couplings().size(), 1u);
+  const MatrixX H = blocks.to_dense();
   EXPECT_LT((H - H.transpose()).cwiseAbs().maxCoeff(), 1e-9 * H.cwiseAbs().maxCoeff());
   const Eigen::SelfAdjointEigenSolver<MatrixX> eig(H);
   EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-9 * eig.eigenvalues().maxCoeff());

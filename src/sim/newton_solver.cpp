@@ -58,23 +58,18 @@ void NewtonSolver::clear_pairs() {
 }
 
 bool NewtonSolver::refactor(const NewtonObjective& f, const HandleMatrix& Z, StepReport& report) {
-  MatrixX H;
   // the exact Hessian first; projected per point if that is not positive definite; then with a
   // small diagonal shift on top
   for (int attempt = 0; attempt < 3; ++attempt) {
+    eigen::BlockSparseMatrix H;
     f.hessian(Z, H, attempt >= 1, model_hessian_);
     for (size_t i = 0; i < f.fixed.size(); ++i)
-      if (f.fixed[i]) {
-        H.row(long(i)).setZero();
-        H.col(long(i)).setZero();
-        H(long(i), long(i)) = 1.0;
-      }
-    if (attempt == 2) H.diagonal().array() += 1e-8 * H.diagonal().cwiseAbs().maxCoeff();
-    if (!factor_) factor_.emplace();
-    factor_->compute(H);
+      if (f.fixed[i]) H.fix(long(i));
+    if (attempt == 2) H.shift_diagonal(1e-8 * H.largest_diagonal());
+    const bool factored = factor_.compute(std::move(H));
     ++report.factorizations;
     clear_pairs();
-    if (factor_->info() == Eigen::Success) { have_factor_ = true; return true; }
+    if (factored) { have_factor_ = true; return true; }
   }
   have_factor_ = false;
   return false;
@@ -88,7 +83,7 @@ VectorX NewtonSolver::inverse_hessian_times(VectorX q) const {
     a[i] = qn_rho_[i] * qn_s_[i].dot(q);
     q -= a[i] * qn_y_[i];
   }
-  VectorX r = factor_->solve(q);
+  VectorX r = factor_.solve(q);
   for (size_t i = 0; i < k; ++i) r += (a[i] - qn_rho_[i] * qn_y_[i].dot(r)) * qn_s_[i];
   return r;
 }
@@ -120,7 +115,7 @@ void NewtonSolver::remember_step(const HandleMatrix& step, const HandleMatrix& g
 bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, const HandleMatrix& D, HandleMatrix G_trial,
                             double bound, StepReport& report, HandleMatrix& Z_out, double& E_out, HandleMatrix& G_out) {
   if (!settings_.watchdog) return false;
-  const std::optional<Eigen::LLT<MatrixX>> factor0 = factor_;
+  eigen::BlockCholesky factor0 = std::move(factor_);  // refactor() builds a new one
   const auto s0 = qn_s_, y0 = qn_y_;
   const auto rho0 = qn_rho_;
   const HandleMatrix Z_trial = Z + D;
@@ -128,7 +123,7 @@ bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, con
   bool ok = false;
   if (refactor(f, Z_trial, report)) {
     zero_fixed(G_trial, f.fixed);
-    HandleMatrix Dw = as_matrix(-factor_->solve(as_vector(G_trial)), N4);
+    HandleMatrix Dw = as_matrix(-factor_.solve(as_vector(G_trial)), N4);
     zero_fixed(Dw, f.fixed);
     HandleMatrix G_watch(3, N4);
     // not across a contact: the watchdog's step is bounded by collision detection as any other
@@ -146,7 +141,7 @@ bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, con
     }
   }
   if (!ok) {
-    factor_ = factor0;
+    factor_ = std::move(factor0);
     qn_s_ = s0;
     qn_y_ = y0;
     qn_rho_ = rho0;

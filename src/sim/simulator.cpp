@@ -240,8 +240,8 @@ struct Simulator::Impl {
   NewtonObjective objective() {
     NewtonObjective f;
     f.value = [this](const HandleMatrix& Zc, HandleMatrix* grad) { return evaluate(Zc, grad, nullptr, false); };
-    f.hessian = [this](const HandleMatrix& Zc, MatrixX& H, bool project, bool model) {
-      evaluate(Zc, nullptr, &H, project, nullptr, model ? hessian_term : nullptr);
+    f.hessian = [this](const HandleMatrix& Zc, eigen::BlockSparseMatrix& H, bool project, bool model) {
+      evaluate(Zc, nullptr, &H.make_dense(3 * N4), project, nullptr, model ? hessian_term : nullptr);
     };
     // the largest move over the objective's cubature points
     f.largest_move = [this](const HandleMatrix& D) { return (D * elastic.points().a).colwise().norm().maxCoeff(); };

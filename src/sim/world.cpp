@@ -1,6 +1,7 @@
 // The world (sim/world.hpp): the joint state is every object's handles side by side (3 x sum
-// 4 n_b), so a joint Hessian block (r, r') holds each object's own block (r, r') on its diagonal
-// and the contact's coupling blocks off it. The objects' stages (Simulator::begin_step ...
+// 4 n_b). The joint Hessian is a block matrix with a part per object (eigen/block_cholesky.hpp):
+// each object's own Hessian is its diagonal block, and the contact's coupling blocks join the
+// objects that touch, so objects apart cost their own factorisation only. The objects' stages (Simulator::begin_step ...
 // end_step) do what a single object's step does; one NewtonSolver minimises their sum.
 #include "freeform/sim/world.hpp"
 
@@ -20,6 +21,9 @@ struct World::Impl {
   std::vector<ContactBody> bodies;
   std::vector<long> offsets;  // first column of each object's handles in the joint state
   long columns = 0;
+  // per object: the joint Hessian's coordinates r * columns + offset + c of its handles Z(r, c),
+  // in the order of its own Hessian (r * 4n + c): the joint Hessian's blocks
+  std::vector<std::vector<long>> part_coordinates;
   std::unique_ptr<ObjectContactTerm> term;
   NewtonSolver newton;
 
@@ -76,14 +80,12 @@ struct World::Impl {
       }
       return E;
     };
-    f.hessian = [this, shared](const HandleMatrix& Z, MatrixX& H, bool project, bool model) {
-      H.setZero(3 * columns, 3 * columns);
+    f.hessian = [this, shared](const HandleMatrix& Z, eigen::BlockSparseMatrix& H, bool project, bool model) {
+      H = eigen::BlockSparseMatrix(part_coordinates);
       for (size_t b = 0; b < shared->size(); ++b) {
-        const long n4 = objects[b]->state().cols(), o = offsets[b];
-        MatrixX Hb;
-        (*shared)[b].hessian(Z.middleCols(o, n4), Hb, project, model);
-        for (int r = 0; r < 3; ++r)
-          for (int rr = 0; rr < 3; ++rr) H.block(r * columns + o, rr * columns + o, n4, n4) = Hb.block(r * n4, rr * n4, n4, n4);
+        eigen::BlockSparseMatrix own;
+        (*shared)[b].hessian(Z.middleCols(offsets[b], objects[b]->state().cols()), own, project, model);
+        H.diagonal(long(b)) = std::move(own.diagonal(0));
       }
       term->evaluate(Z, nullptr, &H);
     };
@@ -157,6 +159,14 @@ int World::add_object(Simulator& simulator, const Eigen::Isometry3d& placement, 
   w.objects.push_back(&simulator);
   w.offsets.push_back(w.columns);
   w.columns = columns;
+  w.part_coordinates.clear();
+  for (size_t b = 0; b < w.objects.size(); ++b) {
+    std::vector<long> coordinates;
+    const long n4 = w.objects[b]->state().cols();
+    for (long r = 0; r < 3; ++r)
+      for (long c = 0; c < n4; ++c) coordinates.push_back(r * columns + w.offsets[b] + c);
+    w.part_coordinates.push_back(std::move(coordinates));
+  }
   w.term = std::move(term);
   // one solver for all: the largest iteration budget of the objects' settings, the first's others
   NewtonSettings newton;

@@ -1,8 +1,9 @@
 #pragma once
 // Newton's method on the reduced objective over the handles Z (3 x 4n), for implicit Euler
 // steps and static load steps alike (METHOD.md section 5): a Cholesky factorisation of the
-// Hessian (projected to positive semi-definite point by point when the exact one is not
-// positive definite), a backtracking line search with Armijo's condition on the objective, a
+// Hessian (by blocks where several objects are solved together, eigen/block_cholesky.hpp;
+// projected to positive semi-definite point by point when the exact one is not positive
+// definite), a backtracking line search with Armijo's condition on the objective, a
 // watchdog step when a full step raises it, and, when asked to reuse the factorisation
 // across calls, L-BFGS pairs that correct it (Nocedal and Wright, algorithm 7.4, with H0 the
 // kept Hessian). Converged when a step moves no point by more than the tolerance.
@@ -10,12 +11,10 @@
 // The solver knows the objective only through NewtonObjective: one call per evaluation of the
 // whole objective, never per point.
 #include <functional>
-#include <optional>
 #include <string>
 #include <vector>
 
-#include <Eigen/Cholesky>
-
+#include "freeform/eigen/block_cholesky.hpp"
 #include "freeform/sim/reduced_model.hpp"
 
 namespace freeform::sim {
@@ -45,10 +44,12 @@ void add_round(StepReport& total, const StepReport& round, bool first);
 struct NewtonObjective {
   /// E(Z); with `gradient` (3 x 4n, sized by the caller), dE/dZ written into it.
   std::function<double(const HandleMatrix& Z, HandleMatrix* gradient)> value;
-  /// d^2E/dz^2 (12n x 12n, block (r, r') = d^2 E / dZ_r dZ_r') written into `hessian`, projected
-  /// per point when `project`. `model`: a cheaper model of it may be given (a static solve's
-  /// fitted rule); false once Newton has seen the model contract slowly.
-  std::function<void(const HandleMatrix& Z, MatrixX& hessian, bool project, bool model)> hessian;
+  /// d^2E/dz^2 over the coordinates r * 4n + c of Z(r, c) (12n x 12n, block (r, r') = d^2 E /
+  /// dZ_r dZ_r') written into `hessian`: one dense block for one object (make_dense), or a block
+  /// per object and coupling blocks where objects touch (a world). Projected per point when
+  /// `project`. `model`: a cheaper model of it may be given (a static solve's fitted rule);
+  /// false once Newton has seen the model contract slowly.
+  std::function<void(const HandleMatrix& Z, eigen::BlockSparseMatrix& hessian, bool project, bool model)> hessian;
   /// The largest displacement (m) of the object's points under a change `step` of Z.
   std::function<double(const HandleMatrix& step)> largest_move;
   /// The largest fraction (<= 1) of a step D from Z that the objective admits (continuous
@@ -87,9 +88,7 @@ private:
                 double bound, StepReport& report, HandleMatrix& Z_out, double& E_out, HandleMatrix& G_out);
 
   NewtonSettings settings_;
-  // optional: a default-constructed LLT leaves its status uninitialised, and moving or copying
-  // one reads it (UndefinedBehaviorSanitizer: invalid ComputationInfo)
-  std::optional<Eigen::LLT<MatrixX>> factor_;
+  eigen::BlockCholesky factor_;
   bool have_factor_ = false;
   bool model_hessian_ = true;  // the objective's Hessian model is still in use this call
   std::vector<VectorX> qn_s_, qn_y_;  // L-BFGS pairs since the factorisation, oldest first

@@ -63,7 +63,6 @@ struct ObjectContactTerm::Impl {
   std::vector<EdgeList> edges;  // per body: each undirected edge of its triangles once
   std::vector<MatrixX> a_transposed;  // per body: vertices.a^T (tall product for positions)
   double friction = 0;
-  long joint_columns = 0;
   std::vector<double> boost;  // per pair of objects: its stiffness's factor, raised while a gap is below kKeptGap dhat
   std::vector<Lagged> lagged;
 
@@ -299,9 +298,8 @@ struct ObjectContactTerm::Impl {
   /// Adds the rows' gradients and Hessians to the joint ones: dE/dZ_b = R_b^T g u_b^T, and
   /// block (b, b') of rows (r, r') = sum_rows (R_b^T H R_b')(r, r') u_b u_b'^T, one product
   /// U_b diag(.) U_b'^T per body pair and coefficient pair.
-  void assemble(const std::vector<ContactRow>& rows, HandleMatrix* gradient, MatrixX* hessian) const {
+  void assemble(const std::vector<ContactRow>& rows, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const {
     if (rows.empty()) return;
-    const long N4 = joint_columns;
     // group the rows by (vertex body, triangle body)
     std::vector<std::vector<size_t>> groups(bodies.size() * bodies.size());
     for (size_t j = 0; j < rows.size(); ++j) groups[size_t(rows[j].a) * bodies.size() + size_t(rows[j].b)].push_back(j);
@@ -335,16 +333,18 @@ struct ObjectContactTerm::Impl {
         cbb[size_t(j)] = Rb.transpose() * H * Rb;
       }
       VectorX c(k);
+      MatrixX& Haa = hessian->diagonal(A);
+      MatrixX& Hbb = hessian->diagonal(B);
+      MatrixX& Hab = A < B ? hessian->coupling(A, B) : hessian->coupling(B, A);
       for (int r = 0; r < 3; ++r)
         for (int rr = 0; rr < 3; ++rr) {
           for (long j = 0; j < k; ++j) c(j) = caa[size_t(j)](r, rr);
-          hessian->block(r * N4 + ba.offset, rr * N4 + ba.offset, na, na).noalias() += Ua * c.asDiagonal() * Ua.transpose();
+          Haa.block(r * na, rr * na, na, na).noalias() += Ua * c.asDiagonal() * Ua.transpose();
           for (long j = 0; j < k; ++j) c(j) = cbb[size_t(j)](r, rr);
-          hessian->block(r * N4 + bb.offset, rr * N4 + bb.offset, nb, nb).noalias() += Ub * c.asDiagonal() * Ub.transpose();
+          Hbb.block(r * nb, rr * nb, nb, nb).noalias() += Ub * c.asDiagonal() * Ub.transpose();
           for (long j = 0; j < k; ++j) c(j) = cab[size_t(j)](r, rr);
-          const MatrixX cross = Ua * c.asDiagonal() * Ub.transpose();
-          hessian->block(r * N4 + ba.offset, rr * N4 + bb.offset, na, nb) += cross;
-          hessian->block(rr * N4 + bb.offset, r * N4 + ba.offset, nb, na) += cross.transpose();
+          if (A < B) Hab.block(r * na, rr * nb, na, nb).noalias() += Ua * c.asDiagonal() * Ub.transpose();
+          else Hab.block(rr * nb, r * na, nb, na).noalias() += Ub * c.asDiagonal() * Ua.transpose();
         }
     }
   }
@@ -380,7 +380,6 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
   Impl& s = *impl_;
   require(friction >= 0 && std::isfinite(friction), "contact.friction must be >= 0");
   s.friction = friction;
-  s.joint_columns = Z.cols();
   for (const ContactBody& b : bodies) {
     require(b.vertices.size() > 0 && b.faces.rows() > 0, b.name + ": contact needs a surface with triangles");
     require(b.stiffness > 0 && b.distance > 0 && std::isfinite(b.stiffness) && std::isfinite(b.distance),
@@ -465,7 +464,7 @@ void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   });
 }
 
-double ObjectContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const {
+double ObjectContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const {
   const Impl& s = *impl_;
   std::vector<ContactRow> rows;
   double E = 0;

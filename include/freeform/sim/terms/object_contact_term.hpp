@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "freeform/eigen/block_cholesky.hpp"
 #include "freeform/sim/reduced_model.hpp"
 
 namespace freeform::sim {
@@ -61,8 +62,9 @@ public:
   /// objective did.
   bool stiffen(const HandleMatrix& Z);
   /// E(Z) (+infinity when two surfaces touch); adds the gradient (3 x 4N) and the projected
-  /// Hessian (12N x 12N, the layout of the joint objective) when given.
-  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const;
+  /// Hessian when given: to body b's diagonal block (its own layout r * 4n_b + c) and to the
+  /// coupling block of each pair in contact.
+  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const;
   /// The largest fraction (<= 1) of the joint change D from Z that keeps every vertex-triangle
   /// and edge-edge distance above contact::floor_gap of itself.
   double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
