@@ -57,16 +57,24 @@ ax.legend()
 fig.tight_layout()
 fig.savefig(results / "sim_speed_error.png", dpi=110)
 
-# objects in contact: steps per second of a world of N cubes against N, with the targets
-world = [r for r in rows("world_scaling.csv") if r["ground"] == "1"]
+# objects in contact: steps per second of a world of N cubes against N, with the targets: the
+# row pushed into collisions (timed from the start), the same row standing (after settling), and
+# the pushed row before the groups and the block factorisation (world_scaling_ab.csv)
+world = rows("world_scaling.csv")
+before = rows("world_scaling_ab.csv")
 fig, ax = plt.subplots(figsize=(6, 4))
-ax.loglog([int(r["objects"]) for r in world], [float(r["steps_per_second"]) for r in world], "o-", label="measured (m = 16)")
+for pushed, style, label in (("1", "o-", "colliding (pushed, first 60 steps)"), ("0", "s-", "standing on the ground (after 60 steps)")):
+    series = [r for r in world if r["ground"] == "1" and r["pushed"] == pushed]
+    ax.loglog([int(r["objects"]) for r in series], [float(r["steps_per_second"]) for r in series], style, label=label)
+series = [r for r in before if r["ground"] == "1"]
+ax.loglog([int(r["objects"]) for r in series], [float(r["before_steps_per_second"]) for r in series], "o--", color="gray",
+          label="colliding, one dense joint solve (before)")
 ax.loglog([10, 100], [60, 10], "r*", markersize=12, label="targets: 10 objects 60/s, 100 objects 10/s")
 ax.set_xlabel("objects in the world")
 ax.set_ylabel("implicit Euler steps / s (1 thread)")
-ax.set_title("a row of cubes on the ground, neighbours colliding (ffbench_world)", fontsize=9)
+ax.set_title("a row of cubes on the ground (ffbench_world, m = 16)", fontsize=9)
 ax.grid(True, which="both", alpha=0.3)
-ax.legend(fontsize=8)
+ax.legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(results / "world_scaling.png", dpi=110)
 print("wrote", results / "build_scale.png", results / "sim_speed_error.png", results / "world_scaling.png")

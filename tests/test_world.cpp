@@ -1,5 +1,7 @@
 // Objects in contact with each other (sim/world.hpp, sim/terms/object_contact_term.hpp) against
-// independent answers: a world of one object steps exactly as its simulator alone; the contact
+// independent answers: a world of one object, and objects apart, step exactly as their
+// simulators alone; an object that reaches another during its solve is solved again with it (the
+// momentum is conserved); the contact
 // gradient against finite differences of its energy; a head-on collision conserves momentum
 // (the contact's forces are equal and opposite) and the cubes never overlap; a stack of five
 // cubes comes to rest with the ground carrying their weight; objects that start inside each
@@ -12,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <memory>
 #include <random>
 
 #include "freeform/io/build_config.hpp"
@@ -83,6 +86,64 @@ TEST(World, OneObjectStepsExactlyAsItsSimulatorAlone) {
     ASSERT_LT((alone.state() - inside.state()).cwiseAbs().maxCoeff(), 1e-12) << k;
   }
   EXPECT_GT(alone.ground_force().y(), 0);  // it landed
+}
+
+TEST(World, ObjectsApartStepExactlyAsEachAlone) {
+  // two cubes a metre apart sliding on the ground toward nothing: each is a group of its own, so
+  // each steps exactly as its simulator alone (a joint solve would iterate both as long as the
+  // slower needs, and end elsewhere within the tolerance)
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  sim::GroundContact ground;
+  ground.offset = -0.01;
+  ground.friction = 0.4;
+  const Points samples = fft::surface_samples(kSide);
+  std::vector<std::unique_ptr<sim::Simulator>> alone, inside;
+  sim::World world;
+  for (int i = 0; i < 2; ++i) {
+    o.initial_velocity = {i ? -0.3 : 0.5, 0, 0.2};
+    for (auto* list : {&alone, &inside}) {
+      list->push_back(std::make_unique<sim::Simulator>(ms, o));
+      list->back()->set_ground(ground, samples);
+    }
+    world.add_object(*inside.back(), placed_at({i * (kSide + 1.0), 0, 0}), cube_surface(), "cube " + std::to_string(i));
+  }
+  for (int k = 0; k < 30; ++k) {
+    const auto a = alone[0]->step(), b = alone[1]->step(), w = world.step();
+    ASSERT_TRUE(a.converged && b.converged && w.converged) << k;
+    EXPECT_EQ(a.iterations + b.iterations, w.iterations) << k;
+    for (int i = 0; i < 2; ++i) ASSERT_EQ((alone[size_t(i)]->state() - inside[size_t(i)]->state()).cwiseAbs().maxCoeff(), 0) << k;
+  }
+}
+
+TEST(World, AnObjectThatReachesAnotherDuringItsSolveIsSolvedAgainWithIt) {
+  // a cube at rest 1.5 dhat above another in free flight, gravity on the upper one only: its
+  // warm start (where it is) nears nothing, so it is solved alone first, and its fall of g h^2
+  // (2.7 mm) in the first step reaches the lower one's barrier. The two are then solved
+  // together, and the contact's forces are internal: the total momentum is the upper cube's
+  // weight times the time, and the lower cube is pushed down. Solved apart, the lower cube
+  // would not move and the upper one's weight would go into the lower one's standing barrier
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.solver.tolerance = 1e-10;
+  sim::Simulator lower(ms, o);
+  o.gravity = {0, -9.81, 0};
+  sim::Simulator upper(ms, o);
+  sim::WorldContact contact;
+  contact.distance = 1e-3;
+  sim::World world(contact);
+  world.add_object(lower, Eigen::Isometry3d::Identity(), cube_surface(), "lower cube");
+  world.add_object(upper, placed_at({0.1, kSide + 1.5e-3, 0.05}), cube_surface(), "upper cube");
+  const double weight = upper.mass() * 9.81, h = o.time_step;
+  for (int k = 0; k < 5; ++k) {
+    const auto r = world.step();
+    ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    const Eigen::Vector3d p = momentum(lower, ms) + momentum(upper, ms);
+    EXPECT_LT((p - Eigen::Vector3d(0, -weight * h * (k + 1), 0)).norm(), 1e-6 * weight * h * (k + 1)) << "step " << k;
+    EXPECT_LT(momentum(lower, ms).y(), 0) << "step " << k;
+    ASSERT_GT(world.contact_gap(), 0);
+  }
 }
 
 TEST(World, ContactGradientMatchesFiniteDifferencesOfItsEnergy) {

@@ -65,6 +65,14 @@ struct ObjectContactTerm::Impl {
   double friction = 0;
   std::vector<double> boost;  // per pair of objects: its stiffness's factor, raised while a gap is below kKeptGap dhat
   std::vector<Lagged> lagged;
+  // the bodies the current solve moves (set_moving): per body its part of the Hessian, -1 when
+  // it stands still; empty: every body, body b part b
+  std::vector<long> part;
+
+  bool moving(long b) const { return part.empty() || part[size_t(b)] >= 0; }
+  long part_of(long b) const { return part.empty() ? b : part[size_t(b)]; }
+  /// The pair takes part in the current solve (`all_pairs`: every pair, for the step's start).
+  bool counts(long a, long b, bool all_pairs) const { return all_pairs || moving(a) || moving(b); }
 
   /// Every body's vertex positions (world) at the joint state Z.
   std::vector<WorldPoints> positions(const HandleMatrix& Z) const {
@@ -148,18 +156,19 @@ struct ObjectContactTerm::Impl {
     return {p.first.cwiseMax(q.first).array() - margin, p.second.cwiseMin(q.second).array() + margin};
   }
 
-  /// Visits every (vertex of a, nearest triangle of b != a within the pair's dhat) at x; stops and
-  /// returns false when a distance is not positive.
+  /// Visits every (vertex of a, nearest triangle of b != a within the pair's dhat) at x, of the
+  /// pairs the solve moves (or all); stops and returns false when a distance is not positive.
   template <class Visit>
-  bool for_each_contact(const std::vector<WorldPoints>& x, Visit&& visit) const {
+  bool for_each_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
     const auto box = boxes(x, 0);
     std::vector<geometry::TriangleGrid::Boxes> triangle_boxes(bodies.size());
     std::vector<int> scratch;
     for (long b = 0; b < long(bodies.size()); ++b)
       for (long a = 0; a < long(bodies.size()); ++a) {
+        if (a == b || !counts(a, b, all_pairs)) continue;
         const double dh = pair_distance(a, b);
         const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], dh);
-        if (a == b || (lo.array() > hi.array()).any()) continue;
+        if ((lo.array() > hi.array()).any()) continue;
         if (triangle_boxes[size_t(b)].rows() == 0) triangle_boxes[size_t(b)] = geometry::TriangleGrid::boxes_of(x[size_t(b)], bodies[size_t(b)].faces);
         const Patch near = patch(triangle_boxes[size_t(b)], lo, hi);
         if (near.triangles.empty()) continue;
@@ -179,7 +188,7 @@ struct ObjectContactTerm::Impl {
   bool rows(const std::vector<WorldPoints>& x, std::vector<ContactRow>& out, double* energy) const {
     out.clear();
     double E = 0;
-    const bool clear = for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
+    const bool clear = for_each_contact(x, false, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
       const double dh = pair_distance(a, b), k = pair_stiffness(a, b), d = n.distance;
       const Eigen::Vector3d normal = (p - n.closest.point) / d;
       ContactRow row = vertex_triangle(a, i, b, n.triangle, n.closest.barycentric);
@@ -190,7 +199,7 @@ struct ObjectContactTerm::Impl {
     });
     if (!clear) return false;
     const bool edges_clear = for_each_edge_contact(
-        x, [&](long a, long e, long b, long f, const Eigen::Vector2d& st, double d, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+        x, false, [&](long a, long e, long b, long f, const Eigen::Vector2d& st, double d, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
           const double dh = pair_distance(a, b), k = pair_stiffness(a, b);
           const Eigen::Vector3d normal = (p - q) / d;
           ContactRow row;
@@ -206,6 +215,7 @@ struct ObjectContactTerm::Impl {
         });
     if (!edges_clear) return false;
     for (const Lagged& l : lagged) {
+      if (!counts(l.a, l.b, false)) continue;
       const Eigen::Vector3d xi = x[size_t(l.a)].row(l.vertex).transpose();
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) c += l.beta(k) * vertex(x, l.b, l.triangle, k);
@@ -248,14 +258,16 @@ struct ObjectContactTerm::Impl {
     return u;
   }
 
-  /// Visits every pair of edges (one of a, one of b, a < b) closer than the pair's dhat at x,
-  /// with the closest points' parameters; false when two edges touch.
+  /// Visits every pair of edges (one of a, one of b, a < b) closer than the pair's dhat at x, of
+  /// the pairs the solve moves (or all), with the closest points' parameters; false when two
+  /// edges touch.
   template <class Visit>
-  bool for_each_edge_contact(const std::vector<WorldPoints>& x, Visit&& visit) const {
+  bool for_each_edge_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
     const auto box = boxes(x, 0);
     std::vector<int> near;
     for (long a = 0; a < long(bodies.size()); ++a)
       for (long b = a + 1; b < long(bodies.size()); ++b) {
+        if (!counts(a, b, all_pairs)) continue;
         const double dh = pair_distance(a, b);
         const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], dh);
         if ((lo.array() > hi.array()).any()) continue;
@@ -315,7 +327,7 @@ struct ObjectContactTerm::Impl {
         Ua.col(j) = vertex_map(rows[group[size_t(j)]]);
         Ub.col(j) = triangle_map(rows[group[size_t(j)]]);
       }
-      if (gradient) {
+      if (gradient && (moving(A) || moving(B))) {
         Eigen::Matrix<double, 3, Eigen::Dynamic> Ga(3, k), Gb(3, k);
         for (long j = 0; j < k; ++j) {
           Ga.col(j) = Ra.transpose() * rows[group[size_t(j)]].g;
@@ -332,32 +344,35 @@ struct ObjectContactTerm::Impl {
         cab[size_t(j)] = Ra.transpose() * H * Rb;
         cbb[size_t(j)] = Rb.transpose() * H * Rb;
       }
+      // the blocks of the moving bodies (a body standing still has no part)
+      const long pa = part_of(A), pb = part_of(B);
+      MatrixX* Haa = pa >= 0 ? &hessian->diagonal(pa) : nullptr;
+      MatrixX* Hbb = pb >= 0 ? &hessian->diagonal(pb) : nullptr;
+      MatrixX* Hab = pa < 0 || pb < 0 ? nullptr : pa < pb ? &hessian->coupling(pa, pb) : &hessian->coupling(pb, pa);
       VectorX c(k);
-      MatrixX& Haa = hessian->diagonal(A);
-      MatrixX& Hbb = hessian->diagonal(B);
-      MatrixX& Hab = A < B ? hessian->coupling(A, B) : hessian->coupling(B, A);
       for (int r = 0; r < 3; ++r)
         for (int rr = 0; rr < 3; ++rr) {
           for (long j = 0; j < k; ++j) c(j) = caa[size_t(j)](r, rr);
-          Haa.block(r * na, rr * na, na, na).noalias() += Ua * c.asDiagonal() * Ua.transpose();
+          if (Haa) Haa->block(r * na, rr * na, na, na).noalias() += Ua * c.asDiagonal() * Ua.transpose();
           for (long j = 0; j < k; ++j) c(j) = cbb[size_t(j)](r, rr);
-          Hbb.block(r * nb, rr * nb, nb, nb).noalias() += Ub * c.asDiagonal() * Ub.transpose();
+          if (Hbb) Hbb->block(r * nb, rr * nb, nb, nb).noalias() += Ub * c.asDiagonal() * Ub.transpose();
           for (long j = 0; j < k; ++j) c(j) = cab[size_t(j)](r, rr);
-          if (A < B) Hab.block(r * na, rr * nb, na, nb).noalias() += Ua * c.asDiagonal() * Ub.transpose();
-          else Hab.block(rr * nb, r * na, nb, na).noalias() += Ub * c.asDiagonal() * Ua.transpose();
+          if (!Hab) continue;
+          if (pa < pb) Hab->block(r * na, rr * nb, na, nb).noalias() += Ua * c.asDiagonal() * Ub.transpose();
+          else Hab->block(rr * nb, r * na, nb, na).noalias() += Ub * c.asDiagonal() * Ua.transpose();
         }
     }
   }
 
-  /// ObjectContactTerm::stiffen at positions x.
-  bool stiffen(const std::vector<WorldPoints>& x) {
+  /// ObjectContactTerm::stiffen at positions x, of the pairs the solve moves (or all).
+  bool stiffen(const std::vector<WorldPoints>& x, bool all_pairs) {
     // IPC's adaptive kappa (Li et al. 2020 section 4.3): near the wall the barrier's force goes as
     // kappa / gap, so a pair whose gap fell below a tenth of dhat gets the factor that restores that
     // gap under the same force (the ratio of the two gaps, at least 2). A load on a few vertices
     // (a cow landing on a hoof) otherwise settles at gaps so small that the CCD of any sliding
     // along them cuts every Newton step to a fraction of a percent (docs/simulation.md)
     std::vector<double> lowest(boost.size(), kInf);
-    for_each_contact(x, [&](long a, long, long b, const Nearest& n, const Eigen::Vector3d&) {
+    for_each_contact(x, all_pairs, [&](long a, long, long b, const Nearest& n, const Eigen::Vector3d&) {
       double& l = lowest[pair_index(a, b)];
       l = std::min(l, n.distance);
     });
@@ -440,16 +455,44 @@ ObjectContactTerm::~ObjectContactTerm() = default;
 
 long ObjectContactTerm::bodies() const { return long(impl_->bodies.size()); }
 
-bool ObjectContactTerm::stiffen(const HandleMatrix& Z) { return impl_->stiffen(impl_->positions(Z)); }
+bool ObjectContactTerm::stiffen(const HandleMatrix& Z) { return impl_->stiffen(impl_->positions(Z), false); }
+
+void ObjectContactTerm::set_moving(const std::vector<long>& moving) {
+  Impl& s = *impl_;
+  s.part.clear();
+  if (moving.empty()) return;
+  s.part.assign(s.bodies.size(), -1);
+  for (size_t k = 0; k < moving.size(); ++k) {
+    require(moving[k] >= 0 && moving[k] < long(s.bodies.size()) && s.part[size_t(moving[k])] < 0,
+            "object contact: moving bodies must be distinct objects of the world");
+    s.part[size_t(moving[k])] = long(k);
+  }
+}
+
+std::vector<std::pair<long, long>> ObjectContactTerm::near_pairs(const HandleMatrix& Z0, const HandleMatrix& Z1) const {
+  const Impl& s = *impl_;
+  const auto box0 = s.boxes(s.positions(Z0), 0), box1 = s.boxes(s.positions(Z1), 0);
+  std::vector<std::pair<long, long>> out;
+  for (long a = 0; a < long(s.bodies.size()); ++a)
+    for (long b = a + 1; b < long(s.bodies.size()); ++b) {
+      const double dh = s.pair_distance(a, b);
+      const std::pair<Eigen::Vector3d, Eigen::Vector3d> swept_a{box0[size_t(a)].first.cwiseMin(box1[size_t(a)].first).array() - dh,
+                                                              box0[size_t(a)].second.cwiseMax(box1[size_t(a)].second).array() + dh};
+      const std::pair<Eigen::Vector3d, Eigen::Vector3d> swept_b{box0[size_t(b)].first.cwiseMin(box1[size_t(b)].first),
+                                                              box0[size_t(b)].second.cwiseMax(box1[size_t(b)].second)};
+      if (Impl::overlap(swept_a, swept_b)) out.push_back({a, b});
+    }
+  return out;
+}
 
 void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   Impl& s = *impl_;
   s.lagged.clear();
   if (!(time_step > 0)) return;
   const std::vector<WorldPoints> x = s.positions(Z);
-  s.stiffen(x);
+  s.stiffen(x, true);
   if (!(s.friction > 0)) return;
-  s.for_each_contact(x, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
+  s.for_each_contact(x, true, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
     Lagged l;
     l.a = a, l.vertex = i, l.b = b, l.triangle = n.triangle, l.beta = n.closest.barycentric;
     l.normal_force = -s.pair_stiffness(a, b) * contact::barrier_slope(n.distance, s.pair_distance(a, b));
@@ -488,8 +531,9 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
     const ContactBody& body = s.bodies[size_t(b)];
     geometry::TriangleGrid::Boxes swept_boxes;
     for (long a = 0; a < long(s.bodies.size()); ++a) {
+      if (a == b || !s.counts(a, b, false)) continue;
       const auto [lo_ab, hi_ab] = Impl::overlap_of(swept[size_t(a)], swept[size_t(b)], 0);
-      if (a == b || (lo_ab.array() > hi_ab.array()).any()) continue;
+      if ((lo_ab.array() > hi_ab.array()).any()) continue;
       if (swept_boxes.rows() == 0) {
         swept_boxes = geometry::TriangleGrid::boxes_of(x[size_t(b)], body.faces);
         const geometry::TriangleGrid::Boxes end = geometry::TriangleGrid::boxes_of(x1[size_t(b)], body.faces);
@@ -538,6 +582,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   // edges against edges, each pair of objects once
   for (long a = 0; a < long(s.bodies.size()); ++a)
     for (long b = a + 1; b < long(s.bodies.size()); ++b) {
+      if (!s.counts(a, b, false)) continue;
       const auto [lo_ab, hi_ab] = Impl::overlap_of(swept[size_t(a)], swept[size_t(b)], 0);
       if ((lo_ab.array() > hi_ab.array()).any()) continue;
       geometry::TriangleGrid::Boxes swept_b = s.edge_boxes(x, b);

@@ -25,6 +25,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "freeform/eigen/block_cholesky.hpp"
@@ -68,6 +69,14 @@ public:
   /// The largest fraction (<= 1) of the joint change D from Z that keeps every vertex-triangle
   /// and edge-edge distance above contact::floor_gap of itself.
   double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
+  /// Restricts evaluate, max_step and stiffen to the pairs of objects with at least one in
+  /// `moving` (a group the world solves while the others stand still), and the Hessian to the
+  /// moving ones: body moving[k] is part k of the matrix given to evaluate. Empty: every body,
+  /// body b part b.
+  void set_moving(const std::vector<long>& moving);
+  /// The pairs of objects (a < b) whose boxes, swept along the straight motion from Z0 to Z1,
+  /// come within the pair's dhat: every pair that can touch on the way (and a few that cannot).
+  std::vector<std::pair<long, long>> near_pairs(const HandleMatrix& Z0, const HandleMatrix& Z1) const;
   /// The total force of the other objects on object `body` at Z (N, world frame).
   Eigen::Vector3d force_on(long body, const HandleMatrix& Z) const;
   /// The smallest vertex-to-surface distance between two objects at Z (m), searched within a
