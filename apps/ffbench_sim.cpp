@@ -3,9 +3,11 @@
 // and cubature sizes, with the error the cubature costs: the tip position after 60 steps
 // against the same run with the full quadrature. Medians over --repeat runs, one thread.
 #include <CLI/CLI.hpp>
+#include <Eigen/Cholesky>
 #include <tbb/global_control.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 
@@ -58,6 +60,69 @@ int volumetric_cost(ff::modes::BuildSettings s, const ff::geometry::Region& held
   return 0;
 }
 
+// How far one fresh Newton iteration is from the machine's limit: the times of its parts (the
+// objective's gradient, its Hessian, the Cholesky factorisation of that Hessian) at a deformed
+// state (after `steps` steps), against their flops by the structure of elastic_term.cpp (per
+// cubature point, 36 N4 for the gradient's Z B_p and stress products, 24 N4^2 for the Hessian's
+// block products, N4 = 4 n handles' columns) and (3 N4)^3 / 3 for the factorisation, as a
+// percentage of the double-precision peak of this thread: the best of 10 of Eigen's GEMM of two
+// 1024 x 1024 matrices (the kernel every product here runs on). Medians of `repeat` timings.
+int iteration_flops(ff::modes::BuildSettings s, const ff::geometry::Region& held, const std::vector<int>& ms,
+                    const std::vector<std::string>& cubatures, int repeat, int steps) {
+  auto median = [](std::vector<double> x) { std::sort(x.begin(), x.end()); return x[x.size() / 2]; };
+  std::vector<double> gemm;
+  {
+    const ff::MatrixX A = ff::MatrixX::Random(1024, 1024), B = ff::MatrixX::Random(1024, 1024);
+    ff::MatrixX C(1024, 1024);
+    for (int r = 0; r < 10; ++r) {
+      ff::Stopwatch clock;
+      C.noalias() = A * B;
+      gemm.push_back(2.0 * 1024 * 1024 * 1024 / clock.seconds() / 1e9);
+    }
+  }
+  const double peak = *std::max_element(gemm.begin(), gemm.end());  // the best of 10: the peak
+  std::printf("m,cubature,cubature_points,gemm_gflops,gradient_ms,gradient_percent_of_peak,hessian_ms,hessian_percent_of_peak,"
+              "factor_ms,factor_percent_of_peak,iteration_ms,iteration_percent_of_peak\n");
+  for (int m : ms) {
+    s.modes = m;
+    ff::modes::ModeSet modes = ff::modes::build_modes(s);
+    if (std::count(cubatures.begin(), cubatures.end(), "fitted")) ff::sim::store_fitted_cubature(modes);
+    for (const std::string& rule : cubatures) {
+      ff::sim::SimulatorOptions o;
+      o.time_step = 1.0 / 60;
+      o.gravity = {0, -9.81, 0};
+      o.cubature = ff::parse_option<ff::sim::CubatureMethod>(rule, "--cubature");
+      ff::sim::Simulator sim(modes, o);
+      sim.add_held(held);
+      for (int k = 0; k < steps; ++k) sim.step();
+      const ff::sim::HandleMatrix Z = sim.state();
+      ff::sim::HandleMatrix g;
+      ff::MatrixX H;
+      std::vector<double> tg, tgh, tf;
+      for (int r = 0; r < repeat; ++r) {
+        ff::Stopwatch a;
+        sim.objective(Z, &g, nullptr);
+        tg.push_back(a.seconds());
+        ff::Stopwatch b;
+        sim.objective(Z, &g, &H);
+        tgh.push_back(b.seconds());
+        ff::Stopwatch c;
+        const Eigen::LLT<ff::MatrixX> llt(H);
+        tf.push_back(c.seconds());
+      }
+      const double P = double(sim.cubature().size()), N4 = double(Z.cols());
+      const double grad_flops = 36 * N4 * P, hess_flops = 24 * N4 * N4 * P, factor_flops = std::pow(3 * N4, 3) / 3;
+      const double t_g = median(tg), t_h = std::max(median(tgh) - t_g, 1e-12), t_f = median(tf);
+      const auto percent = [&](double flops, double seconds) { return 100 * flops / seconds / 1e9 / peak; };
+      std::printf("%d,%s,%ld,%.1f,%.4f,%.1f,%.4f,%.1f,%.4f,%.1f,%.4f,%.1f\n", m, rule.c_str(), long(P), peak, 1e3 * t_g,
+                  percent(grad_flops, t_g), 1e3 * t_h, percent(hess_flops, t_h), 1e3 * t_f, percent(factor_flops, t_f),
+                  1e3 * (t_g + t_h + t_f), percent(grad_flops + hess_flops + factor_flops, t_g + t_h + t_f));
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"ffbench_sim: reduced simulation speed and cubature error on the beam, as CSV"};
   int repeat = 3, steps = 60;
@@ -86,6 +151,10 @@ int main(int argc, char** argv) {
                "instead of stepping: time one objective evaluation (gradient, and gradient with Hessian) with the pointwise and "
                "the projected volumetric term at the same deformed state, interleaved, and print their ratio (the cost "
                "per Newton step)");
+  bool flops = false;
+  app.add_flag("--iteration-flops", flops,
+               "instead of stepping: time one fresh Newton iteration's parts (gradient, Hessian, factorisation) at a "
+               "deformed state and print them as a percentage of this thread's GEMM peak");
   CLI11_PARSE(app, argc, argv);
   ff::logger()->set_level(spdlog::level::warn);
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -95,6 +164,7 @@ int main(int argc, char** argv) {
   const auto held = ff::geometry::Region::half_space({1, 0, 0}, 0.1);
   s.held_regions = {held};
   if (objective_cost) return volumetric_cost(s, held, ms, cubatures, repeat, steps);
+  if (flops) return iteration_flops(s, held, ms, cubatures, repeat, steps);
   std::printf("m,cubature,cubature_points,fit_seconds,validation_residual,steps_per_s,newton_per_step,factorizations_per_step,tip_y,tip_error_vs_full_m,qn_pairs\n");
   for (int m : ms) {
     s.modes = m;
