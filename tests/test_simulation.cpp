@@ -322,6 +322,20 @@ TEST(Scene, ErrorsNameTheField) {
   EXPECT_NE(message("{oops").find("not valid JSON"), std::string::npos);
   EXPECT_NE(message(R"({"objects": [{"modes": "m.h5", "cubature": "nnls"}]})").find("objects[0].cubature must be auto, fitted, grid or full"),
             std::string::npos);
+  // a pair's friction names two different objects whose contact is on
+  const std::string two = R"("objects": [{"modes": "m.h5"}, {"modes": "m.h5", "contact": false}])";
+  EXPECT_NE(message(R"({"contact": {"pairs": [{"objects": [0, 2], "friction": 0.5}]}, )" + two + "}")
+                .find("contact.pairs[0].objects [0, 2] must name two different objects, 0 to 1"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"contact": {"pairs": [{"objects": [0, 1], "friction": 0.5}]}, )" + two + "}")
+                .find("contact.pairs[0]: objects[1].contact is false"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"contact": {"pairs": [{"objects": [0], "friction": 0.5}]}, )" + two + "}").find("contact.pairs[0].objects must be two"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"contact": {"pairs": [{"objects": [0, 1], "friction": -1}]}, )" + two + "}").find("contact.pairs[0].friction must be"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"contact": {"pairs": [{"objects": [0, 1], "friction": 1, "mu": 2}]}, )" + two + "}").find("unknown field contact.pairs[0].mu"),
+            std::string::npos);
 }
 
 // a run killed mid-way leaves a trajectory whose finished frames read back

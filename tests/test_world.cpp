@@ -323,6 +323,41 @@ TEST(World, AStackOfFiveCubesComesToRestOnTheGround) {
   EXPECT_NEAR(-world.contact_force(0).y() / (4 * weight / 5), 1.0, 0.01);
 }
 
+TEST(World, APairsOwnFrictionTakesThePlaceOfTheWorldsDefault) {
+  // a cube sliding at 1 m/s over another that stands on the ground (ground friction 1, so the
+  // lower one stays): once it has landed, the friction between them is Coulomb's, its tangential
+  // force mu times the normal one, with mu the world's default (0.1) or the pair's (0.4)
+  const auto& ms = stiff_cube();
+  for (const double pair : {-1.0, 0.4}) {
+    sim::SimulatorOptions o;
+    o.gravity = {0, -9.81, 0};
+    o.solver.max_iterations = 200;
+    sim::Simulator lower(ms, o);
+    o.initial_velocity = {1, 0, 0};
+    sim::Simulator upper(ms, o);
+    sim::GroundContact ground;
+    ground.offset = -1e-3;
+    ground.friction = 1;
+    lower.set_ground(ground, fft::surface_samples(kSide));
+    sim::WorldContact contact;
+    contact.friction = 0.1;
+    sim::World world(contact);
+    world.add_object(lower, Eigen::Isometry3d::Identity(), cube_surface(), "lower cube");
+    world.add_object(upper, placed_at({0, kSide + 1e-3, 0}), cube_surface(), "upper cube");
+    if (pair >= 0) world.set_friction(0, 1, pair);
+    for (int k = 0; k < 15; ++k) {
+      const auto r = world.step();
+      ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    }
+    const Eigen::Vector3d f = world.contact_force(1);
+    ASSERT_GT(f.y(), 0.9 * upper.mass() * 9.81);  // it has landed
+    EXPECT_NEAR(-f.x() / f.y(), pair >= 0 ? pair : 0.1, 0.03 * (pair >= 0 ? pair : 0.1)) << "force " << f.transpose();
+    EXPECT_GT(momentum(upper, ms).x(), 0);  // still sliding
+  }
+  sim::World two;
+  EXPECT_THROW(two.set_friction(0, 1, 0.5), Error);  // no such objects
+}
+
 TEST(World, ObjectsThatStartInsideEachOtherAreRefusedNamingBoth) {
   const auto& ms = stiff_cube();
   sim::SimulatorOptions o;

@@ -155,6 +155,9 @@ const std::vector<SettingField<Scene::Contact>>& contact_settings_table() {
                  "Coulomb mu between objects, and of the colliders that give none"),
       setting<S>("contact.slip_velocity", "", [](S& s) -> auto& { return s.slip_velocity; }, "0", at_least(0),
                  "relative tangential speed below which a contact sticks (m/s); 0 = automatic: 1e-5 L per second"),
+      custom_setting<S>("contact.pairs", "", "array", "[]",
+                        "`{\"objects\": [i, j], \"friction\": mu}`: Coulomb mu (>= 0) between objects[i] and objects[j] "
+                        "in place of contact.friction (dynamics; both objects' contact on)"),
   };
   return table;
 }
@@ -275,6 +278,23 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
     if (root.has("contact")) {
       io::JsonObject c = root.object("contact");
       io::read_settings(c, contact_settings_table(), "contact.", s.contact);
+      if (c.has("pairs")) {
+        const auto& list = c.raw("pairs");
+        require(list.is_array(), c.where("pairs") + " must be an array of {\"objects\": [i, j], \"friction\": mu}");
+        for (size_t k = 0; k < list.size(); ++k) {
+          io::JsonObject pair(list[k], c.where("pairs") + "[" + std::to_string(k) + "]");
+          require(pair.has("objects") && pair.raw("objects").is_array() && pair.raw("objects").size() == 2 &&
+                      pair.raw("objects")[0].is_number_integer() && pair.raw("objects")[1].is_number_integer(),
+                  pair.where("objects") + " must be two object indices [i, j]");
+          Scene::Contact::Pair p;
+          p.a = pair.raw("objects")[0].get<long>();
+          p.b = pair.raw("objects")[1].get<long>();
+          p.friction = pair.number("friction");
+          require(std::isfinite(p.friction) && p.friction >= 0, pair.where("friction") + " must be a number >= 0");
+          pair.finish();
+          s.contact.pairs.push_back(p);
+        }
+      }
       c.finish();
     }
     if (root.has("colliders")) {
@@ -350,6 +370,17 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       }
       o.finish();
       s.objects.push_back(obj);
+    }
+    const long n = long(s.objects.size());
+    for (size_t k = 0; k < s.contact.pairs.size(); ++k) {
+      const Scene::Contact::Pair& p = s.contact.pairs[k];
+      const std::string where = "contact.pairs[" + std::to_string(k) + "]";
+      require(p.a >= 0 && p.b >= 0 && p.a < n && p.b < n && p.a != p.b,
+              where + ".objects [" + std::to_string(p.a) + ", " + std::to_string(p.b) + "] must name two different objects, 0 to " +
+                  std::to_string(n - 1));
+      for (long i : {p.a, p.b})
+        require(s.objects[size_t(i)].contact, where + ": objects[" + std::to_string(i) +
+                                                  "].contact is false, so it touches no other object; set it true or drop the pair");
     }
     root.finish();
   } catch (const Error& e) {
@@ -534,6 +565,8 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   long touching = 0;
   for (const SceneObject& o : scene.objects) touching += o.contact;
   const bool object_contact = !scene.is_static && touching >= 2;
+  if (!object_contact && !scene.contact.pairs.empty())
+    log->warn("contact.pairs is not used: objects touch each other only in dynamic scenes (static ones solve each alone)");
   if (scene.is_static && touching >= 2)
     log->info("a static scene solves each object alone: its objects do not touch each other");
   for (size_t i = 0; i < scene.objects.size(); ++i) {
@@ -683,6 +716,8 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       run.world_index = world->add_object(*run.sim, run.frame, run.contact_surface,
                                           "objects[" + std::to_string(i) + "] (" + fs::path(run.spec->modes).filename().string() + ")");
     }
+    for (const Scene::Contact::Pair& p : scene.contact.pairs)
+      world->set_friction(runs[size_t(p.a)].world_index, runs[size_t(p.b)].world_index, p.friction);
     log->info("{} objects in contact with each other, solved together", world->objects());
   }
 

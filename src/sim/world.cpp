@@ -32,6 +32,7 @@ struct World::Impl {
   // a solver per group of objects solved together, kept across steps while the group stays the
   // same (its factorisation and quasi-Newton pairs are of that group's Hessian)
   std::map<std::vector<long>, NewtonSolver> solvers;
+  std::map<std::pair<long, long>, double> pair_friction;  // set_friction's, kept over add_object's new term
 
   HandleMatrix joint_state() const {
     HandleMatrix Z(3, columns);
@@ -322,6 +323,7 @@ int World::add_object(Simulator& simulator, const Eigen::Isometry3d& placement, 
   HandleMatrix Z(3, columns);
   Z << w.joint_state(), simulator.state();
   auto term = std::make_unique<ObjectContactTerm>(bodies, w.contact.friction, Z);  // throws when it starts touching
+  for (const auto& [pair, mu] : w.pair_friction) term->set_friction(pair.first, pair.second, mu);
   w.bodies = std::move(bodies);
   w.objects.push_back(&simulator);
   w.offsets.push_back(w.columns);
@@ -335,6 +337,14 @@ int World::add_object(Simulator& simulator, const Eigen::Isometry3d& placement, 
   w.newton.watchdog = w.objects[0]->options().solver.watchdog;
   w.solvers.clear();
   return int(w.objects.size()) - 1;
+}
+
+void World::set_friction(long a, long b, double mu) {
+  Impl& w = *impl_;
+  require(a >= 0 && b >= 0 && a < objects() && b < objects() && a != b,
+          "world friction: objects " + std::to_string(a) + " and " + std::to_string(b) + " are not two objects of the world");
+  w.term->set_friction(a, b, mu);
+  w.pair_friction[{std::min(a, b), std::max(a, b)}] = mu;
 }
 
 StepReport World::step() {

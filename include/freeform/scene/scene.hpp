@@ -84,13 +84,19 @@ struct Scene {
   };
   std::optional<Ground> ground;
   /// Contact with the colliders and between objects (docs/scene.md): barrier distance and
-  /// stiffness (0: automatic, as the ground's), friction between objects and for colliders that
-  /// give none, slip velocity.
+  /// stiffness (0: automatic, as the ground's), friction between objects (per pair where
+  /// `pairs` gives one) and for colliders that give none, slip velocity.
   struct Contact {
     double distance = 0;
     double stiffness = 0;
     double friction = 0;
     double slip_velocity = 0;
+    /// Coulomb mu between two objects (indices into objects) in place of `friction`.
+    struct Pair {
+      long a = 0, b = 0;
+      double friction = 0;
+    };
+    std::vector<Pair> pairs;
   };
   Contact contact;
   std::vector<SceneCollider> colliders;

@@ -24,7 +24,7 @@ namespace freeform::sim {
 struct WorldContact {
   double distance = 0;       ///< dhat (m)
   double stiffness = 0;      ///< kappa per object (N/m over all its vertices together)
-  double friction = 0;       ///< Coulomb mu between every pair of objects
+  double friction = 0;       ///< Coulomb mu between every pair of objects (World::set_friction: one pair's)
   double slip_velocity = 0;  ///< v_slip (m/s)
 };
 
@@ -41,6 +41,10 @@ public:
   /// another. Returns its index.
   int add_object(Simulator& simulator, const Eigen::Isometry3d& placement, const geometry::TriangleMesh& surface,
                  const std::string& name);
+
+  /// Coulomb mu between objects a and b (indices of add_object) in place of
+  /// WorldContact::friction, from the next step on.
+  void set_friction(long a, long b, double mu);
 
   /// One implicit Euler step of every object together (one Newton solve; colliders advanced in
   /// increments as a single object's are). The report sums the objects' energies.

@@ -41,10 +41,10 @@ struct ContactRow {
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
 };
 
-/// A contact lagged at the step's start, for friction.
+/// A contact lagged at the step's start, for friction: its two points (a vertex and a triangle's
+/// point, or two edges' points) with their weights fixed, as a row without g and H.
 struct Lagged {
-  long a = 0, vertex = 0, b = 0, triangle = 0;
-  Eigen::Vector3d beta = Eigen::Vector3d::Zero();
+  ContactRow at;
   double normal_force = 0, eps = 0;
   Eigen::Matrix<double, 3, 2> tangent = Eigen::Matrix<double, 3, 2>::Zero();
   Eigen::Vector3d x0 = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
@@ -62,7 +62,7 @@ struct ObjectContactTerm::Impl {
   std::vector<ContactBody> bodies;
   std::vector<EdgeList> edges;  // per body: each undirected edge of its triangles once
   std::vector<MatrixX> a_transposed;  // per body: vertices.a^T (tall product for positions)
-  double friction = 0;
+  std::vector<double> friction;  // per pair of objects (pair_index): Coulomb mu
   std::vector<double> boost;  // per pair of objects: its stiffness's factor, raised while a gap is below kKeptGap dhat
   std::vector<Lagged> lagged;
   // the bodies the current solve moves (set_moving): per body its part of the Hessian, -1 when
@@ -202,12 +202,7 @@ struct ObjectContactTerm::Impl {
         x, false, [&](long a, long e, long b, long f, const Eigen::Vector2d& st, double d, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
           const double dh = pair_distance(a, b), k = pair_stiffness(a, b);
           const Eigen::Vector3d normal = (p - q) / d;
-          ContactRow row;
-          row.a = a, row.b = b;
-          row.va = {edges[size_t(a)](e, 0), edges[size_t(a)](e, 1), 0};
-          row.wa = Eigen::Vector3d(1 - st(0), st(0), 0);
-          row.vb = {edges[size_t(b)](f, 0), edges[size_t(b)](f, 1), 0};
-          row.wb = Eigen::Vector3d(1 - st(1), st(1), 0);
+          ContactRow row = edge_edge(a, e, b, f, st);
           E += k * contact::barrier(d, dh);
           row.g = k * contact::barrier_slope(d, dh) * normal;
           row.H = k * contact::barrier_curvature(d, dh) * (normal * normal.transpose());
@@ -215,15 +210,17 @@ struct ObjectContactTerm::Impl {
         });
     if (!edges_clear) return false;
     for (const Lagged& l : lagged) {
-      if (!counts(l.a, l.b, false)) continue;
-      const Eigen::Vector3d xi = x[size_t(l.a)].row(l.vertex).transpose();
-      Eigen::Vector3d c = Eigen::Vector3d::Zero();
-      for (int k = 0; k < 3; ++k) c += l.beta(k) * vertex(x, l.b, l.triangle, k);
+      if (!counts(l.at.a, l.at.b, false)) continue;
+      Eigen::Vector3d xi = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        xi += l.at.wa(k) * x[size_t(l.at.a)].row(l.at.va[size_t(k)]).transpose();
+        c += l.at.wb(k) * x[size_t(l.at.b)].row(l.at.vb[size_t(k)]).transpose();
+      }
       const Eigen::Vector2d u = l.tangent.transpose() * ((xi - l.x0) - (c - l.c0));
       const contact::SlipPotential f = contact::slip_potential(u, l.eps);
-      const double scale = friction * l.normal_force;
+      const double scale = friction[pair_index(l.at.a, l.at.b)] * l.normal_force;
       E += scale * f.value;
-      ContactRow row = vertex_triangle(l.a, l.vertex, l.b, l.triangle, l.beta);
+      ContactRow row = l.at;
       row.g = scale * (l.tangent * f.gradient);
       row.H = scale * (l.tangent * f.hessian * l.tangent.transpose());
       out.push_back(row);
@@ -239,6 +236,17 @@ struct ObjectContactTerm::Impl {
     r.wa = Eigen::Vector3d(1, 0, 0);
     for (int k = 0; k < 3; ++k) r.vb[size_t(k)] = bodies[size_t(b)].faces(t, k);
     r.wb = beta;
+    return r;
+  }
+
+  /// The row of the points at parameters st of edge e of body a and edge f of body b.
+  ContactRow edge_edge(long a, long e, long b, long f, const Eigen::Vector2d& st) const {
+    ContactRow r;
+    r.a = a, r.b = b;
+    r.va = {edges[size_t(a)](e, 0), edges[size_t(a)](e, 1), 0};
+    r.wa = Eigen::Vector3d(1 - st(0), st(0), 0);
+    r.vb = {edges[size_t(b)](f, 0), edges[size_t(b)](f, 1), 0};
+    r.wb = Eigen::Vector3d(1 - st(1), st(1), 0);
     return r;
   }
 
@@ -394,7 +402,6 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   require(friction >= 0 && std::isfinite(friction), "contact.friction must be >= 0");
-  s.friction = friction;
   for (const ContactBody& b : bodies) {
     require(b.vertices.size() > 0 && b.faces.rows() > 0, b.name + ": contact needs a surface with triangles");
     require(b.stiffness > 0 && b.distance > 0 && std::isfinite(b.stiffness) && std::isfinite(b.distance),
@@ -405,6 +412,7 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
   }
   s.bodies = std::move(bodies);
   s.boost.assign(s.bodies.size() * s.bodies.size(), 1.0);
+  s.friction.assign(s.bodies.size() * s.bodies.size(), friction);
   for (const ContactBody& b : s.bodies) {
     s.a_transposed.push_back(b.vertices.a.transpose());
     std::set<std::pair<int, int>> unique;
@@ -457,6 +465,17 @@ long ObjectContactTerm::bodies() const { return long(impl_->bodies.size()); }
 
 bool ObjectContactTerm::stiffen(const HandleMatrix& Z) { return impl_->stiffen(impl_->positions(Z), false); }
 
+void ObjectContactTerm::set_friction(long a, long b, double mu) {
+  Impl& s = *impl_;
+  const long n = long(s.bodies.size());
+  require(a >= 0 && b >= 0 && a < n && b < n && a != b, "contact friction: a pair of two different objects of the world");
+  require(mu >= 0 && std::isfinite(mu), "contact friction of " + s.bodies[size_t(a)].name + " and " + s.bodies[size_t(b)].name +
+                                            " must be finite and >= 0");
+  require(mu == 0 || (s.bodies[size_t(a)].slip_velocity > 0 && s.bodies[size_t(b)].slip_velocity > 0),
+          "contact friction of " + s.bodies[size_t(a)].name + " and " + s.bodies[size_t(b)].name + " needs a positive slip velocity");
+  s.friction[s.pair_index(a, b)] = mu;
+}
+
 void ObjectContactTerm::set_moving(const std::vector<long>& moving) {
   Impl& s = *impl_;
   s.part.clear();
@@ -491,20 +510,28 @@ void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
   if (!(time_step > 0)) return;
   const std::vector<WorldPoints> x = s.positions(Z);
   s.stiffen(x, true);
-  if (!(s.friction > 0)) return;
-  s.for_each_contact(x, true, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
+  if (!(*std::max_element(s.friction.begin(), s.friction.end()) > 0)) return;
+  // every barrier contact, vertex-triangle and edge-edge, carries friction on its normal force
+  const auto lag = [&](const ContactRow& at, double d, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+    const long a = at.a, b = at.b;
+    if (!(s.friction[s.pair_index(a, b)] > 0)) return;
     Lagged l;
-    l.a = a, l.vertex = i, l.b = b, l.triangle = n.triangle, l.beta = n.closest.barycentric;
-    l.normal_force = -s.pair_stiffness(a, b) * contact::barrier_slope(n.distance, s.pair_distance(a, b));
+    l.at = at;
+    l.normal_force = -s.pair_stiffness(a, b) * contact::barrier_slope(d, s.pair_distance(a, b));
     l.eps = std::min(s.bodies[size_t(a)].slip_velocity, s.bodies[size_t(b)].slip_velocity) * time_step;
-    const Eigen::Vector3d normal = (p - n.closest.point) / n.distance;
+    const Eigen::Vector3d normal = (p - q) / d;
     const Eigen::Vector3d helper = std::abs(normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
     l.tangent.col(0) = normal.cross(helper).normalized();
     l.tangent.col(1) = normal.cross(l.tangent.col(0));
     l.x0 = p;
-    l.c0 = n.closest.point;
+    l.c0 = q;
     s.lagged.push_back(l);
+  };
+  s.for_each_contact(x, true, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
+    lag(s.vertex_triangle(a, i, b, n.triangle, n.closest.barycentric), n.distance, p, n.closest.point);
   });
+  s.for_each_edge_contact(x, true, [&](long a, long e, long b, long f, const Eigen::Vector2d& st, double d, const Eigen::Vector3d& p,
+                                       const Eigen::Vector3d& q) { lag(s.edge_edge(a, e, b, f, st), d, p, q); });
 }
 
 double ObjectContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const {

@@ -10,10 +10,11 @@
 //   kappa b(d) + mu lambda f0(|T^T ((x_i - x_i^0) - (c - c^0))|),
 // with b, f0 of contact_barrier.hpp; the normal force lambda = -kappa b'(d), the tangent frame T,
 // the triangle and beta are lagged to the start of the step, so friction acts on the relative
-// slip of the two surfaces. The Hessian is the Gauss-Newton part kappa b'' n n^T (positive
+// slip of the two surfaces (edge pairs likewise, at their closest points' lagged parameters;
+// mu per pair of objects). The Hessian is the Gauss-Newton part kappa b'' n n^T (positive
 // semi-definite; the distance's own curvature is left out) and IPC's friction Hessian, mapped to
-// the handles of both objects (the coupling blocks that make one solve of all objects' handles).
-// Edges of two objects whose closest points are inside both add kappa b(d) on their distance. A
+// the handles of both objects (the coupling blocks of a group's Hessian). Edges of two objects
+// whose closest points are inside both add kappa b(d) on their distance, and friction. A
 // pair of objects whose gap falls below a tenth of dhat has its kappa raised (stiffen(): IPC's
 // adaptive stiffness), up to 1024 times the automatic one.
 //
@@ -49,7 +50,8 @@ struct ContactBody {
 class ObjectContactTerm {
 public:
   /// Throws, naming both objects and the point, when a vertex of one starts on or inside
-  /// another (`Z` the joint state). `friction`: Coulomb mu between every pair.
+  /// another (`Z` the joint state). `friction`: Coulomb mu between every pair (set_friction
+  /// changes a pair's).
   ObjectContactTerm(std::vector<ContactBody> bodies, double friction, const HandleMatrix& Z);
   ObjectContactTerm(ObjectContactTerm&&) noexcept;
   ObjectContactTerm& operator=(ObjectContactTerm&&) noexcept;
@@ -69,6 +71,8 @@ public:
   /// The largest fraction (<= 1) of the joint change D from Z that keeps every vertex-triangle
   /// and edge-edge distance above contact::floor_gap of itself.
   double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
+  /// Coulomb mu between bodies a and b from the next begin_step on.
+  void set_friction(long a, long b, double mu);
   /// Restricts evaluate, max_step and stiffen to the pairs of objects with at least one in
   /// `moving` (a group the world solves while the others stand still), and the Hessian to the
   /// moving ones: body moving[k] is part k of the matrix given to evaluate. Empty: every body,
