@@ -47,13 +47,32 @@ Eigen::Isometry3d placed_at(const Eigen::Vector3d& t) {
   return p;
 }
 
-/// The object's contact surface where its state puts it (world frame).
-geometry::TriangleMesh deformed(const sim::Simulator& S, const sim::SkinnedPoints& surface, const Eigen::Isometry3d& placement) {
+/// The object's contact surface where handles Z put it (world frame).
+geometry::TriangleMesh deformed(const HandleMatrix& Z, const sim::SkinnedPoints& surface, const Eigen::Isometry3d& placement) {
   geometry::TriangleMesh m = cube_surface();
-  const Points x = surface.positions(S.state());
+  const Points x = surface.positions(Z);
   for (long v = 0; v < x.rows(); ++v) m.V.row(v) = (placement * Eigen::Vector3d(x.row(v).transpose())).transpose();
   return m;
 }
+geometry::TriangleMesh deformed(const sim::Simulator& S, const sim::SkinnedPoints& surface, const Eigen::Isometry3d& placement) {
+  return deformed(S.state(), surface, placement);
+}
+
+/// Counts, after every Newton iteration of the world's steps, the iterates at which two cubes'
+/// surfaces cross (CGAL's exact test), and the iterates seen.
+struct EveryIterate {
+  long seen = 0, crossing = 0;
+  void watch(sim::World& world, std::vector<sim::Simulator*> cubes, std::vector<Eigen::Isometry3d> placements) {
+    world.set_iteration_observer([this, cubes, placements] {
+      ++seen;
+      std::vector<geometry::TriangleMesh> surfaces;
+      for (size_t c = 0; c < cubes.size(); ++c)
+        surfaces.push_back(deformed(cubes[c]->step_state(), cubes[c]->skin(cube_surface().V), placements[c]));
+      for (size_t a = 0; a < cubes.size(); ++a)
+        for (size_t b = a + 1; b < cubes.size(); ++b) crossing += fft::intersecting_triangle_pairs(surfaces[a], surfaces[b]) > 0;
+    });
+  }
+};
 
 /// The linear momentum of a simulator's object (rest frame): sum_q rho_q V_q (V a_q).
 Eigen::Vector3d momentum(const sim::Simulator& S, const modes::ModeSet& ms) {
@@ -213,7 +232,7 @@ TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {
   // two equal cubes in free flight at +-2 m/s along x, 0.1 m apart: they meet in the first
   // steps and bounce. The contact's forces are equal and opposite, so the total momentum stays
   // where it was (to the Newton tolerance, set tight here); no triangle of one surface meets
-  // one of the other (CGAL's exact test) after any step
+  // one of the other (CGAL's exact test) after any step or any Newton iteration
   const auto& ms = stiff_cube();
   sim::SimulatorOptions o;
   o.solver.tolerance = 1e-10;
@@ -229,6 +248,8 @@ TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {
   ASSERT_GT(scale, 0);
   const auto sa = A.skin(cube_surface().V), sb = B.skin(cube_surface().V);
   const Eigen::Isometry3d right = placed_at({kSide + 0.1, 0, 0});
+  EveryIterate iterates;
+  iterates.watch(world, {&A, &B}, {Eigen::Isometry3d::Identity(), right});
   double closest = 1;
   for (int k = 0; k < 30; ++k) {
     const auto r = world.step();
@@ -241,6 +262,8 @@ TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {
     ASSERT_GT(gap, 0) << "step " << k;
     closest = std::min(closest, gap);
   }
+  EXPECT_GT(iterates.seen, 30);
+  EXPECT_EQ(iterates.crossing, 0) << "of " << iterates.seen << " Newton iterates";
   EXPECT_LT(closest, 1e-3 * kSide);  // they touched (within the barrier's band)
   EXPECT_LT(momentum(A, ms).x(), 0);  // and bounced back
   EXPECT_GT(momentum(B, ms).x(), 0);
@@ -249,7 +272,8 @@ TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {
 TEST(World, CubesMeetingEdgeOnEdgeDoNotPassThroughEachOther) {
   // the left cube turned 45 degrees about y leads with a vertical edge, the right one turned about
   // y and then x leads with an edge across it: they meet edge against edge, no vertex first. At
-  // 3 m/s each, after every step no triangles of the two meet (CGAL's exact test)
+  // 3 m/s each, after every step and every Newton iteration no triangles of the two meet
+  // (CGAL's exact test)
   const auto& ms = stiff_cube();
   sim::SimulatorOptions o;
   o.solver.max_iterations = 200;  // the edge-on-edge impact does not converge in the default 60 (docs/simulation.md)
@@ -268,11 +292,15 @@ TEST(World, CubesMeetingEdgeOnEdgeDoNotPassThroughEachOther) {
   world.add_object(A, left, cube_surface(), "left cube");
   world.add_object(B, right, cube_surface(), "right cube");
   const auto sa = A.skin(cube_surface().V), sb = B.skin(cube_surface().V);
+  EveryIterate iterates;
+  iterates.watch(world, {&A, &B}, {left, right});
   for (int k = 0; k < 20; ++k) {
     const auto r = world.step();
     ASSERT_TRUE(r.converged) << k << ": " << r.message;
     ASSERT_EQ(fft::intersecting_triangle_pairs(deformed(A, sa, left), deformed(B, sb, right)), 0) << "step " << k;
   }
+  EXPECT_GT(iterates.seen, 20);
+  EXPECT_EQ(iterates.crossing, 0) << "of " << iterates.seen << " Newton iterates";
   EXPECT_LT(momentum(A, ms).x(), 0.9 * 3 * A.mass());  // they met: the left cube lost momentum to the right one
 }
 

@@ -188,6 +188,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
       // already within tolerance (an inertial prediction) would otherwise carry its error on;
       // bounded by collision detection as every step is (a gap can be far below the tolerance)
       Z += (f.max_step ? std::min(1.0, f.max_step(Z, D)) : 1.0) * D;
+      if (f.moved) f.moved(Z);
       report.converged = true;
       report.iterations = it;
       break;
@@ -240,6 +241,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
                     E_new, G.norm(), alpha, alpha_start, step_move, watched ? " (watchdog)" : "");
     const HandleMatrix G_old = G;
     Z = Z_new;
+    if (f.moved) f.moved(Z);
     E = E_new;
     report.energy_history.push_back(E);
     if (gradient_at_new) G = G_new;

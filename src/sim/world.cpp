@@ -33,6 +33,7 @@ struct World::Impl {
   // same (its factorisation and quasi-Newton pairs are of that group's Hessian)
   std::map<std::vector<long>, NewtonSolver> solvers;
   std::map<std::pair<long, long>, double> pair_friction;  // set_friction's, kept over add_object's new term
+  std::function<void()> observer;
 
   HandleMatrix joint_state() const {
     HandleMatrix Z(3, columns);
@@ -78,11 +79,11 @@ struct World::Impl {
   /// et al. 2020 section 4.3): a stiff reduced body taking an impact on one vertex pushes it to
   /// the touching distance, where the barrier at the step's stiffness cannot hold it, and Newton
   /// then crawls along the collision detection's floor until its budget ends.
-  StepReport stiffening_minimise(NewtonSolver& solver, const NewtonObjective& f, HandleMatrix& Z, bool touching,
+  StepReport stiffening_minimise(NewtonSolver& solver, const NewtonObjective& f, HandleMatrix& Z, bool near,
                                  double tolerance, bool reuse) {
     constexpr int kStiffenEvery = 10;
     const int budget = newton.max_iterations;
-    if (!touching) return solver.minimise(f, Z, tolerance, reuse);  // an object alone: as its simulator steps
+    if (!near) return solver.minimise(f, Z, tolerance, reuse);  // an object nothing nears: as its simulator steps
     StepReport total;
     for (int used = 0; used < budget;) {
       const int piece = std::min(kStiffenEvery, budget - used);
@@ -116,9 +117,11 @@ struct World::Impl {
 
   /// The objective of the group `members` (every object's own objective `parts`, and the
   /// contact of its pairs, with the other objects standing at `world_state`), over the group's
-  /// handles side by side. `touching`: the group has contact to evaluate (an object alone that
-  /// nothing nears has none).
-  NewtonObjective group_objective(const std::vector<NewtonObjective>& parts, bool touching) {
+  /// handles side by side. The contact is evaluated whenever the world has other objects, so that
+  /// no iterate of an object alone crosses one standing still (CCD), even an iterate of a solve
+  /// a merge then discards.
+  NewtonObjective group_objective(const std::vector<NewtonObjective>& parts) {
+    const bool touching = objects.size() > 1;
     const long cols = member_offsets.back();
     std::vector<std::vector<long>> coordinates;  // per member: the Hessian's coordinates of its handles
     for (size_t k = 0; k < members.size(); ++k) {
@@ -182,6 +185,12 @@ struct World::Impl {
         }
       return alpha;
     };
+    if (observer)
+      f.moved = [this](const HandleMatrix& Zg) {
+        for (size_t k = 0; k < members.size(); ++k)
+          objects[size_t(members[k])]->step_state() = Zg.middleCols(member_offsets[k], handles_of(members[k]));
+        observer();
+      };
     f.fixed.assign(size_t(3 * cols), 0);
     for (size_t k = 0; k < members.size(); ++k) {
       const long n4 = handles_of(members[k]);
@@ -193,19 +202,19 @@ struct World::Impl {
 
   /// Solves the group `group` from the objects' step states, the others standing at theirs, and
   /// leaves its answer in its objects' step states.
-  StepReport solve_group(const std::vector<long>& group, const std::vector<NewtonObjective>& parts, bool touching, bool reuse) {
+  StepReport solve_group(const std::vector<long>& group, const std::vector<NewtonObjective>& parts, bool near, bool reuse) {
     members = group;
     member_offsets.assign(1, 0);
     for (long b : group) member_offsets.push_back(member_offsets.back() + handles_of(b));
     world_state = joint_step_state();
     double tolerance = std::numeric_limits<double>::infinity();
     for (long b : group) tolerance = std::min(tolerance, objects[size_t(b)]->step_tolerance());
-    term->set_moving(group);
+    term->set_moving(group, world_state);
     HandleMatrix Zg = group_state(world_state);
-    const NewtonObjective f = group_objective(parts, touching);
+    const NewtonObjective f = group_objective(parts);
     const auto solver = solvers.try_emplace(group, newton).first;
-    const StepReport r = stiffening_minimise(solver->second, f, Zg, touching, tolerance, reuse);
-    term->set_moving({});
+    const StepReport r = stiffening_minimise(solver->second, f, Zg, near, tolerance, reuse);
+    term->set_moving({}, world_state);
     for (size_t k = 0; k < group.size(); ++k)
       objects[size_t(group[k])]->step_state() = Zg.middleCols(member_offsets[k], handles_of(group[k]));
     return r;
@@ -216,7 +225,7 @@ struct World::Impl {
   StepReport solve(const HandleMatrix& Z0, std::vector<std::vector<long>>& groups, const std::vector<NewtonObjective>& parts,
                    bool reuse) {
     const HandleMatrix start = joint_step_state();
-    // an object alone that nothing nears has no contact to evaluate
+    // an object alone that nothing nears needs no stiffening
     std::vector<char> near(objects.size(), 0);
     if (objects.size() > 1)
       for (const auto& [a, b] : term->near_pairs(Z0, start)) near[size_t(a)] = near[size_t(b)] = 1;
@@ -232,8 +241,7 @@ struct World::Impl {
     for (;;) {
       for (size_t g = 0; g < groups.size(); ++g)
         if (!solved[g]) {
-          const bool touching = groups[g].size() > 1 || near[size_t(groups[g][0])];
-          reports[g] = solve_group(groups[g], parts, touching, reuse);
+          reports[g] = solve_group(groups[g], parts, groups[g].size() > 1 || near[size_t(groups[g][0])], reuse);
           solved[g] = 1;
         }
       // groups apart along the whole step are the joint solution: no contact term joins them
@@ -338,6 +346,8 @@ int World::add_object(Simulator& simulator, const Eigen::Isometry3d& placement, 
   w.solvers.clear();
   return int(w.objects.size()) - 1;
 }
+
+void World::set_iteration_observer(std::function<void()> observer) { impl_->observer = std::move(observer); }
 
 void World::set_friction(long a, long b, double mu) {
   Impl& w = *impl_;

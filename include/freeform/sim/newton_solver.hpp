@@ -57,6 +57,9 @@ struct NewtonObjective {
   std::function<double(const HandleMatrix& Z, const HandleMatrix& D)> max_step;
   /// Coordinates (index r * 4n + c of Z(r, c)) that stay where they are: held or driven handles.
   std::vector<char> fixed;
+  /// Called with every state Newton moves to (each iteration's and the converged answer's);
+  /// empty: nothing. For checks and viewers: it must not change what the objective returns.
+  std::function<void(const HandleMatrix& Z)> moved;
 };
 
 struct NewtonSettings {

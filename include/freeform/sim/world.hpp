@@ -8,6 +8,7 @@
 // world frame.
 #include <Eigen/Geometry>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -45,6 +46,11 @@ public:
   /// Coulomb mu between objects a and b (indices of add_object) in place of
   /// WorldContact::friction, from the next step on.
   void set_friction(long a, long b, double mu);
+
+  /// Calls `observer` after every Newton iteration of a step, with every object's step_state()
+  /// where that iteration left it (the objects of other groups where their solves left them):
+  /// for checks (no two surfaces cross at any iterate) and viewers. Empty: none.
+  void set_iteration_observer(std::function<void()> observer);
 
   /// One implicit Euler step of every object together (one Newton solve; colliders advanced in
   /// increments as a single object's are). The report sums the objects' energies.

@@ -68,16 +68,22 @@ struct ObjectContactTerm::Impl {
   // the bodies the current solve moves (set_moving): per body its part of the Hessian, -1 when
   // it stands still; empty: every body, body b part b
   std::vector<long> part;
+  std::vector<WorldPoints> standing;  // the positions of the bodies standing still (set_moving)
 
   bool moving(long b) const { return part.empty() || part[size_t(b)] >= 0; }
   long part_of(long b) const { return part.empty() ? b : part[size_t(b)]; }
   /// The pair takes part in the current solve (`all_pairs`: every pair, for the step's start).
   bool counts(long a, long b, bool all_pairs) const { return all_pairs || moving(a) || moving(b); }
 
-  /// Every body's vertex positions (world) at the joint state Z.
+  /// Every body's vertex positions (world) at the joint state Z (those standing still kept from
+  /// set_moving).
   std::vector<WorldPoints> positions(const HandleMatrix& Z) const {
     std::vector<WorldPoints> out(bodies.size());
     for (size_t b = 0; b < bodies.size(); ++b) {
+      if (!moving(long(b))) {
+        out[b] = standing[b];
+        continue;
+      }
       const ContactBody& body = bodies[b];
       Points x = body.vertices.rest;
       x += contact::sample_moves(a_transposed[b], Z.middleCols(body.offset, body.vertices.a.rows()));
@@ -85,11 +91,15 @@ struct ObjectContactTerm::Impl {
     }
     return out;
   }
-  /// Changes of the vertex positions (world) under a joint change D.
+  /// Changes of the vertex positions (world) under a joint change D (none for those standing still).
   std::vector<WorldPoints> moves(const HandleMatrix& D) const {
     std::vector<WorldPoints> out(bodies.size());
     for (size_t b = 0; b < bodies.size(); ++b) {
       const ContactBody& body = bodies[b];
+      if (!moving(long(b))) {
+        out[b] = WorldPoints::Zero(body.vertices.rest.rows(), 3);
+        continue;
+      }
       out[b] = contact::sample_moves(a_transposed[b], D.middleCols(body.offset, body.vertices.a.rows())) * body.placement.linear().transpose();
     }
     return out;
@@ -476,16 +486,19 @@ void ObjectContactTerm::set_friction(long a, long b, double mu) {
   s.friction[s.pair_index(a, b)] = mu;
 }
 
-void ObjectContactTerm::set_moving(const std::vector<long>& moving) {
+void ObjectContactTerm::set_moving(const std::vector<long>& moving, const HandleMatrix& Z) {
   Impl& s = *impl_;
   s.part.clear();
+  s.standing.clear();
   if (moving.empty()) return;
-  s.part.assign(s.bodies.size(), -1);
+  std::vector<long> part(s.bodies.size(), -1);
   for (size_t k = 0; k < moving.size(); ++k) {
-    require(moving[k] >= 0 && moving[k] < long(s.bodies.size()) && s.part[size_t(moving[k])] < 0,
+    require(moving[k] >= 0 && moving[k] < long(s.bodies.size()) && part[size_t(moving[k])] < 0,
             "object contact: moving bodies must be distinct objects of the world");
-    s.part[size_t(moving[k])] = long(k);
+    part[size_t(moving[k])] = long(k);
   }
+  s.standing = s.positions(Z);  // every body's, with part still empty
+  s.part = std::move(part);
 }
 
 std::vector<std::pair<long, long>> ObjectContactTerm::near_pairs(const HandleMatrix& Z0, const HandleMatrix& Z1) const {

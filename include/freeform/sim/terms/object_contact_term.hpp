@@ -74,10 +74,10 @@ public:
   /// Coulomb mu between bodies a and b from the next begin_step on.
   void set_friction(long a, long b, double mu);
   /// Restricts evaluate, max_step and stiffen to the pairs of objects with at least one in
-  /// `moving` (a group the world solves while the others stand still), and the Hessian to the
-  /// moving ones: body moving[k] is part k of the matrix given to evaluate. Empty: every body,
-  /// body b part b.
-  void set_moving(const std::vector<long>& moving);
+  /// `moving` (a group the world solves while the others stand still where the joint state Z
+  /// has them), and the Hessian to the moving ones: body moving[k] is part k of the matrix given
+  /// to evaluate. Empty: every body, body b part b.
+  void set_moving(const std::vector<long>& moving, const HandleMatrix& Z);
   /// The pairs of objects (a < b) whose boxes, swept along the straight motion from Z0 to Z1,
   /// come within the pair's dhat: every pair that can touch on the way (and a few that cannot).
   std::vector<std::pair<long, long>> near_pairs(const HandleMatrix& Z0, const HandleMatrix& Z1) const;
