@@ -16,6 +16,23 @@
 
 namespace ff = freeform;
 
+// The dynamic beam's simulator options with cubature `rule` (implicit Euler, h = 1/60 s, gravity).
+ff::sim::SimulatorOptions beam_options(const std::string& rule) {
+  ff::sim::SimulatorOptions o;
+  o.time_step = 1.0 / 60;
+  o.gravity = {0, -9.81, 0};
+  o.cubature = ff::parse_option<ff::sim::CubatureMethod>(rule, "--cubature");
+  return o;
+}
+
+// The beam's modes at m, with the stored fitted rule when a fitted one is asked for.
+ff::modes::ModeSet beam_modes(ff::modes::BuildSettings s, int m, const std::vector<std::string>& cubatures) {
+  s.modes = m;
+  ff::modes::ModeSet modes = ff::modes::build_modes(s);
+  if (std::count(cubatures.begin(), cubatures.end(), "fitted")) ff::sim::store_fitted_cubature(modes);
+  return modes;
+}
+
 // The locking-free term's price per Newton iteration, apart from how many iterations a scene
 // takes: both energies evaluated at the same state (the projected run's after `steps` steps),
 // alternately, so that the machine's drift hits both alike; medians of `repeat` evaluations.
@@ -24,16 +41,11 @@ int volumetric_cost(ff::modes::BuildSettings s, const ff::geometry::Region& held
   std::printf("m,cubature,cubature_points,gradient_ms_pointwise,gradient_ms_projected,gradient_ratio,"
               "hessian_ms_pointwise,hessian_ms_projected,hessian_ratio\n");
   for (int m : ms) {
-    s.modes = m;
-    ff::modes::ModeSet modes = ff::modes::build_modes(s);
-    if (std::count(cubatures.begin(), cubatures.end(), "fitted")) ff::sim::store_fitted_cubature(modes);
+    const ff::modes::ModeSet modes = beam_modes(s, m, cubatures);
     for (const std::string& rule : cubatures) {
       std::vector<ff::sim::Simulator> sims;
       for (const auto volumetric : {ff::sim::VolumetricMode::Pointwise, ff::sim::VolumetricMode::Projected}) {
-        ff::sim::SimulatorOptions o;
-        o.time_step = 1.0 / 60;
-        o.gravity = {0, -9.81, 0};
-        o.cubature = ff::parse_option<ff::sim::CubatureMethod>(rule, "--cubature");
+        ff::sim::SimulatorOptions o = beam_options(rule);
         o.solver.volumetric = volumetric;
         sims.emplace_back(modes, o);
         sims.back().add_held(held);
@@ -84,15 +96,9 @@ int iteration_flops(ff::modes::BuildSettings s, const ff::geometry::Region& held
   std::printf("m,cubature,cubature_points,gemm_gflops,gradient_ms,gradient_percent_of_peak,hessian_ms,hessian_percent_of_peak,"
               "factor_ms,factor_percent_of_peak,iteration_ms,iteration_percent_of_peak\n");
   for (int m : ms) {
-    s.modes = m;
-    ff::modes::ModeSet modes = ff::modes::build_modes(s);
-    if (std::count(cubatures.begin(), cubatures.end(), "fitted")) ff::sim::store_fitted_cubature(modes);
+    const ff::modes::ModeSet modes = beam_modes(s, m, cubatures);
     for (const std::string& rule : cubatures) {
-      ff::sim::SimulatorOptions o;
-      o.time_step = 1.0 / 60;
-      o.gravity = {0, -9.81, 0};
-      o.cubature = ff::parse_option<ff::sim::CubatureMethod>(rule, "--cubature");
-      ff::sim::Simulator sim(modes, o);
+      ff::sim::Simulator sim(modes, beam_options(rule));
       sim.add_held(held);
       for (int k = 0; k < steps; ++k) sim.step();
       const ff::sim::HandleMatrix Z = sim.state();
