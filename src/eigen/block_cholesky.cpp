@@ -151,6 +151,19 @@ bool BlockCholesky::compute(BlockSparseMatrix A) {
 VectorX BlockCholesky::solve(const VectorX& b) const {
   require(b.size() == size_, "block Cholesky: right-hand side of the wrong size");
   const long n = long(columns_.size());
+  // one part in order (a single object's dense Hessian): the two triangular solves in place, no
+  // gathering (this is every Newton iteration of a simulator alone)
+  if (n == 1) {
+    const std::vector<long>& I = indices_[0];
+    bool in_order = true;
+    for (size_t r = 0; r < I.size() && in_order; ++r) in_order = I[r] == long(r);
+    if (in_order) {
+      VectorX x = b;
+      columns_[0].L.triangularView<Eigen::Lower>().solveInPlace(x);
+      columns_[0].L.triangularView<Eigen::Lower>().transpose().solveInPlace(x);
+      return x;
+    }
+  }
   std::vector<VectorX> y(static_cast<size_t>(n));
   for (long k = 0; k < n; ++k) {
     const auto& I = indices_[size_t(k)];
