@@ -68,27 +68,29 @@ struct ObjectContactTerm::Impl {
   // the bodies the current solve moves (set_moving): per body its part of the Hessian, -1 when
   // it stands still; empty: every body, body b part b
   std::vector<long> part;
-  std::vector<WorldPoints> standing;  // the positions of the bodies standing still (set_moving)
+  // every body's positions where set_moving last saw it (standing_at: its handles then), for
+  // the bodies standing still; a body's are recomputed only when its handles changed, so the
+  // groups of a world step cost their own bodies' positions, not all bodies' per group
+  std::vector<WorldPoints> standing;
+  std::vector<HandleMatrix> standing_at;
 
   bool moving(long b) const { return part.empty() || part[size_t(b)] >= 0; }
   long part_of(long b) const { return part.empty() ? b : part[size_t(b)]; }
   /// The pair takes part in the current solve (`all_pairs`: every pair, for the step's start).
   bool counts(long a, long b, bool all_pairs) const { return all_pairs || moving(a) || moving(b); }
 
+  /// Body b's vertex positions (world) at the joint state Z.
+  WorldPoints body_positions(size_t b, const HandleMatrix& Z) const {
+    const ContactBody& body = bodies[b];
+    Points x = body.vertices.rest;
+    x += contact::sample_moves(a_transposed[b], Z.middleCols(body.offset, body.vertices.a.rows()));
+    return (x * body.placement.linear().transpose()).rowwise() + body.placement.translation().transpose();
+  }
   /// Every body's vertex positions (world) at the joint state Z (those standing still kept from
   /// set_moving).
   std::vector<WorldPoints> positions(const HandleMatrix& Z) const {
     std::vector<WorldPoints> out(bodies.size());
-    for (size_t b = 0; b < bodies.size(); ++b) {
-      if (!moving(long(b))) {
-        out[b] = standing[b];
-        continue;
-      }
-      const ContactBody& body = bodies[b];
-      Points x = body.vertices.rest;
-      x += contact::sample_moves(a_transposed[b], Z.middleCols(body.offset, body.vertices.a.rows()));
-      out[b] = (x * body.placement.linear().transpose()).rowwise() + body.placement.translation().transpose();
-    }
+    for (size_t b = 0; b < bodies.size(); ++b) out[b] = moving(long(b)) ? body_positions(b, Z) : standing[b];
     return out;
   }
   /// Changes of the vertex positions (world) under a joint change D (none for those standing still).
@@ -489,7 +491,6 @@ void ObjectContactTerm::set_friction(long a, long b, double mu) {
 void ObjectContactTerm::set_moving(const std::vector<long>& moving, const HandleMatrix& Z) {
   Impl& s = *impl_;
   s.part.clear();
-  s.standing.clear();
   if (moving.empty()) return;
   std::vector<long> part(s.bodies.size(), -1);
   for (size_t k = 0; k < moving.size(); ++k) {
@@ -497,7 +498,15 @@ void ObjectContactTerm::set_moving(const std::vector<long>& moving, const Handle
             "object contact: moving bodies must be distinct objects of the world");
     part[size_t(moving[k])] = long(k);
   }
-  s.standing = s.positions(Z);  // every body's, with part still empty
+  s.standing.resize(s.bodies.size());
+  s.standing_at.resize(s.bodies.size());
+  for (size_t b = 0; b < s.bodies.size(); ++b) {
+    const ContactBody& body = s.bodies[b];
+    const auto handles = Z.middleCols(body.offset, body.vertices.a.rows());
+    if (s.standing[b].rows() == body.vertices.rest.rows() && s.standing_at[b] == handles) continue;
+    s.standing[b] = s.body_positions(b, Z);
+    s.standing_at[b] = handles;
+  }
   s.part = std::move(part);
 }
 
