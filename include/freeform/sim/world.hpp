@@ -1,8 +1,10 @@
 #pragma once
-// Several objects that touch each other: their implicit Euler steps solved as one Newton
-// minimisation over all their handles, of the sum of every object's own objective (elastic,
-// inertia, loads, boundary conditions, ground, colliders) and the contact between them
-// (terms/object_contact_term.hpp), whose Hessian couples the handles of objects in contact.
+// Several objects that touch each other: their implicit Euler steps minimise the sum of every
+// object's own objective (elastic, inertia, loads, boundary conditions, ground, colliders) and
+// the contact between them (terms/object_contact_term.hpp), whose Hessian couples the handles of
+// objects in contact. The objects that can touch in a step are solved together as a group, one
+// Newton solve over their handles, and groups apart on their own (world.cpp says why that is
+// the joint minimum).
 // Each object keeps its own frame (gravity, ground and colliders are set on its simulator as
 // for one object); the world places it by a rigid placement, and contact is computed in the
 // world frame.
@@ -52,8 +54,10 @@ public:
   /// for checks (no two surfaces cross at any iterate) and viewers. Empty: none.
   void set_iteration_observer(std::function<void()> observer);
 
-  /// One implicit Euler step of every object together (one Newton solve; colliders advanced in
-  /// increments as a single object's are). The report sums the objects' energies.
+  /// One implicit Euler step of every object (a Newton solve per group of objects that can
+  /// touch; colliders advanced in increments as a single object's are). The report sums the
+  /// groups' iterations and factorisations (those of solves a merge discarded too) and the
+  /// objects' energies.
   StepReport step();
 
   long objects() const;
