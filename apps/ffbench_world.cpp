@@ -10,7 +10,6 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 
 #include "freeform/freeform.hpp"
@@ -74,16 +73,17 @@ int main(int argc, char** argv) {
   CLI::App app{"ffbench_world: steps per second of a world of N cubes in contact against N"};
   std::vector<int> counts = {1, 2, 5, 10, 20};
   int m = 16, steps = 60, repeat = 3, settle = 0;
-  bool rest = false;
+  bool rest = false, verbose = false;
   app.add_option("--objects", counts, "numbers of cubes");
   app.add_option("--modes", m, "modes per cube")->check(CLI::PositiveNumber);
   app.add_option("--steps", steps, "steps per run")->check(CLI::PositiveNumber);
   app.add_option("--repeat", repeat, "runs per count (median)")->check(CLI::PositiveNumber);
   app.add_option("--settle", settle, "steps before the timed ones")->check(CLI::NonNegativeNumber);
   app.add_flag("--rest", rest, "no cube pushed: they stand on the ground");
+  app.add_flag("-v,--verbose", verbose, "also debug messages (the world's groups, each Newton iteration)");
   CLI11_PARSE(app, argc, argv);
   tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
-  ff::logger()->set_level(std::getenv("FF_DEBUG") ? spdlog::level::debug : spdlog::level::warn);
+  ff::logger()->set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
   ff::modes::BuildSettings s;
   s.input = "box:0.5x0.5x0.5";
   s.modes = m;
