@@ -55,6 +55,25 @@ TEST(BoundaryModes, DrivenWeightIsHarmonic) {
   EXPECT_LT(worst, 0.02);
 }
 
+// the weights the build hands to the cubature fit are the evaluated ones to the bit: the fit of
+// ffbuild (from the build's weights) and of ffsim (from an evaluation) are the same rule
+TEST(BoundaryModes, BuildsWeightsAtTheQuadratureAreTheEvaluatedOnes) {
+  modes::BuildSettings s;
+  s.input = "box:3x1x1";
+  s.modes = 6;
+  s.kernel_spacing = 0.25;
+  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.1)};
+  s.driven_regions = {geometry::Region::half_space({-1, 0, 0}, -2.9)};
+  modes::HandleWeights at_quadrature;
+  const auto ms = modes::build_modes(s, &at_quadrature);
+  const auto w = ms.basis.evaluate(ms.quadrature.points);
+  ASSERT_EQ(at_quadrature.W.rows(), ms.quadrature.size());
+  ASSERT_EQ(at_quadrature.W.cols(), 7);
+  EXPECT_TRUE(at_quadrature.W == w.W);
+  EXPECT_TRUE(at_quadrature.gradient == w.gradient);
+  EXPECT_GT(at_quadrature.gradient.cwiseAbs().maxCoeff(), 0.1);
+}
+
 TEST(BoundaryModes, EvaluationReproducesStoredWeights) {
   const auto ms = twist_modes(6);
   const auto w = ms.basis.evaluate(ms.quadrature.points, -1, false);

@@ -228,9 +228,16 @@ TEST(FittedCubature, StaticSagConvergesToTheFullQuadratures) {
 
 // ffbuild stores the rule; ffsim takes it from the file exactly when it would fit the same one
 TEST(FittedCubature, StoredRuleIsReusedOnlyForTheModesAndSettingsItWasFittedFor) {
-  auto ms = held_beam(8);
-  const sim::CubatureFitReport fitted = sim::store_fitted_cubature(ms);
+  // as ffbuild builds it: the fit takes the weights at the quadrature from the modes build
+  modes::BuildSettings s;
+  s.input = "box:2x0.5x0.5";
+  s.modes = 8;
+  s.kernel_spacing = 0.125;
+  s.material = {1e5, 0.4, 1000};
+  s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+  const modes::ModeSet ms = pipeline::build(s);
   ASSERT_FALSE(ms.cubature.empty());
+  const long fitted_points = long(ms.cubature.source.size());
   fft::TempDir dir;
   io::write_mode_file(ms, dir.file("m.h5"), "");
   const modes::ModeSet back = io::read_mode_file(dir.file("m.h5"));
@@ -240,8 +247,9 @@ TEST(FittedCubature, StoredRuleIsReusedOnlyForTheModesAndSettingsItWasFittedFor)
   sim::SimulatorOptions o;  // dynamics, default cubature
   const sim::Simulator from_file(back, o);
   EXPECT_TRUE(from_file.cubature_report().from_mode_file);
-  EXPECT_EQ(from_file.cubature().size(), fitted.points);
-  // fitting afresh gives the same rule (the fit is deterministic), so reuse changes nothing
+  EXPECT_EQ(from_file.cubature().size(), fitted_points);
+  // fitting afresh, with the basis evaluated at the quadrature, gives the same rule to the bit
+  // (the fit is deterministic and the build's weights are the evaluated ones), so reuse changes nothing
   modes::ModeSet without = back;
   without.cubature = {};
   const sim::Simulator refit(without, o);

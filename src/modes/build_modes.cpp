@@ -23,7 +23,7 @@
 
 namespace freeform::modes {
 
-ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid);
+ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature);
 
 bool is_primitive(const std::string& input) { return input.rfind("box:", 0) == 0; }
 
@@ -72,14 +72,14 @@ BuildSettings resolve(const BuildSettings& in, const geometry::Solid& solid) {
   return s;
 }
 
-ModeSet build_modes(const BuildSettings& settings) {
+ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature) {
   validate(settings);
   require(!settings.input.empty(), "no input given: pass a mesh, point cloud or splat file, or box:LXxLYxLZ");
   Stopwatch clock;
   if (is_primitive(settings.input)) {
     auto solid = make_solid(settings.input);
     const double t_read = clock.seconds();  // parsing the primitive, not the build that follows
-    ModeSet out = build_modes(settings, *solid);
+    ModeSet out = build_modes(settings, *solid, at_quadrature);
     out.timings.insert(out.timings.begin(), {"read", t_read});
     out.input_volume = out.enclosed_volume;
     return out;
@@ -99,7 +99,7 @@ ModeSet build_modes(const BuildSettings& settings) {
   BuildSettings resolved_input = settings;
   resolved_input.volume.alpha = volume.alpha;
   resolved_input.volume.offset = volume.offset;
-  ModeSet out = build_modes(resolved_input, *solid);
+  ModeSet out = build_modes(resolved_input, *solid, at_quadrature);
   out.timings.insert(out.timings.begin(), {"volume", volume.seconds});
   out.timings.insert(out.timings.begin(), {"read", t_read});
   out.input_hash = hash_file(settings.input);
@@ -110,11 +110,11 @@ ModeSet build_modes(const BuildSettings& settings) {
   return out;
 }
 
-ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
+ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature) {
   // an automatic quadrature spacing is halved (at most twice) while spurious modes remain
   BuildSettings s = raw;
   for (int attempt = 0;; ++attempt) {
-    ModeSet out = build_modes_once(s, solid);
+    ModeSet out = build_modes_once(s, solid, at_quadrature);
     if (out.spurious_modes == 0) return out;
     const bool automatic = raw.quad_spacing == 0 && attempt < 2;
     std::ostringstream w;
@@ -131,7 +131,7 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid) {
   }
 }
 
-ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid) {
+ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature) {
   auto log = logger();
   ModeSet out;
   out.settings = resolve(raw, solid);
@@ -286,6 +286,7 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid)
       out.driven_weights(p, r) += regions.driven_profile(size_t(r), out.quadrature.points.row(p).transpose(), &gb);
     }
   });
+  if (at_quadrature) *at_quadrature = out.basis.combine(active, out.quadrature.points, -1, true, &kernel_of);
   stage("weights");
   // the frame of the locking-free energy's pressure space (docs/locking.md), from the material
   // the modes integrate over, so that a reader of the file has the whole reduced model

@@ -7,11 +7,12 @@
 namespace freeform::pipeline {
 
 modes::ModeSet build(const modes::BuildSettings& settings) {
-  modes::ModeSet ms = modes::build_modes(settings);
-  if (!settings.fit_cubature) return ms;
+  if (!settings.fit_cubature) return modes::build_modes(settings);
+  modes::HandleWeights at_quadrature;  // the fit integrates over the quadrature the build has the basis at
+  modes::ModeSet ms = modes::build_modes(settings, &at_quadrature);
   // the dynamics cubature for these modes, once here instead of at every simulator start
   auto log = logger();
-  const sim::CubatureFitReport report = sim::store_fitted_cubature(ms);
+  const sim::CubatureFitReport report = sim::store_fitted_cubature(ms, &at_quadrature);
   ms.timings.emplace_back("cubature", report.seconds);
   if (report.full_quadrature)
     log->info("cubature: a fitted rule would keep over a quarter of the quadrature; stored the quadrature itself "

@@ -13,6 +13,7 @@
 #include <tbb/parallel_for.h>
 
 #include "freeform/core/error.hpp"
+#include "freeform/core/log.hpp"
 #include "freeform/core/timer.hpp"
 #include "freeform/sim/nnls.hpp"
 #include "freeform/sim/reduced_model.hpp"
@@ -27,7 +28,7 @@ constexpr double kOverfitRatio = 3;  // validation / tolerance above which a met
 
 Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& density, const std::vector<NeoHookean>& material,
                       const modes::SkinningBasis& basis, long m, double length, const CubatureFitSettings& settings,
-                      CubatureFitReport* report) {
+                      CubatureFitReport* report, const modes::HandleWeights* at_points) {
   Stopwatch clock;
   const long Q = X.rows();
   require(Q > 0 && volumes.size() == Q && density.size() == Q && long(material.size()) == Q,
@@ -35,6 +36,29 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   require(settings.tolerance > 0 && settings.candidates > 0 && settings.amplitude > 0,
           "cubature fit: tolerance, candidates and amplitude must be positive");
   const long n = m + basis.driven_handles(), N4 = 4 * n, D = 3 * N4;
+  require(!at_points || (at_points->W.rows() == Q && at_points->W.cols() == basis.handles() &&
+                         at_points->gradient.rows() == Q && at_points->gradient.cols() == 3 * basis.handles()),
+          "fit_cubature: the weights given at the points must have a row per point and a column per handle (and gradients)");
+  // the weights and gradients of the first m modes and the driven handles at some of the points
+  auto weights_at = [&](const std::vector<long>& rows, long start, long len) {
+    if (!at_points) {
+      Points P(len, 3);
+      for (long i = 0; i < len; ++i) P.row(i) = X.row(rows.empty() ? start + i : rows[size_t(i)]);
+      return basis.evaluate(P, m, true);
+    }
+    const long all = basis.handles(), nd = basis.driven_handles();
+    modes::HandleWeights w;
+    w.W.resize(len, n);
+    w.gradient.resize(len, 3 * n);
+    for (long i = 0; i < len; ++i) {
+      const long q = rows.empty() ? start + i : rows[size_t(i)];
+      w.W.row(i).head(m) = at_points->W.row(q).head(m);
+      w.W.row(i).tail(nd) = at_points->W.row(q).tail(nd);
+      w.gradient.row(i).head(3 * m) = at_points->gradient.row(q).head(3 * m);
+      w.gradient.row(i).tail(3 * nd) = at_points->gradient.row(q).segment(3 * (all - nd), 3 * nd);
+    }
+    return w;
+  };
 
   // candidates: a seeded shuffle of the quadrature points, so they spread over the body
   std::vector<long> order(static_cast<size_t>(Q));
@@ -46,7 +70,10 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   std::sort(order.begin(), order.end());
   Points Xc(C, 3);
   for (long c = 0; c < C; ++c) Xc.row(c) = X.row(order[size_t(c)]);
-  const SkinnedPoints cand = skin_points(Xc, basis.evaluate(Xc, m, true), true);
+  const SkinnedPoints cand = skin_points(Xc, weights_at(order, 0, C), true);
+  std::vector<std::pair<const char*, double>> stages;
+  auto stage = [&](const char* name) { stages.emplace_back(name, clock.seconds()); };
+  stage("candidates");
   const double volume_scale = volumes.sum() / std::max(1e-300, [&] {
     double v = 0;
     for (long q : order) v += volumes(q);
@@ -56,19 +83,24 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   // rest stiffness and mass over the candidates (only to shape the training poses)
   MatrixX K = MatrixX::Zero(D, D), MA = MatrixX::Zero(N4, N4);
   {
-    MatrixX T(N4, 3 * C);
-    for (int r = 0; r < 3; ++r)
-      for (int rr = 0; rr < 3; ++rr) {
-        for (long c = 0; c < C; ++c) {
-          const long q = order[size_t(c)];
-          const Mat9 H = volume_scale * volumes(q) * material[size_t(q)].hessian(Mat3::Identity());
-          Mat3 Hs;
-          for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) Hs(a, b) = H(r + 3 * a, rr + 3 * b);
-          T.middleCols<3>(3 * c).noalias() = cand.B.middleCols<3>(3 * c) * Hs;
-        }
-        K.block(r * N4, rr * N4, N4, N4).noalias() = T * cand.B.transpose();
+    // block (r, rr) of K is sum_c B_c Hs_c B_c^T with Hs_c(a, b) = V_c H_c(r + 3a, rr + 3b): one
+    // product per block, the nine in parallel (each thread its own T)
+    std::vector<Mat9> H(static_cast<size_t>(C));
+    for (long c = 0; c < C; ++c) {
+      const long q = order[size_t(c)];
+      H[size_t(c)] = volume_scale * volumes(q) * material[size_t(q)].hessian(Mat3::Identity());
+    }
+    tbb::parallel_for(0, 9, [&](int k) {
+      const int r = k / 3, rr = k % 3;
+      MatrixX T(N4, 3 * C);
+      for (long c = 0; c < C; ++c) {
+        Mat3 Hs;
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) Hs(a, b) = H[size_t(c)](r + 3 * a, rr + 3 * b);
+        T.middleCols<3>(3 * c).noalias() = cand.B.middleCols<3>(3 * c) * Hs;
       }
+      K.block(r * N4, rr * N4, N4, N4).noalias() = T * cand.B.transpose();
+    });
     VectorX rv(C);
     for (long c = 0; c < C; ++c) rv(c) = volume_scale * volumes(order[size_t(c)]) * density(order[size_t(c)]);
     MA.noalias() = cand.a * rv.asDiagonal() * cand.a.transpose();
@@ -80,7 +112,9 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     M.block(r * N4, r * N4, N4, N4) = MA;
     M.block(r * N4, r * N4, N4, N4).diagonal().array() += mass_floor;
   }
+  stage("rest stiffness");
   const Eigen::GeneralizedSelfAdjointEigenSolver<MatrixX> eig(K, M);
+  stage("eigenpairs");
   require(eig.info() == Eigen::Success, "cubature fit: the reduced rest stiffness could not be diagonalised");
   const VectorX lam = eig.eigenvalues();
   const double lam_max = lam.cwiseAbs().maxCoeff();
@@ -124,39 +158,44 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
   // rows: per pose its projected force and its energy, then one volume row
   const long rows_per_pose = directions + 1, R = poses * rows_per_pose + 1;
   // projected force of candidate p: sum_{r,s} P_p(r, s) Qr(3p + s, :), Qr = B^T Wp_r
-  // (stored transposed, directions x 3C, so that each point's columns are contiguous)
-  std::array<MatrixX, 3> QrT;
-  for (long r = 0; r < 3; ++r) QrT[size_t(r)].noalias() = Wp.middleRows(r * N4, N4).transpose() * cand.B;
+  // (Qp: directions x 9 per candidate, column 3r + s of point p at 9p + 3r + s, so that a point's
+  // projections of all poses' stresses are one small product Qp [vec P_pose ...])
+  MatrixX Qp(directions, 9 * C);
+  tbb::parallel_for(0L, 3L, [&](long r) {
+    const MatrixX Qr = Wp.middleRows(r * N4, N4).transpose() * cand.B;
+    for (long p = 0; p < C; ++p) Qp.middleCols<3>(9 * p + 3 * r) = Qr.middleCols<3>(3 * p);
+  });
   MatrixX A(R, C);
   MatrixX A_check(R, C);
   VectorX b = VectorX::Zero(R), b_check = VectorX::Zero(R);
   MatrixX Zall(6 * poses, N4);  // rows 3s..3s+2: training pose s/2 (s even) or check pose s/2 (s odd)
   for (int s = 0; s < 2 * poses; ++s) Zall.middleRows<3>(3 * s) = s % 2 == 0 ? train[size_t(s / 2)] : check[size_t(s / 2)];
   // candidates in chunks in parallel, all poses at once: F of every pose is one product with the
-  // stacked handle matrices, and each chunk's QrT columns stay in cache over the poses (each
+  // stacked handle matrices, and each point's projections of every pose are one product (each
   // chunk writes its own columns of A and A_check)
   tbb::parallel_for(tbb::blocked_range<long>(0, C, 64), [&](const tbb::blocked_range<long>& range) {
     const long c0 = range.begin(), len = range.end() - range.begin();
     MatrixX ZB;
     ZB.noalias() = Zall * cand.B.middleCols(3 * c0, 3 * len);  // 6 poses x 3 len
+    MatrixX stresses(9, 2 * poses), projected(directions, 2 * poses);
     for (long i = 0; i < len; ++i) {
       const long p = c0 + i;
       const NeoHookean& nh = material[size_t(order[size_t(p)])];
       for (int s = 0; s < 2 * poses; ++s) {
         const Mat3 F = Mat3::Identity() + ZB.block<3, 3>(3 * s, 3 * i);
         const Mat3 P = nh.stress(F);
-        MatrixX& AA = s % 2 == 0 ? A : A_check;
-        const int pose = s / 2;
-        auto col = AA.col(p).segment(pose * rows_per_pose, directions);
-        col.setZero();
-        for (long r = 0; r < 3; ++r)
-          for (long c = 0; c < 3; ++c) col.noalias() += P(r, c) * QrT[size_t(r)].col(3 * p + c);
-        AA(pose * rows_per_pose + directions, p) = nh.energy(F);
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) stresses(3 * r + c, s) = P(r, c);
+        (s % 2 == 0 ? A : A_check)((s / 2) * rows_per_pose + directions, p) = nh.energy(F);
       }
+      projected.noalias() = Qp.middleCols<9>(9 * p) * stresses;
+      for (int s = 0; s < 2 * poses; ++s)
+        (s % 2 == 0 ? A : A_check).col(p).segment((s / 2) * rows_per_pose, directions) = projected.col(s);
     }
   });
   A.row(R - 1).setOnes();
   A_check.row(R - 1).setOnes();
+  stage("candidate samples");
   // targets: the full quadrature (the basis with gradients at every point), in chunks in
   // parallel, each summing into its own targets, added in chunk order afterwards (so the fit
   // does not depend on the thread timing)
@@ -170,7 +209,7 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     b_check_part.setZero(R);
     const long len = std::min(chunk, Q - start);
     const Points Xq = X.middleRows(start, len);
-    const SkinnedPoints sp = skin_points(Xq, basis.evaluate(Xq, m, true), true);
+    const SkinnedPoints sp = skin_points(Xq, weights_at({}, start, len), true);
     const VectorX v = volumes.segment(start, len);
     VectorX energies(2 * poses);
     // summed forces sum_q V_q P_q B_q^T for all poses at once: the poses' handle matrices
@@ -190,12 +229,14 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     }
     MatrixX fz;
     fz.noalias() = ZB * sp.B.transpose();  // 6 poses x N4
-    VectorX f(D);
+    MatrixX f(D, 2 * poses);  // column s: pose s's force, flattened as the rows of Z
+    for (int s = 0; s < 2 * poses; ++s)
+      for (long r = 0; r < 3; ++r) f.col(s).segment(r * N4, N4) = fz.row(3 * s + r).transpose();
+    const MatrixX projected = Wp.transpose() * f;
     for (int s = 0; s < 2 * poses; ++s) {
-      for (long r = 0; r < 3; ++r) f.segment(r * N4, N4) = fz.row(3 * s + r).transpose();
       VectorX& bb = s % 2 == 0 ? b_part : b_check_part;
       const int pose = s / 2;
-      bb.segment(pose * rows_per_pose, directions).noalias() += Wp.transpose() * f;
+      bb.segment(pose * rows_per_pose, directions) += projected.col(s);
       bb(pose * rows_per_pose + directions) += energies(s);
     }
   });
@@ -204,6 +245,7 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     b_check += parts[size_t(2 * ci + 1)];
   }
   b(R - 1) = b_check(R - 1) = volumes.sum();
+  stage("targets");
   // every pose's force block and energy, and the volume, weigh the same
   for (int which = 0; which < 2; ++which) {
     MatrixX& AA = which == 0 ? A : A_check;
@@ -247,6 +289,16 @@ Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& de
     validation = validation_of(fit);
   }
   require(!fit.columns.empty(), "cubature fit selected no points (the training forces are all zero?)");
+  stage("greedy NNLS");
+  {
+    std::string line;
+    double before = 0;
+    for (const auto& [name, at] : stages) {
+      line += fmt::format(" {} {:.3f}s", name, at - before);
+      before = at;
+    }
+    logger()->debug("cubature fit of {} rows x {} candidates:{}", R, C, line);
+  }
 
   Cubature cub;
   const long P = long(fit.columns.size());
@@ -301,12 +353,12 @@ std::string cubature_fit_warning(const CubatureFitReport& report, double toleran
                      report.points, report.validation_residual, tolerance);
 }
 
-CubatureFitReport store_fitted_cubature(modes::ModeSet& ms) {
+CubatureFitReport store_fitted_cubature(modes::ModeSet& ms, const modes::HandleWeights* at_quadrature) {
   const CubatureFitSettings settings;
   CubatureFitReport report;
   const double length = ms.bounding_length > 0 ? ms.bounding_length : 1.0;
   const Cubature c = fit_cubature(ms.quadrature.points, ms.quadrature.volumes, ms.materials.density, quadrature_materials(ms),
-                                  ms.basis, ms.basis.modes(), length, settings, &report);
+                                  ms.basis, ms.basis.modes(), length, settings, &report, at_quadrature);
   ms.cubature.source = c.source;
   ms.cubature.weights = c.weights;
   ms.cubature.modes = ms.basis.modes();

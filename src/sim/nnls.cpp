@@ -321,7 +321,10 @@ const GreedyNnlsResult& GreedyNnls::fit(double tolerance, long max_columns) {
     const auto Ab = s.As.middleCols(k0, nb);
     Eigen::MatrixXd G(k, k);
     G.topLeftCorner(k0, k0) = s.G;
-    G.rightCols(nb).noalias() = s.As.leftCols(k).transpose() * Ab;
+    // the k x nb product in row blocks in parallel (Eigen's own products run on one thread)
+    tbb::parallel_for(tbb::blocked_range<long>(0, k, 128), [&](const tbb::blocked_range<long>& rows) {
+      G.block(rows.begin(), k0, rows.size(), nb).noalias() = s.As.middleCols(rows.begin(), rows.size()).transpose() * Ab;
+    });
     G.bottomLeftCorner(nb, k0) = G.topRightCorner(k0, nb).transpose();
     s.G.swap(G);
     s.h.conservativeResize(k);

@@ -11,6 +11,7 @@
 #include "freeform/geometry/solid.hpp"
 #include "freeform/modes/build_settings.hpp"
 #include "freeform/modes/mode_set.hpp"
+#include "freeform/modes/skinning_basis.hpp"
 
 namespace freeform::modes {
 
@@ -23,8 +24,11 @@ bool is_primitive(const std::string& input);
 /// option to change.
 BuildSettings resolve(const BuildSettings& settings, const geometry::Solid& solid);
 
-/// Runs the pipeline. Logs each stage with its time through freeform::logger().
-ModeSet build_modes(const BuildSettings& settings);
-ModeSet build_modes(const BuildSettings& settings, const geometry::Solid& solid);
+/// Runs the pipeline. Logs each stage with its time through freeform::logger(). With
+/// `at_quadrature`, also returns every handle's weights and gradients at the quadrature points,
+/// combined from the basis the build has there anyway (what the cubature fit integrates; the same
+/// to the bit as SkinningBasis::evaluate at those points, without its 0.2 s on the beam at m = 32).
+ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature = nullptr);
+ModeSet build_modes(const BuildSettings& settings, const geometry::Solid& solid, HandleWeights* at_quadrature = nullptr);
 
 }  // namespace freeform::modes

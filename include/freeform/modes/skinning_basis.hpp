@@ -36,6 +36,13 @@ struct SkinningBasis {
   /// throwing, unless it lies inside a held or driven region (blend 0: its mode weights are 0).
   HandleWeights evaluate(const Points& points, long use_modes = -1, bool with_gradients = true,
                          std::vector<char>* uncovered = nullptr) const;
+
+  /// evaluate's last step: the weights at `points` from their blended basis `blended` (in hand
+  /// where the basis was needed anyway: the build's quadrature). Its columns are kernel indices,
+  /// or `kernel_of[column]` when given (a basis restricted to some kernels; the others must have
+  /// zero coefficients, so the sums are evaluate's to the bit).
+  HandleWeights combine(const rkpm::BasisAtPoints& blended, const Points& points, long use_modes, bool with_gradients,
+                        const std::vector<int>* kernel_of = nullptr) const;
 };
 
 }  // namespace freeform::modes

@@ -60,16 +60,20 @@ struct CubatureFitReport {
 /// (plus the file's driven handles). `length` is L. Throws on empty input. When the fitted rule
 /// would keep more than a quarter of the quadrature points (small bodies), returns the
 /// quadrature itself (report->full_quadrature): about as fast per step, and exact.
+/// `at_points`, when given, holds the basis's weights and gradients at X (modes::build_modes
+/// returns them for its quadrature), so that the fit does not evaluate the basis again.
 Cubature fit_cubature(const Points& X, const VectorX& volumes, const VectorX& density,
                       const std::vector<NeoHookean>& material, const modes::SkinningBasis& basis, long m,
-                      double length, const CubatureFitSettings& settings, CubatureFitReport* report = nullptr);
+                      double length, const CubatureFitSettings& settings, CubatureFitReport* report = nullptr,
+                      const modes::HandleWeights* at_points = nullptr);
 
 /// The per-point materials of a mode set's quadrature.
 std::vector<NeoHookean> quadrature_materials(const modes::ModeSet& ms);
 
 /// Fits the cubature for all of the mode set's modes and driven handles with the default
 /// settings and stores it in ms.cubature (ffbuild does, so ffsim need not fit at every start).
-CubatureFitReport store_fitted_cubature(modes::ModeSet& ms);
+/// `at_quadrature`: the weights at the quadrature points, as fit_cubature's `at_points`.
+CubatureFitReport store_fitted_cubature(modes::ModeSet& ms, const modes::HandleWeights* at_quadrature = nullptr);
 
 /// "" when the rule integrates fresh poses' forces to within 10x the fit's tolerance; otherwise
 /// what went wrong and what to change (ffbuild and ffsim print it as a warning: a rule that
