@@ -75,7 +75,7 @@ int volumetric_cost(ff::modes::BuildSettings s, const ff::geometry::Region& held
 // How far one fresh Newton iteration is from the machine's limit: the times of its parts (the
 // objective's gradient, its Hessian, the Cholesky factorisation of that Hessian) at a deformed
 // state (after `steps` steps), against their flops by the structure of elastic_term.cpp (per
-// cubature point, 36 N4 for the gradient's Z B_p and stress products, 24 N4^2 for the Hessian's
+// cubature point, 36 N4 for the gradient's Z B_p and stress products, 18 N4^2 for the Hessian's
 // block products, N4 = 4 n handles' columns) and (3 N4)^3 / 3 for the factorisation, as a
 // percentage of the double-precision peak of this thread: the best of 10 of Eigen's GEMM of two
 // 1024 x 1024 matrices (the kernel every product here runs on). Medians of `repeat` timings.
@@ -117,7 +117,7 @@ int iteration_flops(ff::modes::BuildSettings s, const ff::geometry::Region& held
         tf.push_back(c.seconds());
       }
       const double P = double(sim.cubature().size()), N4 = double(Z.cols());
-      const double grad_flops = 36 * N4 * P, hess_flops = 24 * N4 * N4 * P, factor_flops = std::pow(3 * N4, 3) / 3;
+      const double grad_flops = 36 * N4 * P, hess_flops = 18 * N4 * N4 * P, factor_flops = std::pow(3 * N4, 3) / 3;
       const double t_g = median(tg), t_h = std::max(median(tgh) - t_g, 1e-12), t_f = median(tf);
       const auto percent = [&](double flops, double seconds) { return 100 * flops / seconds / 1e9 / peak; };
       std::printf("%d,%s,%ld,%.1f,%.4f,%.1f,%.4f,%.1f,%.4f,%.1f,%.4f,%.1f\n", m, rule.c_str(), long(P), peak, 1e3 * t_g,

@@ -82,9 +82,9 @@ void ElasticTerm::generic_hessian(const std::vector<Mat9>& hessians, MatrixX& H)
 ///  - d^2 J(r + 3s, r' + 3t) = eps_{r r' q} eps_{s t u} F(q, u) has no diagonal blocks, and its
 ///    (r, r') block is the skew matrix -eps_{r r' q} c [F(q, :)]_x, rank two: with a, b
 ///    orthonormal and a x b along v = F(q, :), [v]_x = |v| (b a^T - a b^T), so the block is
-///    [S_b, B a] [B a, -S_b]^T (S_b = the scaled B_p b).
-/// So a diagonal block is one product of inner size P and an off-diagonal one of 3P, against
-/// 3P for every block of generic_hessian (about 2/3 of its flops, and no 9 x 9 matrices).
+///    S_b (B a)^T - (B a) S_b^T (S_b = the scaled B_p b): one product T = S_b (B a)^T, then T - T^T.
+/// So a diagonal block is one product of inner size P and an off-diagonal one two, against
+/// 3P for every block of generic_hessian (half its flops, and no 9 x 9 matrices).
 /// Eigen's symmetric rank update was measured no faster than the full products here.
 void ElasticTerm::structured_hessian(const std::vector<Mat3>& Fs, const std::vector<Mat3>& cofs, const VectorX& beta,
                                 const VectorX& c, MatrixX& H) const {
@@ -101,29 +101,28 @@ void ElasticTerm::structured_hessian(const std::vector<Mat3>& Fs, const std::vec
     H.block(r * N4_, r * N4_, N4_, N4_) = hessian_mu_;
     H.block(r * N4_, r * N4_, N4_, N4_).noalias() += U[size_t(r)] * U[size_t(r)].transpose();
   }
-  MatrixX L(N4_, 3 * P), R(N4_, 3 * P);  // block (r, r') = L R^T: [U_r, S_b, B a] [U_r', B a, -S_b]^T
+  MatrixX Sb(N4_, P), Ba(N4_, P), T(N4_, N4_);  // block (r, r') = U_r U_r'^T + T - T^T, T = S_b (B a)^T
   const int pairs[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
   const double minus_eps[3] = {-1.0, 1.0, -1.0};
   for (int i = 0; i < 3; ++i) {
     const int r = pairs[i][0], rr = pairs[i][1], q = pairs[i][2];
-    L.leftCols(P) = U[size_t(r)];
-    R.leftCols(P) = U[size_t(rr)];
     for (long p = 0; p < P; ++p) {
       const auto Bp = points_.B.middleCols<3>(3 * p);
       const Eigen::Vector3d v = Fs[size_t(p)].row(q).transpose();
       const double norm = v.norm();
       if (norm == 0) {
-        L.col(P + p).setZero();
-        L.col(2 * P + p).setZero();
+        Sb.col(p).setZero();
+        Ba.col(p).setZero();
       } else {
         const Eigen::Vector3d n = v / norm, a = n.unitOrthogonal(), b = n.cross(a);
-        L.col(P + p).noalias() = (minus_eps[i] * c(p) * norm) * Bp.lazyProduct(b);
-        L.col(2 * P + p).noalias() = Bp.lazyProduct(a);
+        Sb.col(p).noalias() = (minus_eps[i] * c(p) * norm) * Bp.lazyProduct(b);
+        Ba.col(p).noalias() = Bp.lazyProduct(a);
       }
-      R.col(P + p) = L.col(2 * P + p);
-      R.col(2 * P + p) = -L.col(P + p);
     }
-    H.block(r * N4_, rr * N4_, N4_, N4_).noalias() = L * R.transpose();
+    auto block = H.block(r * N4_, rr * N4_, N4_, N4_);
+    block.noalias() = U[size_t(r)] * U[size_t(rr)].transpose();
+    T.noalias() = Sb * Ba.transpose();
+    block += T - T.transpose();
     H.block(rr * N4_, r * N4_, N4_, N4_) = H.block(r * N4_, rr * N4_, N4_, N4_).transpose();
   }
 }
