@@ -47,23 +47,28 @@ HandleWeights SkinningBasis::combine(const rkpm::BasisAtPoints& basis, const Poi
   HandleWeights out;
   out.W.setZero(points.rows(), n);
   if (with_gradients) out.gradient.setZero(points.rows(), 3 * n);
+  // the coefficients transposed, so that a kernel's are contiguous: each basis entry adds one
+  // contiguous row to W and one 3 x n outer product to the point's gradient row
+  const MatrixX Ct = coefficients.leftCols(m).transpose(), Dt = driven_coefficients.transpose();
   tbb::parallel_for(0L, points.rows(), [&](long p) {
     const Eigen::Vector3d x = points.row(p).transpose();
+    auto w = out.W.row(p);
+    Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic>> grad(out.gradient.row(p).data(), 3, with_gradients ? n : 0);
     for (long e = basis.row_start[size_t(p)]; e < basis.row_start[size_t(p + 1)]; ++e) {
       const int k = kernel_of ? (*kernel_of)[size_t(basis.col[size_t(e)])] : basis.col[size_t(e)];
       const double v = basis.value[size_t(e)];
-      for (long j = 0; j < m; ++j) out.W(p, j) += v * coefficients(k, j);
-      for (long r = 0; r < nd; ++r) out.W(p, m + r) += v * driven_coefficients(k, r);
+      w.head(m).noalias() += v * Ct.col(k).transpose();
+      if (nd > 0) w.tail(nd).noalias() += v * Dt.col(k).transpose();
       if (with_gradients) {
         const Eigen::Vector3d& g = basis.gradient[size_t(e)];
-        for (long j = 0; j < m; ++j) out.gradient.block<1, 3>(p, 3 * j) += coefficients(k, j) * g.transpose();
-        for (long r = 0; r < nd; ++r) out.gradient.block<1, 3>(p, 3 * (m + r)) += driven_coefficients(k, r) * g.transpose();
+        grad.leftCols(m).noalias() += g * Ct.col(k).transpose();
+        if (nd > 0) grad.rightCols(nd).noalias() += g * Dt.col(k).transpose();
       }
     }
     for (long r = 0; r < nd; ++r) {
       Eigen::Vector3d gb;
       out.W(p, m + r) += regions.driven_profile(size_t(r), x, &gb);
-      if (with_gradients) out.gradient.block<1, 3>(p, 3 * (m + r)) += gb.transpose();
+      if (with_gradients) grad.col(m + r) += gb;
     }
   });
   return out;

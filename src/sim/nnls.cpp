@@ -354,7 +354,11 @@ const GreedyNnlsResult& GreedyNnls::fit(double tolerance, long max_columns) {
         x2(a) = s.x(i);
         sel2.push_back(s.sel[size_t(i)]);
         if (i != a) s.As.col(a) = s.As.col(i);  // i >= a: compaction in place
-        for (long c = 0; c < kk; ++c) G2(a, c) = s.G(i, keep[size_t(c)]);
+      }
+      for (long c = 0; c < kk; ++c) {  // down the columns (G is column-major)
+        const double* from = s.G.col(keep[size_t(c)]).data();
+        double* to = G2.col(c).data();
+        for (long a = 0; a < kk; ++a) to[a] = from[keep[size_t(a)]];
       }
       s.G.swap(G2);
       s.h.swap(h2);
