@@ -369,18 +369,31 @@ struct ObjectContactTerm::Impl {
       MatrixX* Haa = pa >= 0 ? &hessian->diagonal(pa) : nullptr;
       MatrixX* Hbb = pb >= 0 ? &hessian->diagonal(pb) : nullptr;
       MatrixX* Hab = pa < 0 || pb < 0 ? nullptr : pa < pb ? &hessian->coupling(pa, pb) : &hessian->coupling(pb, pa);
+      // block (r, r') of a body's own part is U diag(c_j(r, r')) U^T; the c_j are symmetric, so
+      // block (r', r) is its transpose: six products per body instead of nine
       VectorX c(k);
-      for (int r = 0; r < 3; ++r)
-        for (int rr = 0; rr < 3; ++rr) {
-          for (long j = 0; j < k; ++j) c(j) = caa[size_t(j)](r, rr);
-          if (Haa) Haa->block(r * na, rr * na, na, na).noalias() += Ua * c.asDiagonal() * Ua.transpose();
-          for (long j = 0; j < k; ++j) c(j) = cbb[size_t(j)](r, rr);
-          if (Hbb) Hbb->block(r * nb, rr * nb, nb, nb).noalias() += Ub * c.asDiagonal() * Ub.transpose();
-          for (long j = 0; j < k; ++j) c(j) = cab[size_t(j)](r, rr);
-          if (!Hab) continue;
-          if (pa < pb) Hab->block(r * na, rr * nb, na, nb).noalias() += Ua * c.asDiagonal() * Ub.transpose();
-          else Hab->block(rr * nb, r * na, nb, na).noalias() += Ub * c.asDiagonal() * Ua.transpose();
-        }
+      MatrixX T, P;
+      auto own = [&](MatrixX& H, const MatrixX& U, const std::vector<Eigen::Matrix3d>& cs) {
+        const long nu = U.rows();
+        for (int r = 0; r < 3; ++r)
+          for (int rr = r; rr < 3; ++rr) {
+            for (long j = 0; j < k; ++j) c(j) = cs[size_t(j)](r, rr);
+            T.noalias() = U * c.asDiagonal();
+            P.noalias() = T * U.transpose();
+            H.block(r * nu, rr * nu, nu, nu) += P;
+            if (rr != r) H.block(rr * nu, r * nu, nu, nu) += P.transpose();
+          }
+      };
+      if (Haa) own(*Haa, Ua, caa);
+      if (Hbb) own(*Hbb, Ub, cbb);
+      if (Hab)
+        for (int r = 0; r < 3; ++r)
+          for (int rr = 0; rr < 3; ++rr) {
+            for (long j = 0; j < k; ++j) c(j) = cab[size_t(j)](r, rr);
+            T.noalias() = Ua * c.asDiagonal();
+            if (pa < pb) Hab->block(r * na, rr * nb, na, nb).noalias() += T * Ub.transpose();
+            else Hab->block(rr * nb, r * na, nb, na).noalias() += Ub * T.transpose();
+          }
     }
   }
 
