@@ -3,9 +3,11 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "freeform/core/error.hpp"
+#include "freeform/geometry/spherical_harmonics.hpp"
 
 namespace freeform::geometry {
 
@@ -128,6 +130,16 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
     if (normals) nrm[d] = &v.column(kNormal[d], "splats");
   }
   for (int k = 0; k < 4; ++k) rot[k] = &v.column(kRot[k], "splats");
+  // view-dependent colour: bands 1..3 turn with the rotation of F (spherical_harmonics.hpp);
+  // f_rest_* hold channel after channel, each band by band (3DGS's layout)
+  long rest_count = 0;
+  while (v.find("f_rest_" + std::to_string(rest_count)) >= 0) ++rest_count;
+  const int degree = sh_degree_of_rest_count(rest_count);
+  std::vector<std::vector<double>*> rest;
+  for (long k = 0; degree > 0 && k < rest_count; ++k) rest.push_back(&v.column("f_rest_" + std::to_string(k), "splats"));
+  const ShRotation sh(std::max(degree, 0));
+  const long per_channel = (degree + 1) * (degree + 1) - 1;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients(per_channel + 1, 3);
   for (long i = 0; i < s.size(); ++i) {
     const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
     const Eigen::Vector4d q0 = s.rotations.row(i).transpose();
@@ -142,6 +154,14 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
       (*sc[d])[size_t(i)] = std::log(std::max(scale(d), floor));
     }
     for (int k = 0; k < 4; ++k) (*rot[k])[size_t(i)] = q(k);
+    if (degree > 0) {
+      coefficients.row(0).setZero();  // band 0 does not turn
+      for (int c = 0; c < 3; ++c)
+        for (long k = 0; k < per_channel; ++k) coefficients(1 + k, c) = (*rest[size_t(c * per_channel + k)])[size_t(i)];
+      sh.rotate(polar_rotation(F), coefficients);
+      for (int c = 0; c < 3; ++c)
+        for (long k = 0; k < per_channel; ++k) (*rest[size_t(c * per_channel + k)])[size_t(i)] = coefficients(1 + k, c);
+    }
     if (normals) {
       const Eigen::Vector3d n((*nrm[0])[size_t(i)], (*nrm[1])[size_t(i)], (*nrm[2])[size_t(i)]);
       if (n.squaredNorm() > 0) {

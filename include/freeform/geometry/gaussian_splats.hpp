@@ -45,8 +45,9 @@ void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::M
 
 /// The splat file of the deformed Gaussians: centre i moved to centres.row(i), covariance
 /// mapped to F_i Sigma_i F_i^T (written back as log scales and a normalised quaternion),
-/// normals (if any) mapped by the cofactor of F_i; opacity and the spherical-harmonics
-/// coefficients are kept (view-dependent colour is not rotated; docs/formats.md).
+/// normals (if any) mapped by the cofactor of F_i, the spherical-harmonics bands 1..3 (f_rest_*)
+/// turned by the rotation of F_i (spherical_harmonics.hpp); opacity and f_dc_* are kept. A
+/// layout whose f_rest_* count is no 3DGS degree keeps them as they are (docs/formats.md).
 /// `gradients` holds F_i as rows 3i..3i+2.
 formats::PlyFile deformed_splats(const GaussianSplats& splats, const Points& centres, const Eigen::MatrixX3d& gradients);
 
