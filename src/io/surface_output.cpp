@@ -96,6 +96,31 @@ void write_pvd(const std::string& path, const std::vector<std::pair<double, std:
   });
 }
 
+void write_png_rgb(const std::string& path, int width, int height, const std::vector<unsigned char>& image) {
+  require(width > 0 && height > 0 && image.size() == size_t(width) * size_t(height) * 3, "internal: PNG size and pixels disagree");
+  AtomicOutput out(path);
+  {
+    FILE* fp = std::fopen(out.temp_path().c_str(), "wb");
+    require(fp != nullptr, "cannot write '" + path + "'");
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_infop info = png_create_info_struct(png);
+    if (!png || !info || setjmp(png_jmpbuf(png))) {
+      png_destroy_write_struct(&png, &info);
+      std::fclose(fp);
+      throw Error("cannot encode PNG '" + path + "'");
+    }
+    png_init_io(png, fp);
+    png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    for (int y = 0; y < height; ++y) png_write_row(png, const_cast<png_bytep>(image.data() + size_t(y) * size_t(width) * 3));
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    require(std::fclose(fp) == 0, "cannot write '" + path + "' (disk full?)");
+  }
+  out.commit();
+}
+
 void write_png_preview(const std::string& path, const std::vector<geometry::TriangleMesh>& meshes,
                        const std::vector<std::array<unsigned char, 3>>& colours, const Eigen::Vector3d& view,
                        int width, int height) {
@@ -151,27 +176,7 @@ void write_png_preview(const std::string& path, const std::vector<geometry::Tria
         }
     }
   }
-  AtomicOutput out(path);
-  {
-    FILE* fp = std::fopen(out.temp_path().c_str(), "wb");
-    require(fp != nullptr, "cannot write '" + path + "'");
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-    png_infop info = png_create_info_struct(png);
-    if (!png || !info || setjmp(png_jmpbuf(png))) {
-      png_destroy_write_struct(&png, &info);
-      std::fclose(fp);
-      throw Error("cannot encode PNG '" + path + "'");
-    }
-    png_init_io(png, fp);
-    png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
-                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    for (int y = 0; y < height; ++y) png_write_row(png, image.data() + size_t(y * width * 3));
-    png_write_end(png, nullptr);
-    png_destroy_write_struct(&png, &info);
-    require(std::fclose(fp) == 0, "cannot write '" + path + "' (disk full?)");
-  }
-  out.commit();
+  write_png_rgb(path, width, height, image);
 }
 
 geometry::TriangleMesh box_surface(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int resolution) {

@@ -18,6 +18,7 @@
 #include "freeform/formats/ply_file.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/modes/build_modes.hpp"
+#include "freeform/io/splat_preview.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
 #include "freeform/sim/world.hpp"
@@ -241,7 +242,7 @@ const std::vector<SettingField<SceneOutput>>& output_settings_table() {
       setting<S>("output.every", "", [](S& s) -> auto& { return s.every; }, "1", at_least(1),
                  "write geometry every this many frames (the trajectory has every frame)"),
       custom_setting<S>("output.png_frames", "", "array of integers", "[]",
-                        "frames to preview as PNG (rest in grey, deformed in blue); negative counts from the end"),
+                        "frames to preview as PNG (rest in grey, deformed in blue; splat inputs also drawn as splats); negative counts from the end"),
   };
   return table;
 }
@@ -438,6 +439,7 @@ struct ObjectRun {
   std::unique_ptr<io::TrajectoryWriter> writer;
   std::vector<std::pair<double, std::string>> pvd;
   std::vector<std::pair<long, geometry::TriangleMesh>> previews;
+  std::vector<std::pair<long, geometry::GaussianSplats>> splat_previews;  ///< splat inputs: the deformed splats of the preview frames
   std::string name;
   std::vector<int> colliders;  ///< the simulator's id of each scene collider
   Eigen::Isometry3d frame = Eigen::Isometry3d::Identity();  ///< the object's rest frame: world = frame * X
@@ -485,6 +487,16 @@ Points farthest_point(const modes::ModeSet& modes, const geometry::Region& regio
 }
 
 namespace {
+/// The deformed splat file of the object's current state (a splat input), in its own layout.
+formats::PlyFile deformed_splat_file(const ObjectRun& run) {
+  const sim::HandleMatrix& Z = run.sim->state();
+  const sim::SkinnedPoints& p = run.cloud_points;
+  const Eigen::Matrix3d& R = run.spec->rest_rotation;
+  Eigen::MatrixX3d F(3 * p.size(), 3);
+  for (long k = 0; k < p.size(); ++k) F.middleRows<3>(3 * k) = R * p.deformation_gradient(Z, k);
+  return geometry::deformed_splats(run.cloud.splats, to_world(*run.spec, p.positions(Z)), F);
+}
+
 /// The deformed point cloud or splat file of one frame, in the input's own layout.
 void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const std::string& stem) {
   const sim::HandleMatrix& Z = run.sim->state();
@@ -492,11 +504,8 @@ void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const s
   const Points x = to_world(*run.spec, p.positions(Z));
   const Eigen::Matrix3d& R = run.spec->rest_rotation;
   if (run.cloud.kind == geometry::InputKind::Splats) {
-    Eigen::MatrixX3d F(3 * p.size(), 3);
-    for (long k = 0; k < p.size(); ++k) F.middleRows<3>(3 * k) = R * p.deformation_gradient(Z, k);
     fs::create_directories(fs::path(out_dir) / "splats");
-    formats::write_ply_file((fs::path(out_dir) / "splats" / (stem + ".ply")).string(),
-                       geometry::deformed_splats(run.cloud.splats, x, F));
+    formats::write_ply_file((fs::path(out_dir) / "splats" / (stem + ".ply")).string(), deformed_splat_file(run));
     return;
   }
   const geometry::PointCloud& c = run.cloud.cloud;
@@ -768,7 +777,11 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       }
     }
     for (long want : scene.output.png_frames)
-      if (want == frame || (want < 0 && want + geometry_frames == frame)) run.previews.emplace_back(frame, deformed());
+      if (want == frame || (want < 0 && want + geometry_frames == frame)) {
+        run.previews.emplace_back(frame, deformed());
+        if (run.has_cloud && run.cloud.kind == geometry::InputKind::Splats)
+          run.splat_previews.emplace_back(frame, geometry::splats_from_ply(deformed_splat_file(run), run.name));
+      }
   };
 
   // the colliders where the scene puts them, every frame the objects are written
@@ -869,6 +882,17 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       io::write_png_preview(file, shown, colours, Eigen::Vector3d(0.35, 0.3, 1.0));
       log->info("preview {}", file);
     }
+  // splat objects drawn as splats too, by a camera that frames the object at rest from the
+  // surface preview's side (the same camera for every frame, so the frames compare)
+  for (auto& run : runs) {
+    if (run.splat_previews.empty()) continue;
+    const io::SplatCamera camera = io::framing_camera(to_world(*run.spec, run.cloud_points.rest), Eigen::Vector3d(0.35, 0.3, 1.0));
+    for (const auto& [frame, splats] : run.splat_previews) {
+      const std::string file = (fs::path(out_dir) / (run.name + "_splats_" + std::to_string(frame) + ".png")).string();
+      io::write_splat_preview(file, splats, camera);
+      log->info("splat preview {}", file);
+    }
+  }
   if (runs.size() > 1) write_scene_previews(scene, runs, collider_runs, out_dir, frame_time);
   return summary;
 }

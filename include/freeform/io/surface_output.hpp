@@ -18,6 +18,9 @@ void write_vtu(const std::string& path, const geometry::TriangleMesh& mesh, cons
 /// A ParaView collection: (time, file relative to the PVD) pairs.
 void write_pvd(const std::string& path, const std::vector<std::pair<double, std::string>>& entries);
 
+/// An RGB PNG of width x height pixels, rows top to bottom, 3 bytes per pixel.
+void write_png_rgb(const std::string& path, int width, int height, const std::vector<unsigned char>& rgb);
+
 /// An orthographic, flat-shaded picture of one or more meshes (e.g. rest in grey and deformed in
 /// colour), looking along -view_direction, written as an RGB PNG of width x height pixels.
 void write_png_preview(const std::string& path, const std::vector<geometry::TriangleMesh>& meshes,
