@@ -1,6 +1,7 @@
 // The mode build's stages, each alone (modes/underresolved_kernels, mode_spectrum, spurious_modes).
 #include "test_support.hpp"
 
+#include "freeform/geometry/mesh_solid.hpp"
 #include "freeform/modes/mode_spectrum.hpp"
 #include "freeform/modes/spurious_modes.hpp"
 #include "freeform/modes/underresolved_kernels.hpp"
@@ -66,4 +67,39 @@ TEST(BuildStages, SpectrumScaleIsTheWaveSpeedOverTheLengthSquared) {
   volumes << 0.1, 0.2, 0.7;
   const double c2 = (m.lambda() + 4 * m.mu()) / m.density;
   EXPECT_NEAR(modes::spectrum_scale(volumes * (m.lambda() + 4 * m.mu()), volumes * m.density, 5.0), c2 / 25, 1e-12 * c2);
+}
+
+// A body of two boxes 1 m apart (farther than two kernel radii: no kernel reaches both) has two zero-energy modes when free (each box moves rigidly on its
+// own) and one when a held region reaches one box: neither is a sign of under-integration, so
+// the build neither warns nor refines its quadrature (it did both, 30x slower, on a splat of
+// three separate parts)
+TEST(BuildStages, SeparatePartsAreFreeModesNotSpuriousOnes) {
+  // two closed boxes, 8 corners and 12 outward triangles each
+  geometry::TriangleMesh two;
+  two.V.resize(16, 3);
+  two.F.resize(24, 3);
+  const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                            {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (int b = 0; b < 2; ++b) {
+    for (int c = 0; c < 8; ++c) two.V.row(8 * b + c) << 2.0 * b + (c & 1), 0.5 * ((c >> 1) & 1), 0.5 * ((c >> 2) & 1);
+    for (int f = 0; f < 12; ++f) two.F.row(12 * b + f) << 8 * b + faces[f][0], 8 * b + faces[f][1], 8 * b + faces[f][2];
+  }
+  const auto solid = geometry::make_mesh_solid(two, "two boxes");
+  const geometry::BoxSolid one(Eigen::Vector3d::Zero(), {1, 0.5, 0.5});
+  for (bool held : {false, true}) {
+    modes::BuildSettings s;
+    s.input = "two boxes";
+    s.modes = 6;
+    s.kernel_spacing = 0.125;
+    if (held) s.held_regions = {geometry::Region::half_space({1, 0, 0}, 0.05)};
+    const modes::ModeSet ms = modes::build_modes(s, *solid);
+    const modes::ModeSet alone = modes::build_modes(s, one);
+    EXPECT_EQ(ms.spurious_modes, 0) << held;
+    EXPECT_EQ(ms.settings.quad_spacing, alone.settings.quad_spacing) << held;  // not refined
+    const long zeros = held ? 1 : 2;
+    const VectorX& lambda = ms.eigen.eigenvalues;
+    for (long k = 0; k < zeros; ++k) EXPECT_LT(std::abs(lambda(k)), 1e-8 * lambda(zeros)) << held << " " << k;
+    EXPECT_GT(lambda(zeros), 1.0) << held;  // the next one is elastic
+    for (const std::string& w : ms.warnings) EXPECT_EQ(w.find("spurious"), std::string::npos) << held << ": " << w;
+  }
 }

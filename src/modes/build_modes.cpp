@@ -258,7 +258,12 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid,
     log->warn("{}", w);
   }
   require(out.eigen.vectors.allFinite() && out.eigen.eigenvalues.allFinite(), "the eigen-solve produced non-finite values");
-  out.spurious_modes = count_spurious_modes(mats.hessian, mats.mass, out.eigen.eigenvalues, regions.empty() ? 1 : 0);
+  long parts = 0;
+  const long free = free_parts(mats.hessian, active, &parts);
+  if (parts > 1)
+    log->info("basis: the body is {} separate parts, {} of them free (each a zero-energy mode: it moves rigidly on its own)",
+              parts, free);
+  out.spurious_modes = count_spurious_modes(mats.hessian, mats.mass, out.eigen.eigenvalues, free);
 
   // 5. driven handles (driven_handles.hpp)
   const long nd = long(regions.driven.size());
