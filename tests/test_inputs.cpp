@@ -378,9 +378,20 @@ TEST(Inputs, SplatObjectBuildsSimulatesAndWritesItsLayout) {
   write_text(dir.file("scene.json"), R"({"integrator": "implicit_euler", "frames": 3, "gravity": [0, 0, -9.81],
     "objects": [{"modes": "ball.h5", "boundary": [{"type": "held",
        "region": {"type": "half_space", "normal": [0, 0, 1], "offset": -0.25}}]}],
-    "output": {"mesh_format": "none", "vtu": false}})");
+    "output": {"mesh_format": "none", "vtu": false, "png_frames": [-1],
+               "splat_camera": {"position": [2, 1, 0.5], "target": [0, 0, 0], "up": [0, 0, 1], "size": [64, 48]}}})");
   const scene::RunSummary r = scene::run_scene(scene::read_scene(dir.file("scene.json")), dir.file("out"));
   EXPECT_EQ(r.not_converged, 0);
+  // the last frame drawn as splats by the scene's camera: a PNG of its size
+  {
+    std::ifstream png(dir.file("out/object_splats_3.png"), std::ios::binary);
+    ASSERT_TRUE(png.good());
+    unsigned char head[24];
+    png.read(reinterpret_cast<char*>(head), 24);
+    const auto be32 = [&](int at) { return (long(head[at]) << 24) | (long(head[at + 1]) << 16) | (long(head[at + 2]) << 8) | long(head[at + 3]); };
+    EXPECT_EQ(be32(16), 64);  // IHDR width
+    EXPECT_EQ(be32(20), 48);  // IHDR height
+  }
   const std::string last = dir.file("out/splats/object_00003.ply");
   ASSERT_TRUE(std::filesystem::exists(last));
   const formats::PlyFile in = formats::read_ply_header(dir.file("ball.ply")), out = formats::read_ply_file(last);

@@ -336,6 +336,19 @@ TEST(Scene, ErrorsNameTheField) {
             std::string::npos);
   EXPECT_NE(message(R"({"contact": {"pairs": [{"objects": [0, 1], "friction": 1, "mu": 2}]}, )" + two + "}").find("unknown field contact.pairs[0].mu"),
             std::string::npos);
+  // the splat previews' camera
+  const std::string object = R"("objects": [{"modes": "m.h5"}])";
+  EXPECT_NE(message(R"({"output": {"splat_camera": {"position": [0, 0, 1], "target": [0, 0, 0], "fov": 190}}, )" + object + "}")
+                .find("output.splat_camera.fov must be between 0 and 180 degrees"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"output": {"splat_camera": {"position": [0, 0, 1], "target": [0, 0, 0], "size": [640]}}, )" + object + "}")
+                .find("output.splat_camera.size must be [width, height]"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"output": {"splat_camera": {"position": [0, 1, 0], "target": [0, 0, 0]}}, )" + object + "}")
+                .find("output.splat_camera.up must not lie along the view"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"output": {"splat_camera": {"target": [0, 0, 0]}}, )" + object + "}").find("output.splat_camera.position is required"),
+            std::string::npos);
 }
 
 // a run killed mid-way leaves a trajectory whose finished frames read back

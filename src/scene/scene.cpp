@@ -40,6 +40,28 @@ Eigen::Matrix3d parse_rotation(io::JsonObject o) {
   return Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
 }
 
+/// output.splat_camera: {"position", "target", "up", "fov", "size"}.
+io::SplatCamera parse_splat_camera(io::JsonObject o) {
+  io::SplatCamera c;
+  c.position = o.vec3("position");
+  c.target = o.vec3("target");
+  c.up = o.vec3("up", Eigen::Vector3d::UnitY());
+  c.fov_y_degrees = o.number("fov", c.fov_y_degrees);
+  require(c.fov_y_degrees > 0 && c.fov_y_degrees < 180, o.where("fov") + " must be between 0 and 180 degrees");
+  require((c.target - c.position).norm() > 0, o.where("target") + " must differ from its position");
+  require((c.target - c.position).normalized().cross(c.up).norm() > 1e-6, o.where("up") + " must not lie along the view");
+  if (o.has("size")) {
+    const auto& v = o.raw("size");
+    require(v.is_array() && v.size() == 2 && v[0].is_number_integer() && v[1].is_number_integer() && v[0].get<long>() > 0 &&
+                v[1].get<long>() > 0 && v[0].get<long>() <= 8192 && v[1].get<long>() <= 8192,
+            o.where("size") + " must be [width, height], two integers from 1 to 8192");
+    c.width = int(v[0].get<long>());
+    c.height = int(v[1].get<long>());
+  }
+  o.finish();
+  return c;
+}
+
 std::string resolve(const std::string& folder, const std::string& path) {
   if (path.empty() || fs::path(path).is_absolute()) return path;
   return (fs::path(folder) / path).string();
@@ -243,6 +265,9 @@ const std::vector<SettingField<SceneOutput>>& output_settings_table() {
                  "write geometry every this many frames (the trajectory has every frame)"),
       custom_setting<S>("output.png_frames", "", "array of integers", "[]",
                         "frames to preview as PNG (rest in grey, deformed in blue; splat inputs also drawn as splats); negative counts from the end"),
+      custom_setting<S>("output.splat_camera", "", "object", "framing",
+                        "camera of the splat previews: {\"position\": [x, y, z], \"target\": [x, y, z], \"up\" ([0, 1, 0]), "
+                        "\"fov\" (vertical, degrees, 40), \"size\" ([800, 600] pixels)}; default: one that frames the object at rest"),
   };
   return table;
 }
@@ -343,6 +368,7 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
           s.output.png_frames.push_back(list[i].get<long>());
         }
       }
+      if (o.has("splat_camera")) s.output.splat_camera = parse_splat_camera(o.object("splat_camera"));
       o.finish();
     }
     require(root.has("objects"), "objects is required (an array of objects to simulate)");
@@ -886,7 +912,9 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   // surface preview's side (the same camera for every frame, so the frames compare)
   for (auto& run : runs) {
     if (run.splat_previews.empty()) continue;
-    const io::SplatCamera camera = io::framing_camera(to_world(*run.spec, run.cloud_points.rest), Eigen::Vector3d(0.35, 0.3, 1.0));
+    const io::SplatCamera camera = scene.output.splat_camera
+                                       ? *scene.output.splat_camera
+                                       : io::framing_camera(to_world(*run.spec, run.cloud_points.rest), Eigen::Vector3d(0.35, 0.3, 1.0));
     for (const auto& [frame, splats] : run.splat_previews) {
       const std::string file = (fs::path(out_dir) / (run.name + "_splats_" + std::to_string(frame) + ".png")).string();
       io::write_splat_preview(file, splats, camera);

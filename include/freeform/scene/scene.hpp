@@ -7,6 +7,7 @@
 
 #include "freeform/core/settings_table.hpp"
 #include "freeform/geometry/region.hpp"
+#include "freeform/io/splat_preview.hpp"
 #include "freeform/sim/simulator.hpp"
 
 namespace freeform::scene {
@@ -64,6 +65,7 @@ struct SceneOutput {
   bool vtu = true;
   bool points = true;               ///< deformed point cloud / splat file per frame, for such inputs
   std::vector<long> png_frames;     ///< frames to preview (negative counts from the end)
+  std::optional<io::SplatCamera> splat_camera;  ///< the splat previews' camera; none: one framing each object at rest
   long every = 1;                   ///< write geometry every this many frames
 };
 
