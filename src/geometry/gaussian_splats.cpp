@@ -3,6 +3,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <tbb/parallel_for.h>
 #include <algorithm>
 #include <cmath>
 
@@ -139,8 +140,10 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
   for (long k = 0; degree > 0 && k < rest_count; ++k) rest.push_back(&v.column("f_rest_" + std::to_string(k), "splats"));
   const ShRotation sh(std::max(degree, 0));
   const long per_channel = (degree + 1) * (degree + 1) - 1;
-  Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients(per_channel + 1, 3);
-  for (long i = 0; i < s.size(); ++i) {
+  // each Gaussian on its own, in parallel, each writing only its own row (at degree 3 the
+  // colour's rotation is most of the cost)
+  tbb::parallel_for(0L, s.size(), [&](long i) {
+    Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients(per_channel + 1, 3);
     const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
     const Eigen::Vector4d q0 = s.rotations.row(i).transpose();
     const Eigen::Matrix3d R0 = Eigen::Quaterniond(q0(0), q0(1), q0(2), q0(3)).toRotationMatrix();
@@ -172,7 +175,7 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
         for (int d = 0; d < 3; ++d) (*nrm[d])[size_t(i)] = m(d);
       }
     }
-  }
+  });
   return ply;
 }
 

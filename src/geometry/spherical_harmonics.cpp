@@ -99,7 +99,9 @@ void ShRotation::rotate(const Eigen::Matrix3d& R, Eigen::Matrix<double, Eigen::D
   for (int l = 1; l <= degree_; ++l) {
     const long first = l * l, width = 2 * l + 1;
     const Eigen::Matrix<double, Eigen::Dynamic, 3> band = c.middleRows(first, width);
-    c.middleRows(first, width).noalias() = pinv_[size_t(l)] * (E.middleCols(first, width) * band);
+    // tiny products, coefficient by coefficient (a GEMM call packs its operands first)
+    const Eigen::Matrix<double, Eigen::Dynamic, 3> seen = E.middleCols(first, width).lazyProduct(band);
+    c.middleRows(first, width) = pinv_[size_t(l)].lazyProduct(seen);
   }
 }
 
