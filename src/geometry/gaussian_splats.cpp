@@ -116,6 +116,34 @@ void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::M
   if (quaternion.dot(reference_quaternion) < 0) quaternion = -quaternion;
 }
 
+SplatColourColumns::SplatColourColumns(const formats::PlyElement& v) {
+  long rest_count = 0;
+  while (v.find("f_rest_" + std::to_string(rest_count)) >= 0) ++rest_count;
+  degree_ = sh_degree_of_rest_count(rest_count);
+  per_channel_ = degree_ > 0 ? (degree_ + 1) * (degree_ + 1) - 1 : 0;
+  for (int c = 0; c < 3; ++c) dc_.push_back(v.find("f_dc_" + std::to_string(c)) >= 0 ? &v.column("f_dc_" + std::to_string(c), "splats") : nullptr);
+  for (long k = 0; k < 3 * per_channel_; ++k) rest_.push_back(&v.column("f_rest_" + std::to_string(k), "splats"));
+}
+
+Eigen::Matrix<double, Eigen::Dynamic, 3> SplatColourColumns::coefficients(long i) const {
+  Eigen::Matrix<double, Eigen::Dynamic, 3> c(per_channel_ + 1, 3);
+  for (int ch = 0; ch < 3; ++ch) {
+    c(0, ch) = dc_[size_t(ch)] ? (*dc_[size_t(ch)])[size_t(i)] : 0.0;
+    for (long k = 0; k < per_channel_; ++k) c(1 + k, ch) = (*rest_[size_t(ch * per_channel_ + k)])[size_t(i)];
+  }
+  return c;
+}
+
+SplatColourColumns::SplatColourColumns(formats::PlyElement& v) : SplatColourColumns(static_cast<const formats::PlyElement&>(v)) {
+  for (long k = 0; k < 3 * per_channel_; ++k) writable_rest_.push_back(&v.column("f_rest_" + std::to_string(k), "splats"));
+}
+
+void SplatColourColumns::set_bands(long i, const Eigen::Matrix<double, Eigen::Dynamic, 3>& c) {
+  require(writable_rest_.size() == rest_.size(), "internal: splat colour columns built to read only");
+  for (int ch = 0; ch < 3; ++ch)
+    for (long k = 0; k < per_channel_; ++k) (*writable_rest_[size_t(ch * per_channel_ + k)])[size_t(i)] = c(1 + k, ch);
+}
+
 formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, const Eigen::MatrixX3d& gradients) {
   require(centres.rows() == s.size() && gradients.rows() == 3 * s.size(), "internal: splat count changed on output");
   formats::PlyFile ply = s.layout;
@@ -131,19 +159,13 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
     if (normals) nrm[d] = &v.column(kNormal[d], "splats");
   }
   for (int k = 0; k < 4; ++k) rot[k] = &v.column(kRot[k], "splats");
-  // view-dependent colour: bands 1..3 turn with the rotation of F (spherical_harmonics.hpp);
-  // f_rest_* hold channel after channel, each band by band (3DGS's layout)
-  long rest_count = 0;
-  while (v.find("f_rest_" + std::to_string(rest_count)) >= 0) ++rest_count;
-  const int degree = sh_degree_of_rest_count(rest_count);
-  std::vector<std::vector<double>*> rest;
-  for (long k = 0; degree > 0 && k < rest_count; ++k) rest.push_back(&v.column("f_rest_" + std::to_string(k), "splats"));
+  // view-dependent colour: bands 1..3 turn with the rotation of F (spherical_harmonics.hpp)
+  SplatColourColumns colour(v);
+  const int degree = colour.degree();
   const ShRotation sh(std::max(degree, 0));
-  const long per_channel = (degree + 1) * (degree + 1) - 1;
   // each Gaussian on its own, in parallel, each writing only its own row (at degree 3 the
   // colour's rotation is most of the cost)
   tbb::parallel_for(0L, s.size(), [&](long i) {
-    Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients(per_channel + 1, 3);
     const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
     const Eigen::Vector4d q0 = s.rotations.row(i).transpose();
     const Eigen::Matrix3d R0 = Eigen::Quaterniond(q0(0), q0(1), q0(2), q0(3)).toRotationMatrix();
@@ -158,12 +180,9 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
     }
     for (int k = 0; k < 4; ++k) (*rot[k])[size_t(i)] = q(k);
     if (degree > 0) {
-      coefficients.row(0).setZero();  // band 0 does not turn
-      for (int c = 0; c < 3; ++c)
-        for (long k = 0; k < per_channel; ++k) coefficients(1 + k, c) = (*rest[size_t(c * per_channel + k)])[size_t(i)];
+      Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients = colour.coefficients(i);
       sh.rotate(polar_rotation(F), coefficients);
-      for (int c = 0; c < 3; ++c)
-        for (long k = 0; k < per_channel; ++k) (*rest[size_t(c * per_channel + k)])[size_t(i)] = coefficients(1 + k, c);
+      colour.set_bands(i, coefficients);
     }
     if (normals) {
       const Eigen::Vector3d n((*nrm[0])[size_t(i)], (*nrm[1])[size_t(i)], (*nrm[2])[size_t(i)]);

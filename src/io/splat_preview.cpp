@@ -1,11 +1,8 @@
 // Definitions behind io/splat_preview.hpp.
 #include "freeform/io/splat_preview.hpp"
 
-#include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
 #include "freeform/core/error.hpp"
 #include "freeform/geometry/spherical_harmonics.hpp"
@@ -47,15 +44,7 @@ SplatImage render_splats(const geometry::GaussianSplats& s, const SplatCamera& c
   W.row(2) = forward.transpose();
   const double focal = 0.5 * camera.height / std::tan(0.5 * camera.fov_y_degrees * 3.141592653589793 / 180.0);
 
-  // the colour coefficients of the layout (f_dc_*, then f_rest_* channel after channel)
-  const formats::PlyElement& v = *s.layout.find("vertex");
-  long rest_count = 0;
-  while (v.find("f_rest_" + std::to_string(rest_count)) >= 0) ++rest_count;
-  const int degree = std::max(0, geometry::sh_degree_of_rest_count(rest_count));
-  const long per_channel = (degree + 1) * (degree + 1) - 1;
-  std::vector<const std::vector<double>*> dc, rest;
-  for (int c = 0; c < 3; ++c) dc.push_back(v.find("f_dc_" + std::to_string(c)) >= 0 ? &v.column("f_dc_" + std::to_string(c), "splats") : nullptr);
-  for (long k = 0; degree > 0 && k < 3 * per_channel; ++k) rest.push_back(&v.column("f_rest_" + std::to_string(k), "splats"));
+  const geometry::SplatColourColumns colours(*s.layout.find("vertex"));  // f_dc_*, f_rest_*
 
   // project every Gaussian in front of the camera
   struct Projected {
@@ -67,7 +56,6 @@ SplatImage render_splats(const geometry::GaussianSplats& s, const SplatCamera& c
   };
   std::vector<Projected> drawn;
   drawn.reserve(size_t(s.size()));
-  Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients(per_channel + 1, 3);
   for (long i = 0; i < s.size(); ++i) {
     const Eigen::Vector3d mu = s.centres.row(i).transpose();
     const Eigen::Vector3d t = W * (mu - camera.position);
@@ -91,11 +79,7 @@ SplatImage render_splats(const geometry::GaussianSplats& s, const SplatCamera& c
     p.y0 = int(std::max(0.0, std::floor(p.v - reach)));
     p.y1 = int(std::min(double(camera.height - 1), std::ceil(p.v + reach)));
     if (p.x0 > p.x1 || p.y0 > p.y1) continue;
-    for (int c = 0; c < 3; ++c) {
-      coefficients(0, c) = dc[size_t(c)] ? (*dc[size_t(c)])[size_t(i)] : 0.0;
-      for (long k = 0; k < per_channel && degree > 0; ++k) coefficients(1 + k, c) = (*rest[size_t(c * per_channel + k)])[size_t(i)];
-    }
-    p.colour = (geometry::sh_radiance(coefficients, (mu - camera.position).normalized()).array() + 0.5).cwiseMax(0.0);
+    p.colour = (geometry::sh_radiance(colours.coefficients(i), (mu - camera.position).normalized()).array() + 0.5).cwiseMax(0.0);
     p.opacity = s.opacity(i);
     drawn.push_back(p);
   }

@@ -4,6 +4,7 @@
 // necessarily normalised; an opacity logit; colour as spherical harmonics f_dc_* (and f_rest_*);
 // optional nx, ny, nz. The covariance is Sigma = R S S R^T with S = diag(exp(scale)).
 #include <string>
+#include <vector>
 
 #include "freeform/core/types.hpp"
 #include "freeform/formats/ply_file.hpp"
@@ -27,6 +28,26 @@ bool is_splat_layout(const formats::PlyFile& ply);
 /// non-finite values or a zero quaternion (the message gives the row).
 GaussianSplats read_splats(const std::string& path);
 GaussianSplats splats_from_ply(formats::PlyFile ply, const std::string& source);
+
+/// The colour columns of a splat layout: f_dc_0..2 and f_rest_* (channel after channel, each
+/// band by band, as 3DGS writes them), read and written as one Gaussian's (degree + 1)^2 x 3
+/// spherical-harmonic coefficients. `degree` is -1 when the f_rest_* count is no 3DGS degree.
+class SplatColourColumns {
+public:
+  explicit SplatColourColumns(const formats::PlyElement& vertex);  ///< to read
+  explicit SplatColourColumns(formats::PlyElement& vertex);        ///< to read and write
+  int degree() const { return degree_; }
+  /// Row 0 f_dc (0 where a channel is missing), then the bands 1..degree (none when degree < 1).
+  Eigen::Matrix<double, Eigen::Dynamic, 3> coefficients(long i) const;
+  /// Writes the bands 1..degree of `c` back (f_dc is left as it is).
+  void set_bands(long i, const Eigen::Matrix<double, Eigen::Dynamic, 3>& c);
+
+private:
+  int degree_ = -1;
+  long per_channel_ = 0;
+  std::vector<const std::vector<double>*> dc_, rest_;
+  std::vector<std::vector<double>*> writable_rest_;  ///< empty when built to read
+};
 
 /// Multiplies centres and scales by `factor` (a change of units).
 void scale_splats(GaussianSplats& splats, double factor);
