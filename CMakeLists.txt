@@ -82,6 +82,7 @@ add_library(freeform SHARED
   src/geometry/alpha_wrap.cpp
   src/geometry/input_geometry.cpp
   src/geometry/volume_recovery.cpp
+  src/geometry/object_selection.cpp
   src/geometry/triangle_grid.cpp
   src/formats/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp
@@ -140,7 +141,7 @@ endif()
 target_compile_options(freeform PRIVATE ${FREEFORM_ARCH_FLAGS})
 target_compile_definitions(freeform PUBLIC EIGEN_MAX_ALIGN_BYTES=32 EIGEN_MAX_STATIC_ALIGN_BYTES=32)
 # CGAL asks for -frounding-math for its exact predicates
-set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
+set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.cpp src/geometry/object_selection.cpp src/fem/mesh_generation.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 # What the sanitized build instruments: every parser (meshes, clouds, splats, PLY, build configs,
 # scenes, HDF5 files and the CLI tools), the mode-file loader and the simulator with its terms and
 # cubature. The mode build's numerics, CGAL's meshing and the FEM reference run uninstrumented:

@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
       if (f.type == ff::FieldType::Custom) {
         const auto it = given_regions.find(f.key);
         if (it == given_regions.end() || it->second.empty()) continue;
-        auto& regions = f.key == "boundary.held" ? settings.held_regions : settings.driven_regions;
+        auto& regions = *ff::modes::region_list(settings, f.key);
         regions.clear();
         for (const auto& spec : it->second) regions.push_back(ff::io::parse_region_spec(spec, f.flag));
       } else if (f.type == ff::FieldType::Boolean) {

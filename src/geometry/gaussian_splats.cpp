@@ -71,6 +71,7 @@ GaussianSplats read_splats(const std::string& path) { return splats_from_ply(for
 void scale_splats(GaussianSplats& splats, double factor) {
   splats.centres *= factor;
   splats.scales *= factor;
+  splats.length_scale *= factor;
 }
 
 Eigen::Matrix3d splat_covariance(const GaussianSplats& s, long i) {
@@ -167,6 +168,9 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
   // colour's rotation is most of the cost)
   tbb::parallel_for(0L, s.size(), [&](long i) {
     const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
+    // a Gaussian that did not move (outside a crop, a floater) keeps its row to the bit, unless
+    // the file's lengths were rescaled on reading (its row is then rewritten in the new units)
+    if (s.length_scale == 1.0 && F == Eigen::Matrix3d::Identity() && centres.row(i) == s.centres.row(i)) return;
     const Eigen::Vector4d q0 = s.rotations.row(i).transpose();
     const Eigen::Matrix3d R0 = Eigen::Quaterniond(q0(0), q0(1), q0(2), q0(3)).toRotationMatrix();
     Eigen::Vector3d scale;

@@ -2,12 +2,14 @@
 #include "freeform/geometry/volume_recovery.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/log.hpp"
 #include "freeform/core/timer.hpp"
 #include "freeform/geometry/alpha_wrap.hpp"
+#include "freeform/geometry/object_selection.hpp"
 
 namespace freeform::geometry {
 
@@ -31,15 +33,18 @@ void validate(const VolumeSettings& s) {
   require(s.splat_min_opacity >= 0 && s.splat_min_opacity < 1, "volume.splat_min_opacity must be in [0, 1)");
   require(std::isfinite(s.splat_extent) && s.splat_extent > 0 && s.splat_extent <= 5,
           "volume.splat_extent (standard deviations) must be in (0, 5]");
+  require(std::isfinite(s.floater_distance) && s.floater_distance >= 0,
+          "volume.floater_distance must be a positive length (or 0 for the wrap's alpha)");
 }
 
-Points splat_volume_samples(const GaussianSplats& s, double min_opacity, double extent) {
+Points splat_volume_samples(const GaussianSplats& s, double min_opacity, double extent, const std::vector<char>* keep) {
+  auto sampled = [&](long i) { return s.opacity(i) >= min_opacity && (!keep || (*keep)[size_t(i)]); };
   long kept = 0;
-  for (long i = 0; i < s.size(); ++i) kept += s.opacity(i) >= min_opacity;
+  for (long i = 0; i < s.size(); ++i) kept += sampled(i);
   Points out(7 * kept, 3);
   long row = 0;
   for (long i = 0; i < s.size(); ++i) {
-    if (s.opacity(i) < min_opacity) continue;
+    if (!sampled(i)) continue;
     const Eigen::Quaterniond q(s.rotations(i, 0), s.rotations(i, 1), s.rotations(i, 2), s.rotations(i, 3));
     const Eigen::Matrix3d R = q.toRotationMatrix();
     const Eigen::RowVector3d c = s.centres.row(i);
@@ -59,6 +64,9 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
   Stopwatch clock;
   RecoveredVolume out;
   if (input.kind == InputKind::Mesh) {
+    require(s.crop_regions.empty() && s.crop_indices.empty(),
+            "crop.regions and crop.indices select points of a point cloud or splat file, but '" + input.path +
+                "' is a mesh: cut the mesh itself, or remove the crop");
     const long open = count_open_edges(input.mesh);
     if (open == 0) out.input_volume = std::abs(signed_volume(input.mesh));
     if (s.method == VolumeMethod::Mesh || (s.method == VolumeMethod::Auto && open == 0)) {
@@ -80,12 +88,21 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
   }
 
   Points points;
+  std::vector<char> crop;  // the input points the crop keeps (clouds and splats)
+  if (input.kind != InputKind::Mesh) {
+    crop = crop_mask(input.points(), s.crop_regions, s.crop_indices, input.path);
+    out.cropped_out = long(std::count(crop.begin(), crop.end(), char(0)));
+  }
   if (input.kind == InputKind::Splats) {
-    points = splat_volume_samples(input.splats, s.splat_min_opacity, s.splat_extent);
-    require(points.rows() > 0, "splat file '" + input.path + "': no Gaussian has opacity of at least " +
-                                   std::to_string(s.splat_min_opacity) + "; lower volume.splat_min_opacity");
+    points = splat_volume_samples(input.splats, s.splat_min_opacity, s.splat_extent, &crop);
+    require(points.rows() > 0, "splat file '" + input.path + "': no Gaussian" + (out.cropped_out ? " in the crop" : "") +
+                                   " has opacity of at least " + std::to_string(s.splat_min_opacity) +
+                                   "; lower volume.splat_min_opacity");
   } else if (input.kind == InputKind::PointCloud) {
-    points = input.cloud.positions;
+    points.resize(input.cloud.positions.rows() - out.cropped_out, 3);
+    long row = 0;
+    for (long i = 0; i < input.cloud.positions.rows(); ++i)
+      if (crop[size_t(i)]) points.row(row++) = input.cloud.positions.row(i);
   }
   const Points& extent_points = input.kind == InputKind::Mesh ? input.mesh.V : points;
   const double diag = diagonal(extent_points);
@@ -123,6 +140,21 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
       break;
     }
     alpha *= 2;
+  }
+  if (input.kind != InputKind::Mesh) {
+    // of the cropped points, those far from the solid are floaters: left out of the object
+    out.floater_distance = s.floater_distance > 0 ? s.floater_distance : out.alpha;
+    std::vector<char> object = near_solid_mask(input.points(), out.boundary, out.floater_distance);
+    for (size_t i = 0; i < object.size(); ++i) {
+      out.floaters += crop[i] && !object[i];
+      object[i] = object[i] && crop[i];
+    }
+    if (out.cropped_out + out.floaters > 0) {
+      out.object_points = indices_of(object);
+      log->info("{}: {} of {} points are the object ({} outside the crop, {} floaters farther than {:.4g} m from the solid); "
+                "the others stay as they are in the output",
+                input.path, out.object_points.size(), object.size(), out.cropped_out, out.floaters, out.floater_distance);
+    }
   }
   out.seconds = clock.seconds();
   return out;

@@ -28,6 +28,18 @@ std::vector<material::MaterialOverride> parse_material_overrides(JsonObject& hol
   }
   return out;
 }
+std::vector<long> parse_indices(JsonObject& holder, const std::string& key) {
+  const auto& list = holder.raw(key);
+  require(list.is_array(), holder.where(key) + " must be an array of point indices");
+  std::vector<long> out;
+  out.reserve(list.size());
+  for (size_t i = 0; i < list.size(); ++i) {
+    require(list[i].is_number_integer() && list[i].get<long>() >= 0,
+            holder.where(key) + "[" + std::to_string(i) + "] must be a point index (an integer from 0)");
+    out.push_back(list[i].get<long>());
+  }
+  return out;
+}
 }  // namespace
 
 modes::BuildSettings parse_build_config(const std::string& text, const modes::BuildSettings& base,
@@ -51,8 +63,8 @@ modes::BuildSettings parse_build_config(const std::string& text, const modes::Bu
     read_settings<modes::BuildSettings>(
         root, modes::build_settings_table(), "", s,
         [&](const SettingField<modes::BuildSettings>& f, JsonObject& holder, const std::string& name) {
-          if (f.key == "boundary.held") regions(holder, name, s.held_regions);
-          else if (f.key == "boundary.driven") regions(holder, name, s.driven_regions);
+          if (auto* list = modes::region_list(s, f.key)) regions(holder, name, *list);
+          else if (f.key == "crop.indices") s.volume.crop_indices = parse_indices(holder, name);
           else if (f.key == "material_overrides") s.material_overrides = parse_material_overrides(holder, name);
         });
     root.finish();
@@ -128,11 +140,14 @@ std::string build_config_to_json(const modes::BuildSettings& s) {
     overrides.push_back(e);
   }
   j["material_overrides"] = overrides;
-  json held = json::array(), driven = json::array();
+  json held = json::array(), driven = json::array(), crop = json::array();
   for (const auto& r : s.held_regions) held.push_back(region_to_json(r));
   for (const auto& r : s.driven_regions) driven.push_back(region_to_json(r));
+  for (const auto& r : s.volume.crop_regions) crop.push_back(region_to_json(r));
   j["boundary"]["held"] = held;
   j["boundary"]["driven"] = driven;
+  j["crop"]["regions"] = crop;
+  j["crop"]["indices"] = s.volume.crop_indices;
   return j.dump(2);
 }
 

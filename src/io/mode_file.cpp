@@ -202,6 +202,7 @@ void write_mode_file(const modes::ModeSet& ms, const std::string& path, const st
       const auto& F = ms.volume_boundary.F;
       h5::write_ints(g.get(), "boundary_faces", std::vector<int>(F.data(), F.data() + F.size()));
       h5::write_attribute(g.get(), "volume_method", ms.volume_method);
+      if (!ms.object_points.empty()) h5::write_ints(g.get(), "object_points", ms.object_points);
     }
     if (!ms.cubature.empty()) {
       // the fitted dynamics cubature: points of /quadrature and their weights
@@ -336,6 +337,13 @@ modes::ModeSet read_mode_file(const std::string& path) {
     for (size_t k = 0; k < faces.size(); ++k) {
       require(faces[k] >= 0 && faces[k] < nv, path + ": /geometry/boundary_faces has an index out of range");
       ms.volume_boundary.F(long(k / 3), int(k % 3)) = faces[k];
+    }
+    if (h5::exists(f, "/geometry/object_points")) {
+      ms.object_points = h5::read_ints(f, "/geometry/object_points", path);
+      for (size_t k = 0; k < ms.object_points.size(); ++k)
+        require(ms.object_points[k] >= 0 && (k == 0 || ms.object_points[k] > ms.object_points[k - 1]),
+                path + ": /geometry/object_points must be increasing point indices from 0");
+      require(!ms.object_points.empty(), path + ": /geometry/object_points is empty (the object has no point)");
     }
   }
   if (h5::exists(f, "/cubature")) {

@@ -77,6 +77,9 @@ ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature)
   require(!settings.input.empty(), "no input given: pass a mesh, point cloud or splat file, or box:LXxLYxLZ");
   Stopwatch clock;
   if (is_primitive(settings.input)) {
+    require(settings.volume.crop_regions.empty() && settings.volume.crop_indices.empty(),
+            "crop.regions and crop.indices select points of a point cloud or splat file; '" + settings.input +
+                "' is a primitive: remove the crop");
     auto solid = make_solid(settings.input);
     const double t_read = clock.seconds();  // parsing the primitive, not the build that follows
     ModeSet out = build_modes(settings, *solid, at_quadrature);
@@ -107,6 +110,7 @@ ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature)
   out.volume_method = option_name(volume.method);
   out.input_volume = volume.input_volume;
   out.volume_boundary = std::move(volume.boundary);
+  out.object_points = std::move(volume.object_points);
   return out;
 }
 

@@ -30,6 +30,12 @@ std::vector<F> make_table() {
                  "splats fainter than this (sigmoid of the logit) give no volume"),
       setting<S>("volume.splat_extent", "", [](S& s) -> auto& { return s.volume.splat_extent; }, "2", FieldRange{0, 5, true, false},
                  "splat ellipsoid half-axes in standard deviations"),
+      setting<S>("volume.floater_distance", "", [](S& s) -> auto& { return s.volume.floater_distance; }, "0 = the wrap's alpha",
+                 positive_or_auto(), "cloud points and splat centres farther than this from the recovered solid are floaters: not part of the object, unchanged in the output (m)"),
+      custom_setting<S>("crop.regions", "--crop", "array of regions", "[]",
+                        "point clouds and splats: only the points (Gaussian centres) inside one of these regions, or listed in `crop.indices`, are the object; the others stay unchanged in the output (docs/inputs.md); the flag takes the syntax of `--held`"),
+      custom_setting<S>("crop.indices", "", "array of integers", "[]",
+                        "point clouds and splats: indices (from 0, in file order) of points that are the object, besides those in `crop.regions`"),
       setting<S>("modes", "--modes", [](S& s) -> auto& { return s.modes; }, "16", at_least(1),
                  "m, the constant mode of a free body included"),
       setting<S>("material.E", "--youngs", [](S& s) -> auto& { return s.material.youngs; }, "1e6", positive(),
@@ -74,6 +80,13 @@ std::vector<F> make_table() {
   };
 }
 }  // namespace
+
+std::vector<geometry::Region>* region_list(BuildSettings& s, const std::string& key) {
+  if (key == "boundary.held") return &s.held_regions;
+  if (key == "boundary.driven") return &s.driven_regions;
+  if (key == "crop.regions") return &s.volume.crop_regions;
+  return nullptr;
+}
 
 const std::vector<SettingField<BuildSettings>>& build_settings_table() {
   static const std::vector<F> table = make_table();

@@ -460,7 +460,8 @@ struct ObjectRun {
   geometry::TriangleMesh rest_surface;
   bool has_surface = false;
   geometry::InputGeometry cloud;      ///< a point cloud or splat input, when its points are output
-  sim::SkinnedPoints cloud_points;    ///< with gradients for splats and for normals
+  sim::SkinnedPoints cloud_points;    ///< the object's points, with gradients for splats and for normals
+  std::vector<int> object_points;     ///< the input points cloud_points skins (empty: all of them)
   bool has_cloud = false;
   std::unique_ptr<io::TrajectoryWriter> writer;
   std::vector<std::pair<double, std::string>> pvd;
@@ -513,21 +514,38 @@ Points farthest_point(const modes::ModeSet& modes, const geometry::Region& regio
 }
 
 namespace {
-/// The deformed splat file of the object's current state (a splat input), in its own layout.
-formats::PlyFile deformed_splat_file(const ObjectRun& run) {
+/// The input point of the object's k-th skinned point.
+long input_point(const ObjectRun& run, long k) { return run.object_points.empty() ? k : run.object_points[size_t(k)]; }
+
+/// Every input point in the world now, and (when asked) its deformation gradient (rows 3i..3i+2):
+/// the object's points skinned, the others (outside the crop, floaters) as they are at rest.
+Points cloud_positions(const ObjectRun& run, Eigen::MatrixX3d* gradients) {
   const sim::HandleMatrix& Z = run.sim->state();
   const sim::SkinnedPoints& p = run.cloud_points;
   const Eigen::Matrix3d& R = run.spec->rest_rotation;
-  Eigen::MatrixX3d F(3 * p.size(), 3);
-  for (long k = 0; k < p.size(); ++k) F.middleRows<3>(3 * k) = R * p.deformation_gradient(Z, k);
-  return geometry::deformed_splats(run.cloud.splats, to_world(*run.spec, p.positions(Z)), F);
+  const Points moved = p.positions(Z);
+  Points x = run.object_points.empty() ? moved : run.cloud.points();
+  for (size_t k = 0; k < run.object_points.size(); ++k) x.row(run.object_points[k]) = moved.row(long(k));
+  if (gradients) {
+    gradients->resize(3 * x.rows(), 3);
+    if (!run.object_points.empty())
+      for (long i = 0; i < x.rows(); ++i) gradients->middleRows<3>(3 * i) = R;
+    for (long k = 0; k < p.size(); ++k) gradients->middleRows<3>(3 * input_point(run, k)) = R * p.deformation_gradient(Z, k);
+  }
+  return to_world(*run.spec, x);
+}
+
+/// The deformed splat file of the object's current state (a splat input), in its own layout.
+formats::PlyFile deformed_splat_file(const ObjectRun& run) {
+  Eigen::MatrixX3d F;
+  const Points x = cloud_positions(run, &F);
+  return geometry::deformed_splats(run.cloud.splats, x, F);
 }
 
 /// The deformed point cloud or splat file of one frame, in the input's own layout.
 void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const std::string& stem) {
   const sim::HandleMatrix& Z = run.sim->state();
   const sim::SkinnedPoints& p = run.cloud_points;
-  const Points x = to_world(*run.spec, p.positions(Z));
   const Eigen::Matrix3d& R = run.spec->rest_rotation;
   if (run.cloud.kind == geometry::InputKind::Splats) {
     fs::create_directories(fs::path(out_dir) / "splats");
@@ -535,15 +553,17 @@ void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const s
     return;
   }
   const geometry::PointCloud& c = run.cloud.cloud;
+  const Points x = cloud_positions(run, nullptr);
   Points n(0, 3);
   if (c.normals.rows() > 0) {
-    n.resize(c.normals.rows(), 3);
+    n = c.normals * R.transpose();  // the points left out turn with the rest frame only
     for (long k = 0; k < p.size(); ++k) {
-      const Eigen::Vector3d n0 = c.normals.row(k).transpose();
+      const long i = input_point(run, k);
+      const Eigen::Vector3d n0 = c.normals.row(i).transpose();
       Eigen::Vector3d m = R * (p.deformation_gradient(Z, k).inverse().transpose() * n0);  // cofactor map
       if (m.allFinite() && m.norm() > 0) m *= n0.norm() / m.norm();
       else m = R * n0;
-      n.row(k) = m.transpose();
+      n.row(i) = m.transpose();
     }
   }
   fs::create_directories(fs::path(out_dir) / "points");
@@ -674,7 +694,16 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       if (fs::exists(ms.settings.input)) {
         run.cloud = geometry::read_input_geometry(ms.settings.input, ms.settings.input_scale);
         const bool gradients = run.cloud.kind == geometry::InputKind::Splats || run.cloud.cloud.normals.rows() > 0;
-        run.cloud_points = run.sim->skin(run.cloud.points(), gradients);
+        // only the object's points move (the crop without its floaters, ffbuild's log)
+        run.object_points = ms.object_points;
+        const Points& all = run.cloud.points();
+        require(run.object_points.empty() || run.object_points.back() < all.rows(),
+                "objects[" + std::to_string(i) + "]: the mode file's object points reach index " +
+                    std::to_string(run.object_points.empty() ? 0 : run.object_points.back()) + " but '" + ms.settings.input +
+                    "' has " + std::to_string(all.rows()) + " points: the input changed since ffbuild; rebuild the modes");
+        Points object(long(run.object_points.size()), 3);
+        for (size_t k = 0; k < run.object_points.size(); ++k) object.row(long(k)) = all.row(run.object_points[k]);
+        run.cloud_points = run.sim->skin(run.object_points.empty() ? all : object, gradients);
         run.has_cloud = true;
       } else {
         log->warn("objects[{}]: the mode file's input '{}' is not found: no point output", i, ms.settings.input);

@@ -17,6 +17,7 @@ struct GaussianSplats {
   Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> rotations;  ///< unit (w, x, y, z)
   VectorX opacity;                                     ///< sigmoid(opacity logit), in (0, 1)
   formats::PlyFile layout;                                  ///< the file as read, for writing back
+  double length_scale = 1;                             ///< centres and scales are the file's times this
   long size() const { return centres.rows(); }
 };
 
@@ -68,7 +69,9 @@ void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::M
 /// mapped to F_i Sigma_i F_i^T (written back as log scales and a normalised quaternion),
 /// normals (if any) mapped by the cofactor of F_i, the spherical-harmonics bands 1..3 (f_rest_*)
 /// turned by the rotation of F_i (spherical_harmonics.hpp); opacity and f_dc_* are kept. A
-/// layout whose f_rest_* count is no 3DGS degree keeps them as they are (docs/formats.md).
+/// layout whose f_rest_* count is no 3DGS degree keeps them as they are (docs/formats.md). A
+/// Gaussian with F_i = I and its own centre keeps its row as read, to the bit (when the file's
+/// lengths were not rescaled).
 /// `gradients` holds F_i as rows 3i..3i+2.
 formats::PlyFile deformed_splats(const GaussianSplats& splats, const Points& centres, const Eigen::MatrixX3d& gradients);
 

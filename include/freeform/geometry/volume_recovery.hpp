@@ -5,6 +5,7 @@
 // wrap follows the body the Gaussians describe rather than the cloud of their centres.
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "freeform/geometry/input_geometry.hpp"
 #include "freeform/geometry/volume_settings.hpp"
@@ -19,6 +20,12 @@ struct RecoveredVolume {
   double alpha = 0, offset = 0;       ///< the wrap's (0 for "mesh")
   long wrapped_points = 0;            ///< points given to the wrap (splat ellipsoid samples, cloud points)
   long dropped_components = 0;
+  /// Point clouds and splats: the indices of the input points that are the object (in the crop
+  /// and near the solid, geometry/object_selection.hpp); empty when every point is.
+  std::vector<int> object_points;
+  long cropped_out = 0;               ///< points outside the crop
+  long floaters = 0;                  ///< points in the crop farther than floater_distance from the solid
+  double floater_distance = 0;        ///< as used (the wrap's alpha when the setting is 0)
   double seconds = 0;
 };
 
@@ -27,8 +34,10 @@ struct RecoveredVolume {
 /// saying which option to change.
 RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings& settings);
 
-/// The points a splat file's volume is wrapped from: per Gaussian at least `min_opacity`, its
-/// centre and the six ends of its ellipsoid's axes at `extent` standard deviations.
-Points splat_volume_samples(const GaussianSplats& splats, double min_opacity, double extent);
+/// The points a splat file's volume is wrapped from: per Gaussian at least `min_opacity` (and
+/// in `keep`, when given), its centre and the six ends of its ellipsoid's axes at `extent`
+/// standard deviations.
+Points splat_volume_samples(const GaussianSplats& splats, double min_opacity, double extent,
+                            const std::vector<char>* keep = nullptr);
 
 }  // namespace freeform::geometry

@@ -44,6 +44,10 @@ struct BuildSettings {
 /// Every setting's key, flag, type, default, range and doc, in the order docs/config.md lists them.
 const std::vector<SettingField<BuildSettings>>& build_settings_table();
 
+/// The list of regions a custom setting's key names (boundary.held, boundary.driven,
+/// crop.regions), or nullptr for any other key.
+std::vector<geometry::Region>* region_list(BuildSettings& settings, const std::string& key);
+
 /// Checks every setting against its range in the table, and the materials of the overrides.
 /// Throws freeform::Error naming the setting's key (e.g. "kernel.radius must be >= 1 (got 0.5)").
 void validate(const BuildSettings& settings);

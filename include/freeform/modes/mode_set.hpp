@@ -46,6 +46,9 @@ struct ModeSet {
   std::string volume_method = "box";  ///< box, mesh (a closed mesh as given) or alpha_wrap
   double input_volume = 0;            ///< a closed input mesh's own enclosed volume (NaN when open, box: exact)
   geometry::TriangleMesh volume_boundary;  ///< the closed surface integrated over (empty for the box)
+  /// Point clouds and splats: the input points that are the object (the crop without its
+  /// floaters, geometry/object_selection.hpp); empty when every point is.
+  std::vector<int> object_points;
   double bounding_length = 0;         ///< longest side of the bounding box
   std::string input_hash;             ///< xxh64 of the input file ("" for primitives)
   StoredCubature cubature;            ///< empty unless fitted (ffbuild does by default)
