@@ -83,6 +83,7 @@ add_library(freeform SHARED
   src/geometry/input_geometry.cpp
   src/geometry/volume_recovery.cpp
   src/geometry/object_selection.cpp
+  src/geometry/point_cells.cpp
   src/geometry/triangle_grid.cpp
   src/formats/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp

@@ -6,9 +6,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <array>
+#include <map>
 #include <set>
 
 #include "freeform/formats/ply_file.hpp"
+#include "freeform/geometry/alpha_wrap.hpp"
 #include "freeform/geometry/object_selection.hpp"
 #include "freeform/io/build_config.hpp"
 #include "freeform/io/surface_output.hpp"
@@ -146,13 +149,13 @@ TEST(Crop, MaskTakesTheUnionOfRegionsAndIndicesAndNamesBadOnes) {
 
 TEST(Crop, NearSolidMaskIsInsideOrWithinTheDistanceOfABox) {
   // the distance to a box is known in closed form (Region::distance)
-  const Eigen::Vector3d lo(0, 0, 0), hi(1.0, 0.5, 0.25);
+  const Eigen::Vector3d lo(0, 0, 0), hi(1.0, 0.8, 0.6);  // deep enough for cells wholly inside
   geometry::TriangleMesh box;  // 8 corners, 12 outward triangles
   box.V.resize(8, 3);
   for (int c = 0; c < 8; ++c) box.V.row(c) << (c & 1 ? hi : lo).x(), (c & 2 ? hi : lo).y(), (c & 4 ? hi : lo).z();
   box.F.resize(12, 3);
   box.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
-  const Points p = fft::random_points(3000, Eigen::Vector3d(-0.4, -0.4, -0.4), Eigen::Vector3d(1.4, 0.9, 0.65), 11);
+  const Points p = fft::random_points(20000, Eigen::Vector3d(-0.4, -0.4, -0.4), Eigen::Vector3d(1.4, 1.2, 1.0), 11);
   const double d = 0.1;
   const std::vector<char> near = geometry::near_solid_mask(p, box, d);
   const geometry::Region exact = geometry::Region::box(lo, hi);
@@ -163,7 +166,10 @@ TEST(Crop, NearSolidMaskIsInsideOrWithinTheDistanceOfABox) {
     EXPECT_EQ(bool(near[size_t(i)]), to_box < d) << "point " << i << " at " << to_box << " from the box";
     ++checked;
   }
-  EXPECT_GT(checked, 2990);
+  EXPECT_GT(checked, 19990);
+  // the same, each point on its own (no cells: distance 0 takes the pointwise path)
+  const std::vector<char> inside = geometry::near_solid_mask(p, box, 0.0);
+  for (long i = 0; i < p.rows(); ++i) EXPECT_EQ(bool(inside[size_t(i)]), exact.signed_distance(p.row(i).transpose()) < 0) << i;
 }
 
 TEST(Crop, TileVolumeIsTheCroppedBallWithoutItsFloaters) {
@@ -252,4 +258,23 @@ TEST(Crop, ConfigErrorsNameTheField) {
     geometry::validate(s);
   });
   EXPECT_NE(bad_distance.find("volume.floater_distance"), std::string::npos) << bad_distance;
+}
+
+TEST(PointCells, ThinningKeepsTheFirstPointOfEachCube) {
+  // against a brute-force grouping: every cube's lowest index is kept, and nothing else
+  const Points p = fft::random_points(5000, Eigen::Vector3d(-1, 0, 2), Eigen::Vector3d(1, 0.5, 2.3), 5);
+  const double cell = 0.07;
+  const std::vector<long> kept = geometry::one_point_per_cell(p, cell);
+  std::map<std::array<long, 3>, long> first;
+  const Eigen::RowVector3d lo = p.colwise().minCoeff();
+  for (long i = 0; i < p.rows(); ++i) {
+    const Eigen::RowVector3d c = ((p.row(i) - lo) / cell).array().floor();
+    first.emplace(std::array<long, 3>{long(c(0)), long(c(1)), long(c(2))}, i);  // keeps the first
+  }
+  std::vector<long> expected;
+  for (const auto& [cube, i] : first) expected.push_back(i);
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(kept, expected);
+  EXPECT_LT(kept.size(), 5000u);
+  EXPECT_EQ(geometry::one_point_per_cell(p, 0).size(), 5000u);
 }

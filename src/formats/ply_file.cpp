@@ -3,6 +3,9 @@
 // allocated, so a corrupted header is an error, never a huge allocation or a long read.
 #include "freeform/formats/ply_file.hpp"
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -11,6 +14,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 
 #include "freeform/core/error.hpp"
 #include "freeform/formats/atomic_file.hpp"
@@ -65,35 +69,46 @@ bool representable(double v, PlyType t) {
   }
 }
 
+/// The value of type t at `at` (its bytes swapped first when `swap`).
+inline double decode(const char* at, PlyType t, bool swap) {
+  const int n = info(t).bytes;
+  unsigned char b[8];
+  std::memcpy(b, at, size_t(n));
+  if (swap)
+    for (int i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
+  switch (t) {
+    case PlyType::Int8: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
+    case PlyType::UInt8: return b[0];
+    case PlyType::Int16: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
+    case PlyType::UInt16: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
+    case PlyType::Int32: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
+    case PlyType::UInt32: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
+    case PlyType::Float32: { float v; std::memcpy(&v, b, 4); return double(v); }
+    case PlyType::Float64: { double v; std::memcpy(&v, b, 8); return v; }
+  }
+  return 0;
+}
+
 /// Bounds-checked reader of a binary body.
 class BinaryCursor {
 public:
   BinaryCursor(const std::vector<char>& data, size_t start, bool swap, std::string source)
       : data_(data), pos_(start), swap_(swap), source_(std::move(source)) {}
 
-  double read(PlyType t, const std::string& where) {
+  template <class Where>
+  double read(PlyType t, const Where& where) {
     const int n = info(t).bytes;
     if (pos_ + size_t(n) > data_.size())
-      throw Error("PLY file '" + source_ + "' is truncated: it ends inside " + where);
-    unsigned char b[8];
-    std::memcpy(b, data_.data() + pos_, size_t(n));
+      throw Error("PLY file '" + source_ + "' is truncated: it ends inside " + where());
+    const double v = decode(data_.data() + pos_, t, swap_);
     pos_ += size_t(n);
-    if (swap_)
-      for (int i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
-    switch (t) {
-      case PlyType::Int8: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
-      case PlyType::UInt8: return b[0];
-      case PlyType::Int16: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
-      case PlyType::UInt16: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
-      case PlyType::Int32: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
-      case PlyType::UInt32: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
-      case PlyType::Float32: { float v; std::memcpy(&v, b, 4); return double(v); }
-      case PlyType::Float64: { double v; std::memcpy(&v, b, 8); return v; }
-    }
-    return 0;
+    return v;
   }
   size_t remaining() const { return data_.size() - pos_; }
   size_t position() const { return pos_; }
+  const char* here() const { return data_.data() + pos_; }
+  void skip(size_t bytes) { pos_ += bytes; }
+  bool swaps() const { return swap_; }
 
 private:
   const std::vector<char>& data_;
@@ -108,9 +123,10 @@ public:
   AsciiCursor(const std::vector<char>& data, size_t start, std::string source)
       : data_(data), pos_(start), source_(std::move(source)) {}
 
-  double read(PlyType t, const std::string& where) {
+  template <class Where>
+  double read(PlyType t, const Where& where) {
     while (pos_ < data_.size() && std::isspace(static_cast<unsigned char>(data_[pos_]))) ++pos_;
-    if (pos_ >= data_.size()) throw Error("PLY file '" + source_ + "' is truncated: it ends inside " + where);
+    if (pos_ >= data_.size()) throw Error("PLY file '" + source_ + "' is truncated: it ends inside " + where());
     size_t end = pos_;
     while (end < data_.size() && !std::isspace(static_cast<unsigned char>(data_[end]))) ++end;
     const std::string token(data_.data() + pos_, end - pos_);
@@ -118,9 +134,9 @@ public:
     char* stop = nullptr;
     const double v = std::strtod(token.c_str(), &stop);
     if (token.empty() || stop != token.c_str() + token.size())
-      throw Error("PLY file '" + source_ + "': '" + token + "' in " + where + " is not a number");
+      throw Error("PLY file '" + source_ + "': '" + token + "' in " + where() + " is not a number");
     if (!representable(v, t))
-      throw Error("PLY file '" + source_ + "': " + token + " in " + where + " is not a valid " + info(t).name);
+      throw Error("PLY file '" + source_ + "': " + token + " in " + where() + " is not a valid " + info(t).name);
     return v;
   }
   size_t remaining() const { return data_.size() - pos_; }
@@ -137,7 +153,32 @@ std::vector<char> read_all(const std::string& path) {
   require(fs::is_regular_file(path), "input '" + path + "' is not a regular file");
   std::ifstream in(path, std::ios::binary);
   require(in.good(), "input file '" + path + "' cannot be opened for reading");
-  std::vector<char> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // one read of the file's size (a stream iterator reads byte by byte: 20 MB/s)
+  std::vector<char> data(size_t(fs::file_size(path)));
+  in.read(data.data(), std::streamsize(data.size()));
+  data.resize(size_t(in.gcount()));
+  require(!data.empty(), "input file '" + path + "' is empty");
+  return data;
+}
+
+/// The start of the file up to its end_header line (or all of it when there is none): a header
+/// without the body, which may be hundreds of MB.
+std::vector<char> read_head(const std::string& path) {
+  namespace fs = std::filesystem;
+  require(fs::exists(path), "input file '" + path + "' does not exist");
+  require(fs::is_regular_file(path), "input '" + path + "' is not a regular file");
+  std::ifstream in(path, std::ios::binary);
+  require(in.good(), "input file '" + path + "' cannot be opened for reading");
+  std::vector<char> data;
+  const std::string end = "end_header";
+  for (;;) {
+    const size_t at = data.size();
+    data.resize(at + 65536);
+    in.read(data.data() + at, 65536);
+    data.resize(at + size_t(in.gcount()));
+    const size_t from = at > end.size() ? at - end.size() : 0;
+    if (in.gcount() == 0 || std::search(data.begin() + long(from), data.end(), end.begin(), end.end()) != data.end()) break;
+  }
   require(!data.empty(), "input file '" + path + "' is empty");
   return data;
 }
@@ -235,17 +276,35 @@ void read_body(Cursor& cursor, PlyFile& ply, const std::string& path, bool binar
       if (e.properties[p].is_list) e.list_offsets[p].reserve(size_t(e.count) + 1), e.list_offsets[p].push_back(0);
       else e.values[p].reserve(size_t(e.count));
     }
+    if constexpr (std::is_same_v<Cursor, BinaryCursor>) {
+      // rows of scalars only (the splat and point layouts): every row has min_row bytes, which
+      // the check above found in the file, so each column is decoded straight, in parallel
+      const bool fixed = std::none_of(e.properties.begin(), e.properties.end(), [](const PlyProperty& p) { return p.is_list; });
+      if (fixed) {
+        std::vector<size_t> offset(e.properties.size(), 0);
+        for (size_t p = 1; p < e.properties.size(); ++p) offset[p] = offset[p - 1] + size_t(info(e.properties[p - 1].type).bytes);
+        const char* start = cursor.here();
+        tbb::parallel_for(size_t(0), e.properties.size(), [&](size_t p) {
+          std::vector<double>& column = e.values[p];
+          column.resize(size_t(e.count));
+          const PlyType type = e.properties[p].type;
+          for (long r = 0; r < e.count; ++r) column[size_t(r)] = decode(start + size_t(r) * min_row + offset[p], type, cursor.swaps());
+        });
+        cursor.skip(size_t(e.count) * min_row);
+        continue;
+      }
+    }
     for (long r = 0; r < e.count; ++r) {
       for (size_t p = 0; p < e.properties.size(); ++p) {
         const PlyProperty& prop = e.properties[p];
-        const std::string where = "element '" + e.name + "' row " + std::to_string(r) + " property '" + prop.name + "'";
+        const auto where = [&] { return "element '" + e.name + "' row " + std::to_string(r) + " property '" + prop.name + "'"; };
         if (!prop.is_list) {
           e.values[p].push_back(cursor.read(prop.type, where));
           continue;
         }
         const double n = cursor.read(prop.count_type, where);
         if (n < 0 || n * double(binary ? info(prop.type).bytes : 2) > double(cursor.remaining()) + 1.0)
-          throw Error("PLY file '" + path + "': list length " + std::to_string(long(n)) + " at " + where +
+          throw Error("PLY file '" + path + "': list length " + std::to_string(long(n)) + " at " + where() +
                       " is negative or longer than the rest of the file");
         for (long k = 0; k < long(n); ++k) e.list_items[p].push_back(cursor.read(prop.type, where));
         e.list_offsets[p].push_back(long(e.list_items[p].size()));
@@ -254,15 +313,8 @@ void read_body(Cursor& cursor, PlyFile& ply, const std::string& path, bool binar
   }
 }
 
-void write_value(std::ostream& out, double v, PlyType t, bool ascii, bool swap) {
-  if (ascii) {
-    char buf[40];
-    if (t == PlyType::Float32) std::snprintf(buf, sizeof buf, "%.9g", double(float(v)));
-    else if (t == PlyType::Float64) std::snprintf(buf, sizeof buf, "%.17g", v);
-    else std::snprintf(buf, sizeof buf, "%.0f", v);
-    out << buf;
-    return;
-  }
+/// Writes v as type t at `at` (its bytes swapped when `swap`).
+inline void encode(char* at, double v, PlyType t, bool swap) {
   unsigned char b[8];
   const int n = info(t).bytes;
   switch (t) {
@@ -277,7 +329,21 @@ void write_value(std::ostream& out, double v, PlyType t, bool ascii, bool swap) 
   }
   if (swap)
     for (int i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
-  out.write(reinterpret_cast<const char*>(b), n);
+  std::memcpy(at, b, size_t(n));
+}
+
+void write_value(std::ostream& out, double v, PlyType t, bool ascii, bool swap) {
+  if (ascii) {
+    char buf[40];
+    if (t == PlyType::Float32) std::snprintf(buf, sizeof buf, "%.9g", double(float(v)));
+    else if (t == PlyType::Float64) std::snprintf(buf, sizeof buf, "%.17g", v);
+    else std::snprintf(buf, sizeof buf, "%.0f", v);
+    out << buf;
+    return;
+  }
+  char b[8];
+  encode(b, v, t, swap);
+  out.write(b, info(t).bytes);
 }
 
 }  // namespace
@@ -312,7 +378,7 @@ PlyElement* PlyFile::find(const std::string& name) {
 const char* ply_type_name(PlyType type) { return info(type).name; }
 
 PlyFile read_ply_header(const std::string& path) {
-  const std::vector<char> data = read_all(path);
+  const std::vector<char> data = read_head(path);
   PlyFile ply;
   parse_header(data, path, ply);
   return ply;
@@ -357,6 +423,27 @@ void write_ply_file(const std::string& path, const PlyFile& ply) {
         const bool ok = e.properties[p].is_list ? e.list_offsets[p].size() == size_t(e.count) + 1
                                                 : e.values[p].size() == size_t(e.count);
         require(ok, "internal: PLY element '" + e.name + "' property '" + e.properties[p].name + "' has the wrong size");
+      }
+      const bool fixed = std::none_of(e.properties.begin(), e.properties.end(), [](const PlyProperty& p) { return p.is_list; });
+      if (!ascii && fixed) {
+        // rows of scalars: encoded a block of rows at a time, the columns in parallel, and
+        // written in one call per block (a write per value runs at a tenth of the disk's speed)
+        std::vector<size_t> offset(e.properties.size(), 0);
+        size_t row = 0;
+        for (size_t p = 0; p < e.properties.size(); ++p) offset[p] = row, row += size_t(info(e.properties[p].type).bytes);
+        const long block = std::max<long>(1, long((size_t(16) << 20) / std::max<size_t>(row, 1)));
+        std::vector<char> buffer;
+        for (long first = 0; first < e.count; first += block) {
+          const long rows = std::min(block, e.count - first);
+          buffer.resize(size_t(rows) * row);
+          tbb::parallel_for(size_t(0), e.properties.size(), [&](size_t p) {
+            const std::vector<double>& column = e.values[p];
+            const PlyType type = e.properties[p].type;
+            for (long r = 0; r < rows; ++r) encode(buffer.data() + size_t(r) * row + offset[p], column[size_t(first + r)], type, swap);
+          });
+          out.write(buffer.data(), std::streamsize(buffer.size()));
+        }
+        continue;
       }
       for (long r = 0; r < e.count; ++r) {
         for (size_t p = 0; p < e.properties.size(); ++p) {

@@ -5,12 +5,14 @@
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/alpha_wrap_3.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <numeric>
 #include <vector>
 
 #include "freeform/core/error.hpp"
+#include "freeform/geometry/point_cells.hpp"
 
 namespace freeform::geometry {
 
@@ -48,12 +50,31 @@ void check(double alpha, double offset) {
 }
 }  // namespace
 
+
+std::vector<long> one_point_per_cell(const Points& points, double cell) {
+  const PointCells cells(points, cell);
+  std::vector<long> kept;
+  if (!cells.ok()) {
+    kept.resize(size_t(points.rows()));
+    std::iota(kept.begin(), kept.end(), 0L);
+    return kept;
+  }
+  for (size_t c = 0; c < cells.cubes(); ++c) kept.push_back(cells.point(cells.begin(c)));
+  std::sort(kept.begin(), kept.end());
+  return kept;
+}
+
 TriangleMesh alpha_wrap_points(const Points& points, double alpha, double offset) {
   check(alpha, offset);
   require(points.rows() >= 4, "alpha wrap needs at least 4 points (got " + std::to_string(points.rows()) + ")");
+  // samples closer than the offset tell the wrap nothing it uses (it stays offset away from
+  // each): one per cell of that size. A 1M-Gaussian capture's 6.8M samples become 1.6M and
+  // its wrap takes 4.0 s instead of 11.9, its volume 1e-4 smaller (docs/inputs.md).
+  std::vector<long> kept = one_point_per_cell(points, offset);
+  if (kept.size() < 4) kept = one_point_per_cell(points, 0);  // an object within one cell: every point
   std::vector<Point> pts;
-  pts.reserve(size_t(points.rows()));
-  for (long i = 0; i < points.rows(); ++i) pts.emplace_back(points(i, 0), points(i, 1), points(i, 2));
+  pts.reserve(kept.size());
+  for (long i : kept) pts.emplace_back(points(i, 0), points(i, 1), points(i, 2));
   Mesh wrap;
   CGAL::alpha_wrap_3(pts, alpha, offset, wrap);
   return to_triangle_mesh(wrap);

@@ -53,12 +53,14 @@ GaussianSplats splats_from_ply(formats::PlyFile ply, const std::string& source) 
     for (long r = 0; r < n; ++r) s.rotations(r, k) = q[size_t(r)];
   }
   for (long r = 0; r < n; ++r) {
-    const std::string where = "splat file '" + source + "': Gaussian " + std::to_string(r);
-    require(s.centres.row(r).allFinite(), where + " has a NaN or Inf centre");
-    require(std::isfinite(op[size_t(r)]), where + " has a NaN or Inf opacity");
-    require(s.scales.row(r).allFinite(), where + " has a NaN, Inf or overflowing scale (scale_i are log standard deviations)");
+    const auto refuse = [&](const std::string& what) {  // the message is built only for a bad row
+      throw Error("splat file '" + source + "': Gaussian " + std::to_string(r) + what);
+    };
+    if (!s.centres.row(r).allFinite()) refuse(" has a NaN or Inf centre");
+    if (!std::isfinite(op[size_t(r)])) refuse(" has a NaN or Inf opacity");
+    if (!s.scales.row(r).allFinite()) refuse(" has a NaN, Inf or overflowing scale (scale_i are log standard deviations)");
     const double qn = s.rotations.row(r).norm();
-    require(std::isfinite(qn) && qn > 1e-12, where + " has a zero or non-finite rotation quaternion");
+    if (!(std::isfinite(qn) && qn > 1e-12)) refuse(" has a zero or non-finite rotation quaternion");
     s.rotations.row(r) /= qn;
     s.opacity(r) = 1.0 / (1.0 + std::exp(-op[size_t(r)]));
   }

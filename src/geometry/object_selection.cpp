@@ -8,9 +8,11 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "freeform/core/error.hpp"
 #include "freeform/geometry/mesh_solid.hpp"
+#include "freeform/geometry/point_cells.hpp"
 
 namespace freeform::geometry {
 
@@ -56,19 +58,35 @@ std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boun
   Tree tree(triangles.cbegin(), triangles.cend());
   tree.accelerate_distance_queries();  // built here: the lazy build is not thread-safe
   const auto solid = make_mesh_solid(boundary, "the recovered volume");
-  const double d2 = distance * distance;
-  std::vector<char> near(size_t(points.rows()), 0);
-  tbb::parallel_for(0L, points.rows(), [&](long i) {
-    const Kernel::Point_3 q(points(i, 0), points(i, 1), points(i, 2));
-    if (tree.squared_distance(q) <= d2) {
-      near[size_t(i)] = 1;
-      return;
-    }
-    // farther than `distance` from the surface: near only if inside (odd crossings below x)
+  auto inside = [&](const Eigen::Vector3d& x) {  // odd crossings below x along the line
     std::vector<double> xs;
-    solid->line_crossings(points(i, 1), points(i, 2), xs);
-    const long below = std::lower_bound(xs.begin(), xs.end(), points(i, 0)) - xs.begin();
-    near[size_t(i)] = char(below % 2);
+    solid->line_crossings(x.y(), x.z(), xs);
+    return (std::lower_bound(xs.begin(), xs.end(), x.x()) - xs.begin()) % 2 == 1;
+  };
+  auto exact = [&](const Eigen::Vector3d& x) {
+    return tree.squared_distance(Kernel::Point_3(x.x(), x.y(), x.z())) <= distance * distance || inside(x);
+  };
+  const long n = points.rows();
+  std::vector<char> near(size_t(n), 0);
+  if (n == 0) return near;
+  // Captures hold millions of points, hundreds to a cube of side distance / 4: a cube whose
+  // centre is within distance - r of the surface (r its half-diagonal) is near everywhere, one
+  // farther than distance + r does not touch the surface and is inside or outside as its
+  // centre is; only the points of the cubes between are queried one by one.
+  const PointCells cells(points, distance / 4);
+  if (!cells.ok()) {  // no useful cells (distance 0): every point on its own
+    tbb::parallel_for(0L, n, [&](long i) { near[size_t(i)] = exact(points.row(i).transpose()); });
+    return near;
+  }
+  const double r = 0.5 * std::sqrt(3.0) * distance / 4;  // a cube's half-diagonal
+  tbb::parallel_for(size_t(0), cells.cubes(), [&](size_t c) {
+    const Eigen::Vector3d centre = cells.centre(c);
+    const double to_surface = std::sqrt(tree.squared_distance(Kernel::Point_3(centre.x(), centre.y(), centre.z())));
+    const int whole = to_surface + r <= distance ? 1 : to_surface - r > distance ? (inside(centre) ? 1 : 0) : -1;
+    for (size_t k = cells.begin(c); k < cells.end(c); ++k) {
+      const long i = cells.point(k);
+      near[size_t(i)] = whole >= 0 ? char(whole) : char(exact(points.row(i).transpose()));
+    }
   });
   return near;
 }

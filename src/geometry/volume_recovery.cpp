@@ -117,6 +117,7 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
   const double alpha_max = s.alpha > 0 ? s.alpha : diag / 3.0;
   for (;;) {
     const double offset = s.offset > 0 ? s.offset : alpha / 30.0;
+    Stopwatch wrapping;
     TriangleMesh wrap = input.kind == InputKind::Mesh ? alpha_wrap_triangles(input.mesh, alpha, offset)
                                                       : alpha_wrap_points(points, alpha, offset);
     require(wrap.F.rows() > 0, "alpha wrap of '" + input.path + "' is empty");
@@ -124,9 +125,10 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
     const double volume = std::abs(signed_volume(wrap));
     const double area = surface_area(wrap);
     const bool hollow = volume < 5.0 * area * offset;
-    log->info("alpha wrap of {} ({} points): alpha {:.4g}, offset {:.4g}: {} triangles, volume {:.6g}, area {:.6g}{}{}",
+    log->info("alpha wrap of {} ({} points): alpha {:.4g}, offset {:.4g}: {} triangles, volume {:.6g}, area {:.6g}{}{} ({:.2f} s)",
               input.path, out.wrapped_points, alpha, offset, wrap.F.rows(), volume, area,
-              dropped ? ", " + std::to_string(dropped) + " small parts dropped" : "", hollow ? " (hollow)" : "");
+              dropped ? ", " + std::to_string(dropped) + " small parts dropped" : "", hollow ? " (hollow)" : "",
+              wrapping.seconds());
     if (!hollow || alpha * 2 > alpha_max * 1.0001) {
       require(!hollow, "the alpha wrap of '" + input.path + "' at alpha " + std::to_string(alpha) +
                            " is a hollow shell, not a solid: the input is too sparse or has holes wider than alpha; "
@@ -143,6 +145,7 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
   }
   if (input.kind != InputKind::Mesh) {
     // of the cropped points, those far from the solid are floaters: left out of the object
+    Stopwatch selection;
     out.floater_distance = s.floater_distance > 0 ? s.floater_distance : out.alpha;
     std::vector<char> object = near_solid_mask(input.points(), out.boundary, out.floater_distance);
     for (size_t i = 0; i < object.size(); ++i) {
@@ -155,6 +158,7 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
                 "the others stay as they are in the output",
                 input.path, out.object_points.size(), object.size(), out.cropped_out, out.floaters, out.floater_distance);
     }
+    log->debug("object points found in {:.2f} s", selection.seconds());
   }
   out.seconds = clock.seconds();
   return out;

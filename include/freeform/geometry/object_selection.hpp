@@ -21,7 +21,8 @@ std::vector<char> crop_mask(const Points& points, const std::vector<Region>& reg
 
 /// 1 for the points inside the closed outward surface `boundary` or within `distance` of it.
 /// Inside is the parity of the surface's crossings along x; both queries run on a CGAL AABB
-/// tree of the triangles, the points in parallel.
+/// tree of the triangles. The points are grouped in cubes of side distance / 4, and a cube wholly
+/// near the surface or wholly off it is decided once for all its points.
 std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boundary, double distance);
 
 /// The indices where `mask` is 1.
