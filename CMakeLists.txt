@@ -106,6 +106,7 @@ add_library(freeform SHARED
   src/sim/world.cpp
   src/scene/scene.cpp
   src/io/trajectory_file.cpp
+  src/io/skinning_file.cpp
   src/io/surface_output.cpp
   src/io/splat_preview.cpp
   src/fem/tet_mesh.cpp
@@ -150,7 +151,8 @@ set_source_files_properties(src/geometry/mesh_solid.cpp src/geometry/alpha_wrap.
 # (docs/robustness.md, "Sanitizers").
 set(FREEFORM_SANITIZED_SOURCES
   src/core/settings_table.cpp src/modes/build_settings.cpp src/io/build_config.cpp src/formats/hdf5_util.cpp src/io/mode_file.cpp src/formats/ply_file.cpp
-  src/io/trajectory_file.cpp src/io/surface_output.cpp src/io/splat_preview.cpp
+  src/io/trajectory_file.cpp
+  src/io/skinning_file.cpp src/io/surface_output.cpp src/io/splat_preview.cpp
   src/geometry/mesh_reader.cpp src/geometry/point_cloud.cpp src/geometry/gaussian_splats.cpp src/geometry/spherical_harmonics.cpp
   src/geometry/input_geometry.cpp
   src/scene/scene.cpp src/fem/fem_scene.cpp

@@ -14,7 +14,9 @@
 #include "freeform/geometry/alpha_wrap.hpp"
 #include "freeform/geometry/object_selection.hpp"
 #include "freeform/io/build_config.hpp"
+#include "freeform/io/skinning_file.hpp"
 #include "freeform/io/surface_output.hpp"
+#include "freeform/io/trajectory_file.hpp"
 #include "freeform/scene/scene.hpp"
 
 using namespace freeform;
@@ -223,7 +225,7 @@ TEST(Crop, CroppedObjectMovesInTheSceneAndTheRestIsWrittenUnchanged) {
   write_text(dir.file("scene.json"), R"({"integrator": "implicit_euler", "frames": 3, "gravity": [0, 0, -9.81],
     "objects": [{"modes": "ball.h5", "boundary": [{"type": "held",
        "region": {"type": "half_space", "normal": [0, 0, 1], "offset": 0.3}}]}],
-    "output": {"mesh_format": "none", "vtu": false, "png_frames": [-1],
+    "output": {"mesh_format": "none", "vtu": false, "png_frames": [-1], "skinning": true,
                "splat_camera": {"position": [2, 1, 1], "target": [0, 0, 0.4], "up": [0, 0, 1], "size": [48, 32]}}})");
   const scene::RunSummary r = scene::run_scene(scene::read_scene(dir.file("scene.json")), dir.file("out"));
   EXPECT_EQ(r.not_converged, 0);
@@ -245,6 +247,41 @@ TEST(Crop, CroppedObjectMovesInTheSceneAndTheRestIsWrittenUnchanged) {
   const int top = t.ball[0];  // the Fibonacci lattice starts at the pole
   const int z = a.find("z");
   EXPECT_LT(d.values[size_t(z)][size_t(top)], a.values[size_t(z)][size_t(top)] - 1e-5);
+
+  // the compact output and the trajectory's last state give the frame's file: positions by
+  // x = X + sum_j W_j Z_j [X; 1], the covariance through F (float32 weights, float32 file)
+  const io::SkinningFile f = io::read_skinning_file(dir.file("out/object_skinning.h5"));
+  EXPECT_EQ(f.input_index, t.ball);
+  EXPECT_TRUE(f.object_to_world.isIdentity());
+  const io::Trajectory traj = io::read_trajectory(dir.file("out/trajectory.h5"));
+  const long n = f.weights.W.cols();
+  ASSERT_EQ(traj.z.cols(), 12 * n);
+  const Eigen::RowVectorXd zl = traj.z.bottomRows(1);
+  auto Zj = [&](long j) {
+    Eigen::Matrix<double, 3, 4> M;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) M(r, c) = zl(12 * j + 4 * r + c);
+    return M;
+  };
+  const geometry::GaussianSplats input = geometry::read_splats(dir.file("tile.ply"));
+  const geometry::GaussianSplats written = geometry::read_splats(dir.file("out/splats/object_00003.ply"));
+  double worst_x = 0, worst_sigma = 0;
+  for (long k = 0; k < f.rest.rows(); ++k) {
+    const Eigen::Vector3d X = f.rest.row(k).transpose();
+    const Eigen::Vector4d Xh(X.x(), X.y(), X.z(), 1.0);
+    Eigen::Vector3d x = X;
+    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+    for (long j = 0; j < n; ++j) {
+      x += f.weights.W(k, j) * Zj(j) * Xh;
+      F += f.weights.W(k, j) * Zj(j).leftCols<3>() + Zj(j) * Xh * f.weights.gradient.block<1, 3>(k, 3 * j);
+    }
+    const long i = f.input_index[size_t(k)];
+    worst_x = std::max(worst_x, (x - written.centres.row(i).transpose()).norm());
+    const Eigen::Matrix3d expected = F * geometry::splat_covariance(input, i) * F.transpose();
+    worst_sigma = std::max(worst_sigma, (expected - geometry::splat_covariance(written, i)).norm() / expected.norm());
+  }
+  EXPECT_LT(worst_x, 2e-6) << "m";
+  EXPECT_LT(worst_sigma, 1e-4);
 }
 
 TEST(Crop, ConfigErrorsNameTheField) {
@@ -277,4 +314,29 @@ TEST(PointCells, ThinningKeepsTheFirstPointOfEachCube) {
   EXPECT_EQ(kept, expected);
   EXPECT_LT(kept.size(), 5000u);
   EXPECT_EQ(geometry::one_point_per_cell(p, 0).size(), 5000u);
+}
+
+TEST(Captures, ChunkedWeightsAreTheOnesOfEachPoint) {
+  // a capture's points go through the basis in chunks of 2^16: the numbers of point sets
+  // below the chunk size, each in its row, to the bit
+  modes::BuildSettings b;
+  b.input = "box:2x1x1";
+  b.modes = 6;
+  b.fit_cubature = false;
+  const modes::ModeSet ms = modes::build_modes(b);
+  const Points p = fft::random_points(70000, Eigen::Vector3d(-1, -1, -1), Eigen::Vector3d(3, 2, 2), 9);
+  std::vector<char> uncovered;
+  const modes::HandleWeights whole = ms.basis.evaluate(p, -1, true, &uncovered);
+  const long half = 35000;
+  std::vector<char> u1, u2;
+  const modes::HandleWeights a = ms.basis.evaluate(p.topRows(half), -1, true, &u1);
+  const modes::HandleWeights c = ms.basis.evaluate(p.bottomRows(p.rows() - half), -1, true, &u2);
+  EXPECT_EQ(whole.W.topRows(half), a.W);
+  EXPECT_EQ(whole.W.bottomRows(p.rows() - half), c.W);
+  // the gradients too, also where no kernel reaches (zero there: they were left uninitialised)
+  EXPECT_EQ(whole.gradient.topRows(half), a.gradient);
+  EXPECT_EQ(whole.gradient.bottomRows(p.rows() - half), c.gradient);
+  u1.insert(u1.end(), u2.begin(), u2.end());
+  EXPECT_EQ(uncovered, u1);
+  EXPECT_GT(std::count(uncovered.begin(), uncovered.end(), char(1)), 0);  // some lie beyond the kernels
 }

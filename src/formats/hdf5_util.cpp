@@ -43,10 +43,11 @@ bool exists(hid_t parent, const std::string& path) {
 }
 
 void write_doubles(hid_t parent, const std::string& name, const double* data, hsize_t rows, hsize_t cols,
-                   bool one_d) {
+                   bool one_d, bool as_float32) {
   const hsize_t dims[2] = {rows, cols};
   Handle space(H5Screate_simple(one_d ? 1 : 2, dims, nullptr), H5Sclose);
-  Handle set(H5Dcreate2(parent, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+  Handle set(H5Dcreate2(parent, name.c_str(), as_float32 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
+                        H5P_DEFAULT, H5P_DEFAULT),
              H5Dclose);
   require(set.valid(), "cannot create HDF5 dataset '" + name + "'");
   if (rows * (one_d ? 1 : cols) > 0)
@@ -112,7 +113,11 @@ RowMatrixX read_doubles(hid_t file, const std::string& path, const std::string& 
   require(rank == 1 || rank == 2, "dataset " + path + " in '" + file_name + "' must be 1-D or 2-D");
   hsize_t dims[2] = {0, 1};
   H5Sget_simple_extent_dims(space.get(), dims, nullptr);
-  require_fits(set.get(), 8.0 * double(dims[0]) * double(rank == 2 ? dims[1] : 1), path, file_name);
+  Handle type(H5Dget_type(set.get()), H5Tclose);
+  require(type.valid() && H5Tget_class(type.get()) == H5T_FLOAT,
+          "dataset " + path + " in '" + file_name + "' must hold floating-point numbers");
+  const double bytes_each = double(H5Tget_size(type.get()));  // 8, or 4 for the float32 datasets
+  require_fits(set.get(), bytes_each * double(dims[0]) * double(rank == 2 ? dims[1] : 1), path, file_name);
   RowMatrixX out(long(dims[0]), long(rank == 2 ? dims[1] : 1));
   if (out.size() > 0)
     require(H5Dread(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0,

@@ -39,9 +39,10 @@ Handle open_file(const std::string& path, bool writable = false);
 Handle create_group(hid_t parent, const std::string& name);
 bool exists(hid_t parent, const std::string& path);
 
-/// rows x cols doubles in row-major order; one_d writes a 1-D dataset of `rows` instead.
+/// rows x cols doubles in row-major order; one_d writes a 1-D dataset of `rows` instead;
+/// as_float32 stores them as 32-bit floats (HDF5 rounds on writing).
 void write_doubles(hid_t parent, const std::string& name, const double* data, hsize_t rows, hsize_t cols,
-                   bool one_d = false);
+                   bool one_d = false, bool as_float32 = false);
 void write_ints(hid_t parent, const std::string& name, const std::vector<int>& data);
 void write_attribute(hid_t object, const std::string& name, const std::string& value);
 void write_attribute(hid_t object, const std::string& name, double value);

@@ -148,9 +148,17 @@ void SplatColourColumns::set_bands(long i, const Eigen::Matrix<double, Eigen::Dy
 }
 
 formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres, const Eigen::MatrixX3d& gradients) {
-  require(centres.rows() == s.size() && gradients.rows() == 3 * s.size(), "internal: splat count changed on output");
   formats::PlyFile ply = s.layout;
+  deform_splats_into(ply, s, {}, centres, gradients);
+  return ply;
+}
+
+void deform_splats_into(formats::PlyFile& ply, const GaussianSplats& s, const std::vector<int>& rows, const Points& centres,
+                        const Eigen::MatrixX3d& gradients) {
+  const long count = rows.empty() ? s.size() : long(rows.size());
+  require(centres.rows() == count && gradients.rows() == 3 * count, "internal: splat count changed on output");
   formats::PlyElement& v = *ply.find("vertex");
+  require(v.count == s.size(), "internal: the splat file to write into is not a copy of the input's layout");
   const bool normals = v.find("nx") >= 0 && v.find("ny") >= 0 && v.find("nz") >= 0;
   std::vector<double>* pos[3];
   std::vector<double>* sc[3];
@@ -168,11 +176,9 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
   const ShRotation sh(std::max(degree, 0));
   // each Gaussian on its own, in parallel, each writing only its own row (at degree 3 the
   // colour's rotation is most of the cost)
-  tbb::parallel_for(0L, s.size(), [&](long i) {
-    const Eigen::Matrix3d F = gradients.middleRows<3>(3 * i);
-    // a Gaussian that did not move (outside a crop, a floater) keeps its row to the bit, unless
-    // the file's lengths were rescaled on reading (its row is then rewritten in the new units)
-    if (s.length_scale == 1.0 && F == Eigen::Matrix3d::Identity() && centres.row(i) == s.centres.row(i)) return;
+  tbb::parallel_for(0L, count, [&](long k) {
+    const long i = rows.empty() ? k : rows[size_t(k)];
+    const Eigen::Matrix3d F = gradients.middleRows<3>(3 * k);
     const Eigen::Vector4d q0 = s.rotations.row(i).transpose();
     const Eigen::Matrix3d R0 = Eigen::Quaterniond(q0(0), q0(1), q0(2), q0(3)).toRotationMatrix();
     Eigen::Vector3d scale;
@@ -181,7 +187,7 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
     // a splat flattened to zero width stays representable: log of at least 1e-30 of its size
     const double floor = std::max(1e-30, 1e-12 * scale.maxCoeff());
     for (int d = 0; d < 3; ++d) {
-      (*pos[d])[size_t(i)] = centres(i, d);
+      (*pos[d])[size_t(i)] = centres(k, d);
       (*sc[d])[size_t(i)] = std::log(std::max(scale(d), floor));
     }
     for (int k = 0; k < 4; ++k) (*rot[k])[size_t(i)] = q(k);
@@ -201,7 +207,6 @@ formats::PlyFile deformed_splats(const GaussianSplats& s, const Points& centres,
       }
     }
   });
-  return ply;
 }
 
 }  // namespace freeform::geometry

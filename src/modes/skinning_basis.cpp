@@ -26,6 +26,24 @@ void apply_blend(const BoundaryRegions& regions, const Points& points, rkpm::Bas
 HandleWeights SkinningBasis::evaluate(const Points& points, long use_modes, bool with_gradients,
                                    std::vector<char>* uncovered) const {
   const long m = use_modes < 0 ? modes() : std::min(use_modes, modes());
+  // The basis at a point holds every kernel reaching it (tens, with gradients): a capture's
+  // million points at once took 2 GB, so large sets go through in chunks of 2^16 points.
+  constexpr long chunk = 1L << 16;
+  if (points.rows() > chunk) {
+    HandleWeights out;
+    out.W.resize(points.rows(), m + driven_handles());
+    if (with_gradients) out.gradient.resize(points.rows(), 3 * (m + driven_handles()));
+    if (uncovered) uncovered->assign(size_t(points.rows()), 0);
+    for (long first = 0; first < points.rows(); first += chunk) {
+      const long rows = std::min(chunk, points.rows() - first);
+      std::vector<char> part;
+      const HandleWeights w = evaluate(points.middleRows(first, rows), m, with_gradients, uncovered ? &part : nullptr);
+      out.W.middleRows(first, rows) = w.W;
+      if (with_gradients) out.gradient.middleRows(first, rows) = w.gradient;
+      if (uncovered) std::copy(part.begin(), part.end(), uncovered->begin() + first);
+    }
+    return out;
+  }
   rkpm::BasisOptions opts = basis_options;
   opts.with_gradients = with_gradients;
   rkpm::BasisAtPoints basis = rkpm::evaluate_rkpm_basis(kernels, points, opts, nullptr, uncovered);

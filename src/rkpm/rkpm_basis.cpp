@@ -70,7 +70,8 @@ BasisAtPoints evaluate_rkpm_basis(const KernelSet& kernels, const Points& points
   const size_t nnz = size_t(out.row_start.back());
   out.col.resize(nnz);
   out.value.resize(nnz);
-  if (options.with_gradients) out.gradient.resize(nnz);
+  // zero, not Eigen's uninitialised default: a failed point (flagged in `failed`) keeps these
+  if (options.with_gradients) out.gradient.assign(nnz, Eigen::Vector3d::Zero());
   std::vector<double> condition(static_cast<size_t>(P), 0.0);
   std::vector<int> covering_count(static_cast<size_t>(P), 0);
 

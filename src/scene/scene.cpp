@@ -18,6 +18,7 @@
 #include "freeform/formats/ply_file.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/modes/build_modes.hpp"
+#include "freeform/io/skinning_file.hpp"
 #include "freeform/io/splat_preview.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/io/trajectory_file.hpp"
@@ -261,6 +262,10 @@ const std::vector<SettingField<SceneOutput>>& output_settings_table() {
       setting<S>("output.points", "", [](S& s) -> auto& { return s.points; }, "true", any_value(),
                  "for point-cloud and splat inputs: the deformed points / splats per frame in `points/` or `splats/`, in the input's "
                  "own layout (docs/formats.md)"),
+      setting<S>("output.skinning", "", [](S& s) -> auto& { return s.skinning; }, "false", any_value(),
+                 "for point-cloud and splat inputs: `object_skinning.h5`, the object's points with their handle weights and "
+                 "gradients once, which with the trajectory's `/frames/z` deform every point (docs/formats.md); "
+                 "set `points` false to write only this"),
       setting<S>("output.every", "", [](S& s) -> auto& { return s.every; }, "1", at_least(1),
                  "write geometry every this many frames (the trajectory has every frame)"),
       custom_setting<S>("output.png_frames", "", "array of integers", "[]",
@@ -460,8 +465,9 @@ struct ObjectRun {
   geometry::TriangleMesh rest_surface;
   bool has_surface = false;
   geometry::InputGeometry cloud;      ///< a point cloud or splat input, when its points are output
-  sim::SkinnedPoints cloud_points;    ///< the object's points, with gradients for splats and for normals
+  sim::WeightedPoints cloud_points;   ///< the object's points, with gradients for splats and for normals
   std::vector<int> object_points;     ///< the input points cloud_points skins (empty: all of them)
+  formats::PlyFile splat_frame;       ///< splats: the file written each frame, rewritten in place
   bool has_cloud = false;
   std::unique_ptr<io::TrajectoryWriter> writer;
   std::vector<std::pair<double, std::string>> pvd;
@@ -517,35 +523,49 @@ namespace {
 /// The input point of the object's k-th skinned point.
 long input_point(const ObjectRun& run, long k) { return run.object_points.empty() ? k : run.object_points[size_t(k)]; }
 
-/// Every input point in the world now, and (when asked) its deformation gradient (rows 3i..3i+2):
-/// the object's points skinned, the others (outside the crop, floaters) as they are at rest.
-Points cloud_positions(const ObjectRun& run, Eigen::MatrixX3d* gradients) {
-  const sim::HandleMatrix& Z = run.sim->state();
-  const sim::SkinnedPoints& p = run.cloud_points;
-  const Eigen::Matrix3d& R = run.spec->rest_rotation;
-  const Points moved = p.positions(Z);
-  Points x = run.object_points.empty() ? moved : run.cloud.points();
+/// Whether the input points outside the object are written as the input has them: the object's
+/// frame is the world's and the file's lengths are the scene's.
+bool rest_is_the_file(const ObjectRun& run) {
+  return run.spec->rest_rotation == Eigen::Matrix3d::Identity() && run.spec->rest_translation.isZero() &&
+         (run.cloud.kind != geometry::InputKind::Splats || run.cloud.splats.length_scale == 1.0);
+}
+
+/// Every input point in the world now: the object's skinned, the others (outside the crop,
+/// floaters) as they are at rest.
+Points cloud_positions(const ObjectRun& run) {
+  const Points moved = run.cloud_points.positions(run.sim->state());
+  if (run.object_points.empty()) return to_world(*run.spec, moved);
+  Points x = run.cloud.points();
   for (size_t k = 0; k < run.object_points.size(); ++k) x.row(run.object_points[k]) = moved.row(long(k));
-  if (gradients) {
-    gradients->resize(3 * x.rows(), 3);
-    if (!run.object_points.empty())
-      for (long i = 0; i < x.rows(); ++i) gradients->middleRows<3>(3 * i) = R;
-    for (long k = 0; k < p.size(); ++k) gradients->middleRows<3>(3 * input_point(run, k)) = R * p.deformation_gradient(Z, k);
-  }
   return to_world(*run.spec, x);
 }
 
-/// The deformed splat file of the object's current state (a splat input), in its own layout.
-formats::PlyFile deformed_splat_file(const ObjectRun& run) {
-  Eigen::MatrixX3d F;
-  const Points x = cloud_positions(run, &F);
-  return geometry::deformed_splats(run.cloud.splats, x, F);
+/// The splat file of the object's current state (a splat input), in its own layout: the
+/// object's Gaussians rewritten in the kept copy, the others too only when the rest frame or
+/// the units differ from the file's (then they turn and scale rigidly).
+const formats::PlyFile& deformed_splat_file(ObjectRun& run) {
+  const sim::HandleMatrix& Z = run.sim->state();
+  const Eigen::Matrix3d& R = run.spec->rest_rotation;
+  if (run.splat_frame.elements.empty()) run.splat_frame = run.cloud.splats.layout;
+  Eigen::MatrixX3d F = run.cloud_points.deformation_gradients(Z);
+  for (long k = 0; k < run.cloud_points.size(); ++k) F.middleRows<3>(3 * k) = R * F.middleRows<3>(3 * k);
+  if (run.object_points.empty() || rest_is_the_file(run)) {
+    geometry::deform_splats_into(run.splat_frame, run.cloud.splats, run.object_points,
+                                 to_world(*run.spec, run.cloud_points.positions(Z)), F);
+    return run.splat_frame;
+  }
+  const long N = run.cloud.splats.size();
+  Eigen::MatrixX3d all(3 * N, 3);
+  for (long i = 0; i < N; ++i) all.middleRows<3>(3 * i) = R;
+  for (long k = 0; k < run.cloud_points.size(); ++k) all.middleRows<3>(3 * input_point(run, k)) = F.middleRows<3>(3 * k);
+  geometry::deform_splats_into(run.splat_frame, run.cloud.splats, {}, cloud_positions(run), all);
+  return run.splat_frame;
 }
 
 /// The deformed point cloud or splat file of one frame, in the input's own layout.
-void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const std::string& stem) {
+void write_cloud_frame(ObjectRun& run, const std::string& out_dir, const std::string& stem) {
   const sim::HandleMatrix& Z = run.sim->state();
-  const sim::SkinnedPoints& p = run.cloud_points;
+  const sim::WeightedPoints& p = run.cloud_points;
   const Eigen::Matrix3d& R = run.spec->rest_rotation;
   if (run.cloud.kind == geometry::InputKind::Splats) {
     fs::create_directories(fs::path(out_dir) / "splats");
@@ -553,14 +573,15 @@ void write_cloud_frame(const ObjectRun& run, const std::string& out_dir, const s
     return;
   }
   const geometry::PointCloud& c = run.cloud.cloud;
-  const Points x = cloud_positions(run, nullptr);
+  const Points x = cloud_positions(run);
   Points n(0, 3);
   if (c.normals.rows() > 0) {
     n = c.normals * R.transpose();  // the points left out turn with the rest frame only
+    const Eigen::MatrixX3d F = p.deformation_gradients(Z);
     for (long k = 0; k < p.size(); ++k) {
       const long i = input_point(run, k);
       const Eigen::Vector3d n0 = c.normals.row(i).transpose();
-      Eigen::Vector3d m = R * (p.deformation_gradient(Z, k).inverse().transpose() * n0);  // cofactor map
+      Eigen::Vector3d m = R * (Eigen::Matrix3d(F.middleRows<3>(3 * k)).inverse().transpose() * n0);  // cofactor map
       if (m.allFinite() && m.norm() > 0) m *= n0.norm() / m.norm();
       else m = R * n0;
       n.row(i) = m.transpose();
@@ -690,7 +711,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
       if (run.has_surface) run.surface = run.sim->skin(run.rest_surface.V);
       if (run.contact_surface.F.rows() == 0) run.contact_surface = run.rest_surface;
     }
-    if (is_cloud && scene.output.points) {
+    if (is_cloud && (scene.output.points || scene.output.skinning)) {
       if (fs::exists(ms.settings.input)) {
         run.cloud = geometry::read_input_geometry(ms.settings.input, ms.settings.input_scale);
         const bool gradients = run.cloud.kind == geometry::InputKind::Splats || run.cloud.cloud.normals.rows() > 0;
@@ -703,7 +724,25 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
                     "' has " + std::to_string(all.rows()) + " points: the input changed since ffbuild; rebuild the modes");
         Points object(long(run.object_points.size()), 3);
         for (size_t k = 0; k < run.object_points.size(); ++k) object.row(long(k)) = all.row(run.object_points[k]);
-        run.cloud_points = run.sim->skin(run.object_points.empty() ? all : object, gradients);
+        run.cloud_points.rest = run.object_points.empty() ? all : object;
+        run.cloud_points.weights = run.sim->handle_weights(run.cloud_points.rest, gradients || scene.output.skinning);
+        if (scene.output.skinning) {
+          // the compact output: what a renderer needs to deform every point from /frames/z
+          io::SkinningFile f;
+          f.input = ms.settings.input;
+          f.input_hash = ms.input_hash;
+          f.input_scale = ms.settings.input_scale;
+          f.rest = run.cloud_points.rest;
+          f.weights = run.cloud_points.weights;
+          f.input_index = run.object_points;
+          if (f.input_index.empty())
+            for (long k = 0; k < f.rest.rows(); ++k) f.input_index.push_back(int(k));
+          f.object_to_world.topLeftCorner<3, 3>() = o.rest_rotation;
+          f.object_to_world.topRightCorner<3, 1>() = o.rest_translation;
+          const std::string file = (fs::path(out_dir) / (run.name + "_skinning.h5")).string();
+          io::write_skinning_file(file, f);
+          log->info("objects[{}]: skinning of {} points written to {}", i, f.rest.rows(), file);
+        }
         run.has_cloud = true;
       } else {
         log->warn("objects[{}]: the mode file's input '{}' is not found: no point output", i, ms.settings.input);
@@ -805,7 +844,7 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     const bool last = frame == geometry_frames - 1;
     char stem[64];
     std::snprintf(stem, sizeof stem, "%s_%05ld", run.name.c_str(), frame);
-    if (run.has_cloud && (frame % scene.output.every == 0 || last)) write_cloud_frame(run, out_dir, stem);
+    if (run.has_cloud && scene.output.points && (frame % scene.output.every == 0 || last)) write_cloud_frame(run, out_dir, stem);
     if (!run.has_surface) return;
     geometry::TriangleMesh m;
     auto deformed = [&]() -> const geometry::TriangleMesh& {

@@ -3,6 +3,10 @@
 
 #include <tbb/parallel_for.h>
 
+#include <string>
+
+#include "freeform/core/error.hpp"
+
 namespace freeform::sim {
 
 SkinnedPoints skin_points(const Points& points, const modes::HandleWeights& weights, bool with_gradients) {
@@ -26,6 +30,36 @@ SkinnedPoints skin_points(const Points& points, const modes::HandleWeights& weig
     }
   });
   return s;
+}
+
+Points WeightedPoints::positions(const HandleMatrix& Z) const {
+  const long P = size(), n = weights.W.cols();
+  require(Z.cols() == 4 * n, "internal: weighted points of " + std::to_string(n) + " handles, state of " + std::to_string(Z.cols() / 4));
+  Points x(P, 3);
+  tbb::parallel_for(0L, P, [&](long p) {
+    Eigen::Matrix<double, 3, 4> A = Eigen::Matrix<double, 3, 4>::Zero();  // sum_j W_pj Z_j
+    for (long j = 0; j < n; ++j) A.noalias() += weights.W(p, j) * Z.middleCols<4>(4 * j);
+    const Eigen::Vector3d X = rest.row(p).transpose();
+    x.row(p) = (X + A.leftCols<3>() * X + A.col(3)).transpose();
+  });
+  return x;
+}
+
+Eigen::MatrixX3d WeightedPoints::deformation_gradients(const HandleMatrix& Z) const {
+  const long P = size(), n = weights.W.cols();
+  require(Z.cols() == 4 * n && weights.gradient.rows() == P && weights.gradient.cols() == 3 * n,
+          "internal: weighted points without the gradients of their " + std::to_string(n) + " handles");
+  Eigen::MatrixX3d F(3 * P, 3);
+  tbb::parallel_for(0L, P, [&](long p) {
+    const Eigen::Vector4d Xh(rest(p, 0), rest(p, 1), rest(p, 2), 1.0);
+    Eigen::Matrix3d Fp = Eigen::Matrix3d::Identity();
+    for (long j = 0; j < n; ++j) {
+      const auto Zj = Z.middleCols<4>(4 * j);
+      Fp.noalias() += weights.W(p, j) * Zj.leftCols<3>() + (Zj * Xh) * weights.gradient.block<1, 3>(p, 3 * j);
+    }
+    F.middleRows<3>(3 * p) = Fp;
+  });
+  return F;
 }
 
 }  // namespace freeform::sim

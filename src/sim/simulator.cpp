@@ -682,6 +682,10 @@ void Simulator::set_state(const HandleMatrix& Z, const HandleMatrix& velocity) {
   impl_->newton_solver.forget_factor();
 }
 SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
+  return skin_points(rest, handle_weights(rest, with_gradients), with_gradients);
+}
+
+modes::HandleWeights Simulator::handle_weights(const Points& rest, bool with_gradients) const {
   std::vector<char> uncovered;
   modes::HandleWeights w = impl_->basis.evaluate(rest, impl_->m, with_gradients, &uncovered);
   // Output points beyond the kernels' reach (splat floaters, outliers the volume left out) and
@@ -712,7 +716,7 @@ SkinnedPoints Simulator::skin(const Points& rest, bool with_gradients) const {
                    "follow their nearest quadrature point (a finer quadrature.spacing resolves thin features)",
                    far.size(), rest.rows());
   }
-  return skin_points(rest, w, with_gradients);
+  return w;
 }
 const Cubature& Simulator::cubature() const { return impl_->cubature; }
 long Simulator::static_start_points() const { return impl_->fitted_start.rule().size(); }

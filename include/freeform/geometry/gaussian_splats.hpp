@@ -69,10 +69,15 @@ void scale_rotation_from_covariance(const Eigen::Matrix3d& sigma, const Eigen::M
 /// mapped to F_i Sigma_i F_i^T (written back as log scales and a normalised quaternion),
 /// normals (if any) mapped by the cofactor of F_i, the spherical-harmonics bands 1..3 (f_rest_*)
 /// turned by the rotation of F_i (spherical_harmonics.hpp); opacity and f_dc_* are kept. A
-/// layout whose f_rest_* count is no 3DGS degree keeps them as they are (docs/formats.md). A
-/// Gaussian with F_i = I and its own centre keeps its row as read, to the bit (when the file's
-/// lengths were not rescaled).
+/// layout whose f_rest_* count is no 3DGS degree keeps them as they are (docs/formats.md).
 /// `gradients` holds F_i as rows 3i..3i+2.
 formats::PlyFile deformed_splats(const GaussianSplats& splats, const Points& centres, const Eigen::MatrixX3d& gradients);
+
+/// deformed_splats written into `out`, a copy of splats.layout kept from frame to frame (a
+/// capture's layout is hundreds of MB): only the Gaussians `rows` (every one when empty) are
+/// rewritten, the k-th from centres.row(k) and gradient rows 3k..3k+2; the others keep what
+/// `out` holds.
+void deform_splats_into(formats::PlyFile& out, const GaussianSplats& splats, const std::vector<int>& rows,
+                        const Points& centres, const Eigen::MatrixX3d& gradients);
 
 }  // namespace freeform::geometry

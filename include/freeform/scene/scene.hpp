@@ -64,6 +64,7 @@ struct SceneOutput {
   MeshFormat mesh_format = MeshFormat::Obj;
   bool vtu = true;
   bool points = true;               ///< deformed point cloud / splat file per frame, for such inputs
+  bool skinning = false;            ///< the compact skinned output of such inputs (io/skinning_file.hpp)
   std::vector<long> png_frames;     ///< frames to preview (negative counts from the end)
   std::optional<io::SplatCamera> splat_camera;  ///< the splat previews' camera; none: one framing each object at rest
   long every = 1;                   ///< write geometry every this many frames

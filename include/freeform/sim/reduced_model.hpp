@@ -35,6 +35,19 @@ struct SkinnedPoints {
   }
 };
 
+/// Output points skinned from their handle weights and gradients themselves: 4n numbers a point
+/// where SkinnedPoints keeps 16n (a and B), for the millions of points of a capture, and the
+/// numbers a renderer needs to deform them on its own (io/skinning_file.hpp).
+struct WeightedPoints {
+  Points rest;                  ///< P x 3
+  modes::HandleWeights weights;  ///< W (P x n) and, for gradients, grad W (P x 3n)
+  long size() const { return rest.rows(); }
+  /// x_p = X_p + sum_j W_pj Z_j [X_p; 1], P x 3.
+  Points positions(const HandleMatrix& Z) const;
+  /// F_p = I + sum_j (W_pj Z_j[:, :3] + Z_j [X_p; 1] gradW_pj^T) as rows 3p..3p+2 (needs grad W).
+  Eigen::MatrixX3d deformation_gradients(const HandleMatrix& Z) const;
+};
+
 /// Builds a and (optionally) B at `points` from handle weights and gradients
 /// (`weights` from SkinningBasis::evaluate with the same handle count).
 SkinnedPoints skin_points(const Points& points, const modes::HandleWeights& weights, bool with_gradients);

@@ -151,6 +151,9 @@ public:
   const HandleMatrix& state() const;  ///< Z, 3 x 4n
   const HandleMatrix& velocity() const;  ///< dZ/dt, 3 x 4n
   void set_state(const HandleMatrix& Z, const HandleMatrix& velocity);
+  /// The handle weights (and gradients) of this simulator's handles at arbitrary rest points;
+  /// points beyond the kernels' reach take their nearest quadrature point's (with a warning).
+  modes::HandleWeights handle_weights(const Points& rest, bool with_gradients = false) const;
   /// The linear maps of arbitrary rest points for this simulator's handles.
   SkinnedPoints skin(const Points& rest, bool with_gradients = false) const;
   const Cubature& cubature() const;
