@@ -80,7 +80,7 @@ add_library(freeform SHARED
   src/geometry/gaussian_splats.cpp
   src/geometry/spherical_harmonics.cpp
   src/geometry/alpha_wrap.cpp
-  src/geometry/input_geometry.cpp
+  src/geometry/input_geometry.cpp src/geometry/point_cells.cpp
   src/geometry/volume_recovery.cpp
   src/geometry/object_selection.cpp
   src/geometry/point_cells.cpp
@@ -154,7 +154,7 @@ set(FREEFORM_SANITIZED_SOURCES
   src/io/trajectory_file.cpp
   src/io/skinning_file.cpp src/io/surface_output.cpp src/io/splat_preview.cpp
   src/geometry/mesh_reader.cpp src/geometry/point_cloud.cpp src/geometry/gaussian_splats.cpp src/geometry/spherical_harmonics.cpp
-  src/geometry/input_geometry.cpp
+  src/geometry/input_geometry.cpp src/geometry/point_cells.cpp
   src/scene/scene.cpp src/fem/fem_scene.cpp
   src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
   src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/terms/penalty_term.cpp

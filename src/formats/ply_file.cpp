@@ -147,12 +147,19 @@ private:
   std::string source_;
 };
 
-std::vector<char> read_all(const std::string& path) {
+/// The input file, opened to read (a clear error when it is missing or no regular file).
+std::ifstream open_input(const std::string& path) {
   namespace fs = std::filesystem;
   require(fs::exists(path), "input file '" + path + "' does not exist");
   require(fs::is_regular_file(path), "input '" + path + "' is not a regular file");
   std::ifstream in(path, std::ios::binary);
   require(in.good(), "input file '" + path + "' cannot be opened for reading");
+  return in;
+}
+
+std::vector<char> read_all(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::ifstream in = open_input(path);
   // one read of the file's size (a stream iterator reads byte by byte: 20 MB/s)
   std::vector<char> data(size_t(fs::file_size(path)));
   in.read(data.data(), std::streamsize(data.size()));
@@ -164,11 +171,7 @@ std::vector<char> read_all(const std::string& path) {
 /// The start of the file up to its end_header line (or all of it when there is none): a header
 /// without the body, which may be hundreds of MB.
 std::vector<char> read_head(const std::string& path) {
-  namespace fs = std::filesystem;
-  require(fs::exists(path), "input file '" + path + "' does not exist");
-  require(fs::is_regular_file(path), "input '" + path + "' is not a regular file");
-  std::ifstream in(path, std::ios::binary);
-  require(in.good(), "input file '" + path + "' cannot be opened for reading");
+  std::ifstream in = open_input(path);
   std::vector<char> data;
   const std::string end = "end_header";
   for (;;) {
