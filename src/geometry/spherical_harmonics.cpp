@@ -6,6 +6,7 @@
 #include <Eigen/SVD>
 
 #include <cmath>
+#include <string>
 
 #include "freeform/core/error.hpp"
 
@@ -20,7 +21,7 @@ constexpr double kC2[] = {1.0925484305920792, -1.0925484305920792, 0.31539156525
                           0.5462742152960396};
 constexpr double kC3[] = {-0.5900435899266435, 2.890611442640554, -0.4570457994644658, 0.3731763325901154,
                           -0.4570457994644658, 1.445305721320277,  -0.5900435899266435};
-constexpr int kSamples = 32;
+constexpr int kSamples = 9;
 }  // namespace
 
 void sh_basis(const Eigen::Vector3d& d, int degree, double* v) {
@@ -69,7 +70,7 @@ Eigen::Vector3d sh_radiance(const Eigen::Matrix<double, Eigen::Dynamic, 3>& c, c
 ShRotation::ShRotation(int degree) : degree_(degree), directions_(kSamples, 3) {
   require(degree >= 0 && degree <= kMaxShDegree, "spherical harmonics: degree must be 0 to 3");
   // a Fibonacci spiral: well spread, so each band's basis at D has full column rank and a
-  // condition number near 1
+  // small condition number (checked)
   const double golden = 3.0 - std::sqrt(5.0);
   for (int s = 0; s < kSamples; ++s) {
     const double z = 1.0 - (2.0 * s + 1.0) / kSamples, r = std::sqrt(1.0 - z * z), phi = 3.141592653589793 * golden * s;
@@ -82,6 +83,10 @@ ShRotation::ShRotation(int degree) : degree_(degree), directions_(kSamples, 3) {
       sh_basis(directions_.row(s).transpose(), l, basis);
       for (int k = 0; k < 2 * l + 1; ++k) Y(s, k) = basis[l * l + k];
     }
+    const Eigen::JacobiSVD<MatrixX> svd(Y);
+    const double condition = svd.singularValues()(0) / svd.singularValues()(2 * l);
+    require(condition < 10.0, "internal: the spherical-harmonic sample directions are ill-conditioned for band " +
+                                  std::to_string(l) + " (condition " + std::to_string(condition) + ")");
     pinv_[size_t(l)] = Y.colPivHouseholderQr().solve(MatrixX::Identity(kSamples, kSamples));
   }
 }
@@ -89,18 +94,14 @@ ShRotation::ShRotation(int degree) : degree_(degree), directions_(kSamples, 3) {
 void ShRotation::rotate(const Eigen::Matrix3d& R, Eigen::Matrix<double, Eigen::Dynamic, 3>& c) const {
   require(c.rows() == (degree_ + 1) * (degree_ + 1), "spherical harmonics: the coefficients must have (degree + 1)^2 rows");
   if (degree_ == 0) return;
-  // the basis at R^T D, all bands at once
-  MatrixX E(kSamples, (degree_ + 1) * (degree_ + 1));
-  double basis[16];
-  for (int s = 0; s < kSamples; ++s) {
-    sh_basis(R.transpose() * directions_.row(s).transpose(), degree_, basis);
-    for (long k = 0; k < E.cols(); ++k) E(s, k) = basis[k];
-  }
+  // the basis at R^T D, all bands at once; every buffer of fixed size (a capture rotates
+  // millions of Gaussians a frame, and heap buffers cost as much as the products)
+  Eigen::Matrix<double, kSamples, 16, Eigen::RowMajor> E;  // row s: the basis at R^T d_s
+  const Eigen::Matrix<double, kSamples, 3> turned = directions_ * R;  // rows (R^T d_s)^T
+  for (int s = 0; s < kSamples; ++s) sh_basis(turned.row(s).transpose(), degree_, E.row(s).data());
   for (int l = 1; l <= degree_; ++l) {
     const long first = l * l, width = 2 * l + 1;
-    const Eigen::Matrix<double, Eigen::Dynamic, 3> band = c.middleRows(first, width);
-    // tiny products, coefficient by coefficient (a GEMM call packs its operands first)
-    const Eigen::Matrix<double, Eigen::Dynamic, 3> seen = E.middleCols(first, width).lazyProduct(band);
+    const Eigen::Matrix<double, kSamples, 3> seen = E.middleCols(first, width).lazyProduct(c.middleRows(first, width));
     c.middleRows(first, width) = pinv_[size_t(l)].lazyProduct(seen);
   }
 }

@@ -6,9 +6,12 @@
 //
 // Rotation: each band l spans a space the rotations map to itself, Y_l(R^T d) = M_l Y_l(d), so
 // the coefficients a_l of an emission c(d) = a_l . Y_l(d) become a'_l = M_l^T a_l after the body
-// turns by R (c'(R d) = c(d)). M_l^T is solved from the basis at 32 fixed directions spread over
+// turns by R (c'(R d) = c(d)). M_l^T is solved from the basis at 9 fixed directions spread over
 // the sphere, pinv(Y_l(D)) Y_l(R^T D): exact up to rounding, as the band is closed under
 // rotation (written by hand: no packaged library in the design's list rotates 3DGS's basis).
+// Nine is the fewest of a Fibonacci spiral that resolve band 3 (7 do not; the constructor
+// checks each band's condition below 10): 1.6 us a Gaussian at degree 3 where 32 took 7.3
+// (interleaved in one process on a loaded machine; the same coefficients to 1.1e-15).
 #include <array>
 
 #include "freeform/core/types.hpp"
