@@ -80,10 +80,11 @@ add_library(freeform SHARED
   src/geometry/gaussian_splats.cpp
   src/geometry/spherical_harmonics.cpp
   src/geometry/alpha_wrap.cpp
-  src/geometry/input_geometry.cpp src/geometry/point_cells.cpp
+  src/geometry/input_geometry.cpp
   src/geometry/volume_recovery.cpp
   src/geometry/object_selection.cpp
   src/geometry/point_cells.cpp
+  src/material/material_samples.cpp
   src/geometry/triangle_grid.cpp
   src/formats/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp

@@ -20,6 +20,7 @@ add_executable(freeform_tests
   test_locking.cpp
   test_inputs.cpp
   test_crop.cpp
+  test_material_samples.cpp
   test_splat_colour.cpp
   test_splat_preview.cpp
   test_hard_cases.cpp

@@ -23,7 +23,48 @@
 
 namespace freeform::modes {
 
-ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature);
+ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature,
+                         const material::MaterialSamples* samples);
+
+namespace {
+/// The materials the input file carries per point (material.E_property, ...), at the object's
+/// points. Throws freeform::Error for a property the file does not have and for values out of
+/// range, naming the property and the row.
+material::MaterialSamples material_samples(const geometry::InputGeometry& input, const BuildSettings& s,
+                                           const std::vector<int>& object_points) {
+  material::MaterialSamples out;
+  const std::pair<const std::string*, VectorX*> wanted[] = {
+      {&s.youngs_property, &out.youngs}, {&s.poisson_property, &out.poisson}, {&s.density_property, &out.density}};
+  const char* keys[] = {"material.E_property", "material.nu_property", "material.rho_property"};
+  const formats::PlyFile* layout = input.kind == geometry::InputKind::Splats       ? &input.splats.layout
+                                   : input.kind == geometry::InputKind::PointCloud ? &input.cloud.layout
+                                                                                   : nullptr;
+  for (int k = 0; k < 3; ++k) {
+    const std::string& name = *wanted[k].first;
+    if (name.empty()) continue;
+    const formats::PlyElement* vertex = layout ? layout->find("vertex") : nullptr;
+    require(vertex && vertex->find(name) >= 0 && !vertex->properties[size_t(vertex->find(name))].is_list,
+            std::string(keys[k]) + " names the property '" + name + "', but '" + input.path +
+                "' has no such scalar vertex property (per-point materials come from a PLY point cloud or splat file)");
+    const std::vector<double>& column = vertex->column(name, input.path);
+    VectorX& values = *wanted[k].second;
+    const long n = object_points.empty() ? long(column.size()) : long(object_points.size());
+    values.resize(n);
+    for (long i = 0; i < n; ++i) {
+      const long row = object_points.empty() ? i : object_points[size_t(i)];
+      values(i) = column[size_t(row)];
+      material::Material m;
+      (k == 0 ? m.youngs : k == 1 ? m.poisson : m.density) = values(i);
+      material::validate(m, "'" + input.path + "' row " + std::to_string(row) + " property '" + name + "' (" + keys[k] + ")");
+    }
+  }
+  if (out.empty()) return out;
+  const Points& all = input.points();
+  out.points.resize(object_points.empty() ? all.rows() : long(object_points.size()), 3);
+  for (long i = 0; i < out.points.rows(); ++i) out.points.row(i) = all.row(object_points.empty() ? i : object_points[size_t(i)]);
+  return out;
+}
+}  // namespace
 
 bool is_primitive(const std::string& input) { return input.rfind("box:", 0) == 0; }
 
@@ -80,6 +121,9 @@ ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature)
     require(settings.volume.crop_regions.empty() && settings.volume.crop_indices.empty(),
             "crop.regions and crop.indices select points of a point cloud or splat file; '" + settings.input +
                 "' is a primitive: remove the crop");
+    require(settings.youngs_property.empty() && settings.poisson_property.empty() && settings.density_property.empty(),
+            "material.E_property, nu_property and rho_property read per-point materials of a PLY point cloud or splat file; '" +
+                settings.input + "' is a primitive: use material_overrides");
     auto solid = make_solid(settings.input);
     const double t_read = clock.seconds();  // parsing the primitive, not the build that follows
     ModeSet out = build_modes(settings, *solid, at_quadrature);
@@ -98,11 +142,12 @@ ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature)
                                             : fmt::format(", the mesh's own {:.6g} m^3 ({:+.2f}%)", volume.input_volume,
                                                           100.0 * (volume.volume / volume.input_volume - 1.0)),
             volume.seconds);
+  const material::MaterialSamples samples = material_samples(input, settings, volume.object_points);
   auto solid = geometry::make_mesh_solid(volume.boundary, volume.method == geometry::VolumeMethod::Mesh ? settings.input : "alpha wrap of " + settings.input);
   BuildSettings resolved_input = settings;
   resolved_input.volume.alpha = volume.alpha;
   resolved_input.volume.offset = volume.offset;
-  ModeSet out = build_modes(resolved_input, *solid, at_quadrature);
+  ModeSet out = build_modes(resolved_input, *solid, at_quadrature, &samples);
   out.timings.insert(out.timings.begin(), {"volume", volume.seconds});
   out.timings.insert(out.timings.begin(), {"read", t_read});
   out.input_hash = hash_file(settings.input);
@@ -114,11 +159,12 @@ ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature)
   return out;
 }
 
-ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature) {
+ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature,
+                    const material::MaterialSamples* samples) {
   // an automatic quadrature spacing is halved (at most twice) while spurious modes remain
   BuildSettings s = raw;
   for (int attempt = 0;; ++attempt) {
-    ModeSet out = build_modes_once(s, solid, at_quadrature);
+    ModeSet out = build_modes_once(s, solid, at_quadrature, samples);
     if (out.spurious_modes == 0) return out;
     const bool automatic = raw.quad_spacing == 0 && attempt < 2;
     std::ostringstream w;
@@ -135,7 +181,8 @@ ModeSet build_modes(const BuildSettings& raw, const geometry::Solid& solid, Hand
   }
 }
 
-ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature) {
+ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid, HandleWeights* at_quadrature,
+                         const material::MaterialSamples* samples) {
   auto log = logger();
   ModeSet out;
   out.settings = resolve(raw, solid);
@@ -158,7 +205,8 @@ ModeSet build_modes_once(const BuildSettings& raw, const geometry::Solid& solid,
 
   // 1. quadrature over the free material
   out.quadrature = quadrature::build_grid_quadrature(solid, {s.quad_spacing, s.quad_cross_samples}, regions.all());
-  out.materials = material::assign_materials(out.quadrature.points, s.material, s.material_overrides);
+  out.materials = samples ? material::assign_materials(out.quadrature.points, s.material, s.material_overrides, *samples)
+                          : material::assign_materials(out.quadrature.points, s.material, s.material_overrides);
   stage("quadrature");
   log->info("quadrature: {} points, volume {:.6g} m^3{}", out.quadrature.size(), out.quadrature.total_volume(),
             regions.empty() ? "" : " (free material, held and driven regions removed)");

@@ -42,23 +42,30 @@ struct PointMaterials {
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> lame;
 };
 
+/// `m` with every override whose region contains x applied, in order (the last wins).
+inline Material overridden(Material m, const std::vector<MaterialOverride>& overrides, const Eigen::Vector3d& x) {
+  for (const auto& o : overrides)
+    if (o.region.contains(x)) {
+      if (o.youngs) m.youngs = *o.youngs;
+      if (o.poisson) m.poisson = *o.poisson;
+      if (o.density) m.density = *o.density;
+    }
+  return m;
+}
+
+/// Row q of `out` from m.
+inline void store(PointMaterials& out, long q, const Material& m) {
+  out.density(q) = m.density;
+  out.lame(q, 0) = m.lambda();
+  out.lame(q, 1) = m.mu();
+}
+
 inline PointMaterials assign_materials(const Points& points, const Material& base,
                                        const std::vector<MaterialOverride>& overrides) {
   PointMaterials out;
   out.density.resize(points.rows());
   out.lame.resize(points.rows(), 2);
-  for (long q = 0; q < points.rows(); ++q) {
-    Material m = base;
-    for (const auto& o : overrides)
-      if (o.region.contains(points.row(q).transpose())) {
-        if (o.youngs) m.youngs = *o.youngs;
-        if (o.poisson) m.poisson = *o.poisson;
-        if (o.density) m.density = *o.density;
-      }
-    out.density(q) = m.density;
-    out.lame(q, 0) = m.lambda();
-    out.lame(q, 1) = m.mu();
-  }
+  for (long q = 0; q < points.rows(); ++q) store(out, q, overridden(base, overrides, points.row(q).transpose()));
   return out;
 }
 

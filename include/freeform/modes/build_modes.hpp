@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "freeform/geometry/solid.hpp"
+#include "freeform/material/material_samples.hpp"
 #include "freeform/modes/build_settings.hpp"
 #include "freeform/modes/mode_set.hpp"
 #include "freeform/modes/skinning_basis.hpp"
@@ -29,6 +30,9 @@ BuildSettings resolve(const BuildSettings& settings, const geometry::Solid& soli
 /// combined from the basis the build has there anyway (what the cubature fit integrates; the same
 /// to the bit as SkinningBasis::evaluate at those points, without its 0.2 s on the beam at m = 32).
 ModeSet build_modes(const BuildSettings& settings, HandleWeights* at_quadrature = nullptr);
-ModeSet build_modes(const BuildSettings& settings, const geometry::Solid& solid, HandleWeights* at_quadrature = nullptr);
+/// The build over `solid`; `samples` (optional) gives materials measured at points
+/// (material/material_samples.hpp).
+ModeSet build_modes(const BuildSettings& settings, const geometry::Solid& solid, HandleWeights* at_quadrature = nullptr,
+                    const material::MaterialSamples* samples = nullptr);
 
 }  // namespace freeform::modes

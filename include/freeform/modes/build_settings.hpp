@@ -23,6 +23,9 @@ struct BuildSettings {
   int modes = 16;                     ///< m, including the constant mode of a free-boundary basis
   material::Material material;
   std::vector<material::MaterialOverride> material_overrides;
+  /// Per-point materials from the input PLY's vertex properties of these names ("" : none),
+  /// each quadrature point taking its nearest point's (material/material_samples.hpp).
+  std::string youngs_property, poisson_property, density_property;
   double kernel_spacing = 0;          ///< h_k (m); 0: (enclosed volume / 320)^(1/3)
   double kernel_radius = 2.5;         ///< support radius as a multiple of h_k
   int kernel_outer_layers = 1;        ///< node layers outside the bounding box
