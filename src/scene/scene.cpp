@@ -523,11 +523,11 @@ namespace {
 /// The input point of the object's k-th skinned point.
 long input_point(const ObjectRun& run, long k) { return run.object_points.empty() ? k : run.object_points[size_t(k)]; }
 
-/// Whether the input points outside the object are written as the input has them: the object's
-/// frame is the world's and the file's lengths are the scene's.
+/// Whether a splat input's Gaussians outside the object can keep their rows as read: the
+/// object's frame is the world's and the file's lengths are the scene's.
 bool rest_is_the_file(const ObjectRun& run) {
   return run.spec->rest_rotation == Eigen::Matrix3d::Identity() && run.spec->rest_translation.isZero() &&
-         (run.cloud.kind != geometry::InputKind::Splats || run.cloud.splats.length_scale == 1.0);
+         run.cloud.splats.length_scale == 1.0;
 }
 
 /// Every input point in the world now: the object's skinned, the others (outside the crop,
