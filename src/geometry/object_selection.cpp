@@ -41,7 +41,8 @@ std::vector<char> crop_mask(const Points& points, const std::vector<Region>& reg
   return keep;
 }
 
-std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boundary, double distance) {
+std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boundary, double distance,
+                                  const std::vector<char>* only) {
   using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
   using Triangle = Kernel::Triangle_3;
   using Primitive = CGAL::AABB_triangle_primitive<Kernel, std::vector<Triangle>::const_iterator>;
@@ -75,7 +76,9 @@ std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boun
   // centre is; only the points of the cubes between are queried one by one.
   const PointCells cells(points, distance / 4);
   if (!cells.ok()) {  // no useful cells (distance 0): every point on its own
-    tbb::parallel_for(0L, n, [&](long i) { near[size_t(i)] = exact(points.row(i).transpose()); });
+    tbb::parallel_for(0L, n, [&](long i) {
+      if (!only || (*only)[size_t(i)]) near[size_t(i)] = exact(points.row(i).transpose());
+    });
     return near;
   }
   const double r = 0.5 * std::sqrt(3.0) * distance / 4;  // a cube's half-diagonal
@@ -85,6 +88,7 @@ std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boun
     const int whole = to_surface + r <= distance ? 1 : to_surface - r > distance ? (inside(centre) ? 1 : 0) : -1;
     for (size_t k = cells.begin(c); k < cells.end(c); ++k) {
       const long i = cells.point(k);
+      if (only && !(*only)[size_t(i)]) continue;
       near[size_t(i)] = whole >= 0 ? char(whole) : char(exact(points.row(i).transpose()));
     }
   });

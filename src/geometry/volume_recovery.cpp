@@ -147,7 +147,7 @@ RecoveredVolume recover_volume(const InputGeometry& input, const VolumeSettings&
     // of the cropped points, those far from the solid are floaters: left out of the object
     Stopwatch selection;
     out.floater_distance = s.floater_distance > 0 ? s.floater_distance : out.alpha;
-    std::vector<char> object = near_solid_mask(input.points(), out.boundary, out.floater_distance);
+    std::vector<char> object = near_solid_mask(input.points(), out.boundary, out.floater_distance, &crop);
     for (size_t i = 0; i < object.size(); ++i) {
       out.floaters += crop[i] && !object[i];
       object[i] = object[i] && crop[i];

@@ -23,7 +23,9 @@ std::vector<char> crop_mask(const Points& points, const std::vector<Region>& reg
 /// Inside is the parity of the surface's crossings along x; both queries run on a CGAL AABB
 /// tree of the triangles. The points are grouped in cubes of side distance / 4, and a cube wholly
 /// near the surface or wholly off it is decided once for all its points.
-std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boundary, double distance);
+/// With `only`, the points where it is 0 are not queried (and get 0).
+std::vector<char> near_solid_mask(const Points& points, const TriangleMesh& boundary, double distance,
+                                  const std::vector<char>* only = nullptr);
 
 /// The indices where `mask` is 1.
 std::vector<int> indices_of(const std::vector<char>& mask);
