@@ -89,6 +89,7 @@ add_library(freeform SHARED
   src/formats/ply_file.cpp
   src/eigen/arpack_shift_invert.cpp
   src/modes/build_modes.cpp
+  src/modes/enlarged_modes.cpp
   src/io/build_config.cpp
   src/formats/hdf5_util.cpp
   src/io/mode_file.cpp
@@ -105,7 +106,9 @@ add_library(freeform SHARED
   src/sim/cubature_choice.cpp
   src/sim/simulator.cpp
   src/sim/world.cpp
+  src/sim/error_estimate.cpp
   src/scene/scene.cpp
+  src/scene/object_estimates.cpp
   src/io/trajectory_file.cpp
   src/io/skinning_file.cpp
   src/io/surface_output.cpp

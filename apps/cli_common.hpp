@@ -52,11 +52,18 @@ inline std::unique_ptr<tbb::global_control> apply(const CommonFlags& flags) {
 struct SceneOverrides {
   std::string modes;
   long use_modes = 0;
+  bool estimate_error = false;
 };
 
 inline void add_scene_overrides(CLI::App& app, SceneOverrides& o) {
   app.add_option("--modes", o.modes, "use this mode file for the scene's object (single-object scenes)")->check(CLI::ExistingFile);
   app.add_option("--use-modes", o.use_modes, "use the first M modes of the mode file")->check(CLI::PositiveNumber);
+}
+
+/// The reduced runs' flags beyond those of every scene run (ffsim, ffcompare).
+inline void add_estimate_flag(CLI::App& app, SceneOverrides& o) {
+  app.add_flag("--estimate-error", o.estimate_error,
+               "static scenes: estimate each object's error at the last load step without a reference (estimate.enabled)");
 }
 
 /// Reads the scene and applies the overrides into `scene`; on a bad scene logs why and returns
@@ -68,6 +75,10 @@ inline std::optional<int> load_scene(const std::string& path, const SceneOverrid
       if (scene.objects.size() != 1) throw Error("--modes and --use-modes work with single-object scenes");
       if (!o.modes.empty()) scene.objects[0].modes = o.modes;
       if (o.use_modes > 0) scene.objects[0].use_modes = o.use_modes;
+    }
+    if (o.estimate_error) {
+      if (!scene.is_static) throw Error("--estimate-error works on static scenes (\"integrator\": \"static\")");
+      scene.estimate.enabled = true;
     }
   } catch (const Error& e) {
     logger()->error("{}", e.what());

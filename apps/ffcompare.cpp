@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "cli_common.hpp"
@@ -13,7 +15,7 @@
 #include "freeform/fem/fem_scene.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/io/trajectory_file.hpp"
-#include "freeform/scene/error_metrics.hpp"
+#include "freeform/sim/error_metrics.hpp"
 #include "freeform/version.hpp"
 
 namespace ff = freeform;
@@ -32,6 +34,7 @@ int main(int argc, char** argv) {
   app.add_option("--json", json_path, "also write the figures to this JSON file");
   ff::cli::SceneOverrides overrides;
   ff::cli::add_scene_overrides(app, overrides);
+  ff::cli::add_estimate_flag(app, overrides);
   ff::cli::CommonFlags common;
   ff::cli::add_common_flags(app, common, "ffcompare " FREEFORM_VERSION);
   if (const auto code = ff::cli::parse(app, argc, argv)) return *code;
@@ -69,11 +72,14 @@ int main(int argc, char** argv) {
                   "the reduced and FEM trajectories have different frame counts (" + std::to_string(a.probes.size()) + " vs " +
                       std::to_string(b.probes.size()) + "); is --reference from this scene?");
       const ff::modes::ModeSet ms = ff::io::read_mode_file(scene.objects[i].modes);
-      const long used = scene.objects[i].use_modes > 0 ? std::min<long>(scene.objects[i].use_modes, ms.weights.cols()) : ms.weights.cols();
-      const ff::scene::ErrorMetrics last = ff::scene::compare_positions(a.probes.back(), b.probes.back(), ms.bounding_length);
+      long used = scene.objects[i].use_modes > 0 ? std::min<long>(scene.objects[i].use_modes, ms.weights.cols()) : ms.weights.cols();
+      // the run's estimate of its own error, when it made one (the last frame's row), and the m it chose
+      const bool estimated = a.error_estimate.rows() > 0 && !std::isnan(a.error_estimate.bottomRows(1)(0, 2));
+      if (estimated) used = long(a.error_estimate.bottomRows(1)(0, 0));
+      const ff::sim::ErrorMetrics last = ff::sim::compare_positions(a.probes.back(), b.probes.back(), ms.bounding_length);
       double worst_max = 0;
       for (size_t f = 0; f < a.probes.size(); ++f)
-        worst_max = std::max(worst_max, ff::scene::compare_positions(a.probes[f], b.probes[f], ms.bounding_length).normalized_max);
+        worst_max = std::max(worst_max, ff::sim::compare_positions(a.probes[f], b.probes[f], ms.bounding_length).normalized_max);
       // the modes' build; the dynamics cubature's fit (a stage of its own) is reported beside it
       double build_seconds = 0, cubature_seconds = 0;
       for (const auto& [stage, t] : ms.timings) (stage == "cubature" ? cubature_seconds : build_seconds) += t;
@@ -81,10 +87,28 @@ int main(int argc, char** argv) {
                   "worst normalized max over frames %.3e\n",
                   i, ms.settings.input.c_str(), used, last.normalized_mse, last.normalized_max, last.points,
                   last.length, worst_max);
-      out.push_back({{"object", i}, {"input", ms.settings.input}, {"modes", used},
-                     {"normalized_mse", last.normalized_mse}, {"normalized_max", last.normalized_max},
-                     {"worst_normalized_max", worst_max}, {"points", last.points}, {"length", last.length},
-                     {"build_seconds", build_seconds}, {"cubature_seconds", cubature_seconds}});
+      nlohmann::json row = {{"object", i}, {"input", ms.settings.input}, {"modes", used},
+                            {"normalized_mse", last.normalized_mse}, {"normalized_max", last.normalized_max},
+                            {"worst_normalized_max", worst_max}, {"points", last.points}, {"length", last.length},
+                            {"build_seconds", build_seconds}, {"cubature_seconds", cubature_seconds}};
+      if (estimated) {
+        const auto e = a.error_estimate.bottomRows(1);
+        // effectivity: estimated over true error (1 is exact; the estimate's goal is 0.5 .. 2)
+        const double eff_mse = e(0, 2) / last.normalized_mse, eff_max = e(0, 3) / last.normalized_max;
+        std::printf("object %zu: estimated normalized MSE %.3e (effectivity %.2f), normalized max %.3e (effectivity %.2f), "
+                    "against %ld modes in %.2f s\n",
+                    i, e(0, 2), eff_mse, e(0, 3), eff_max, long(e(0, 1)), e(0, 6));
+        row["estimated_mse"] = e(0, 2);
+        row["estimated_max"] = e(0, 3);
+        row["estimated_body_mse"] = e(0, 4);
+        row["estimated_body_max"] = e(0, 5);
+        row["effectivity_mse"] = eff_mse;
+        row["effectivity_max"] = eff_max;
+        row["enlarged_modes"] = long(e(0, 1));
+        row["estimate_seconds"] = e(0, 6);
+        if (!a.modes_choice.empty()) row["modes_choice"] = a.modes_choice;
+      }
+      out.push_back(row);
     }
     std::printf("reduced: %ld steps in %.3f s (%.3g ms per step); FEM: %.3f s%s\n", red.steps, red.seconds,
                 red.steps ? 1e3 * red.seconds / double(red.steps) : 0.0, fem_seconds,

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   app.add_option("-o,--output", out_dir, "output directory (trajectory, meshes, VTU/PVD, PNG previews)");
   ff::cli::SceneOverrides overrides;
   ff::cli::add_scene_overrides(app, overrides);
+  ff::cli::add_estimate_flag(app, overrides);
   ff::cli::CommonFlags common;
   ff::cli::add_common_flags(app, common, "ffsim " FREEFORM_VERSION);
   if (const auto code = ff::cli::parse(app, argc, argv)) return *code;
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
               << ff::settings_markdown(ff::scene::contact_settings_table()) << "\n"
               << ff::settings_markdown(ff::scene::collider_settings_table()) << "\n"
               << ff::settings_markdown(ff::sim::solver_settings_table()) << "\n"
+              << ff::settings_markdown(ff::scene::estimate_settings_table()) << "\n"
               << ff::settings_markdown(ff::scene::object_settings_table()) << "\n"
               << ff::settings_markdown(ff::scene::output_settings_table());
     return 0;

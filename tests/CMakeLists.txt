@@ -27,6 +27,7 @@ add_executable(freeform_tests
   test_contact.cpp
   test_colliders.cpp
   test_world.cpp
+  test_error_estimate.cpp
   test_conservative_advance.cpp
   test_block_cholesky.cpp
   test_settings.cpp

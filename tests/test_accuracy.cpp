@@ -13,7 +13,9 @@
 #include "freeform/fem/fem_solver.hpp"
 #include "freeform/fem/tet_mesh.hpp"
 #include "freeform/modes/build_modes.hpp"
-#include "freeform/scene/error_metrics.hpp"
+#include "freeform/modes/enlarged_modes.hpp"
+#include "freeform/sim/error_estimate.hpp"
+#include "freeform/sim/error_metrics.hpp"
 #include "freeform/scene/scene.hpp"
 #include "freeform/sim/simulator.hpp"
 
@@ -71,7 +73,9 @@ const ff::Points& fem_solution(bool twist) {
   return out;
 }
 
-double reduced_error(bool twist, long m, int build_m = 32) {
+/// The reduced answer's error at the probes, against the FEM; with `estimated`, also its
+/// a-posteriori estimate (sim/error_estimate.hpp, the default enlarged space of 4m modes).
+double reduced_error(bool twist, long m, int build_m = 32, double* estimated = nullptr) {
   ff::sim::SimulatorOptions opt;
   opt.is_static = true;
   opt.use_modes = m;
@@ -81,8 +85,19 @@ double reduced_error(bool twist, long m, int build_m = 32) {
   if (twist) EXPECT_TRUE(sim.add_driven(kDriven, twist_motion()).second);
   for (int s = 1; s <= kLoadSteps; ++s) EXPECT_TRUE(sim.solve_static(double(s) / kLoadSteps).converged);
   const ff::Points x = sim.skin(probes()).positions(sim.state());
-  const double err = ff::scene::compare_positions(x, fem_solution(twist), 5.0).normalized_mse;
+  const double err = ff::sim::compare_positions(x, fem_solution(twist), 5.0).normalized_mse;
   std::printf("%s m = %ld: normalized MSE %.3e against the FEM at 1/4 m\n", twist ? "twist" : "bend", m, err);
+  if (estimated) {
+    const ff::sim::ErrorEstimateSettings settings;
+    const ff::modes::ModeSet& file = modes(twist, build_m);
+    const long total = ff::sim::enlarged_modes(m, settings.modes_factor, file.active_kernels);
+    ff::sim::StaticErrorEstimator est(ff::modes::enlarged_mode_set(file, m, ff::modes::rebuild_with_modes(file, total), total), m, opt,
+                                      settings);
+    EXPECT_TRUE(est.enlarged().add_held(kHeld));
+    if (twist) EXPECT_TRUE(est.enlarged().add_driven(kDriven, twist_motion()).second);
+    *estimated = est.estimate(sim, 1.0, probes()).probes.normalized_mse;
+    std::printf("  estimated %.3e (effectivity %.2f against the FEM at 1/4 m)\n", *estimated, *estimated / err);
+  }
   return err;
 }
 }  // namespace
@@ -95,4 +110,14 @@ TEST(BeamAccuracy, TwistM16) { EXPECT_LT(reduced_error(true, 16), 1.3 * TWIST16)
 TEST(BeamAccuracy, TwistM32) { EXPECT_LT(reduced_error(true, 32), 1.3 * TWIST32); }
 // m = 40 takes the pressure degree 3 (default_pressure_degree, docs/locking.md): with the
 // earlier rule (degree 2 up to m = 63) the bend at m = 40 was 2x worse than at m = 32, not better
+// the a-posteriori estimate within a factor two of the error against the FEM (docs/accuracy.md,
+// "Error estimates", has the table at every m against the finer reference)
+TEST(BeamAccuracy, ErrorEstimateWithinAFactorTwoAtM16) {
+  for (bool twist : {false, true}) {
+    double estimated = 0;
+    const double err = reduced_error(twist, 16, 32, &estimated);
+    EXPECT_GT(estimated, 0.5 * err) << (twist ? "twist" : "bend");
+    EXPECT_LT(estimated, 2.0 * err) << (twist ? "twist" : "bend");
+  }
+}
 TEST(BeamAccuracy, BendM40) { EXPECT_LT(reduced_error(false, 40, 40), 1.3 * BEND40); }

@@ -117,7 +117,8 @@ TEST(Settings, DocsListEverySettingAsTheTablesHaveIt) {
   for (const std::string& table :
        {settings_markdown(scene::scene_settings_table()), settings_markdown(scene::ground_settings_table()),
         settings_markdown(scene::contact_settings_table()), settings_markdown(scene::collider_settings_table()),
-        settings_markdown(sim::solver_settings_table()), settings_markdown(scene::object_settings_table()),
+        settings_markdown(sim::solver_settings_table()), settings_markdown(scene::estimate_settings_table()),
+        settings_markdown(scene::object_settings_table()),
         settings_markdown(scene::output_settings_table())})
     EXPECT_NE(scene.find(table), std::string::npos) << "docs/scene.md lacks the table of `ffsim --list-settings`:\n" << table;
 }

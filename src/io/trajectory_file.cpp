@@ -1,5 +1,7 @@
 #include "freeform/io/trajectory_file.hpp"
 
+#include <limits>
+
 #include "freeform/core/error.hpp"
 #include "freeform/formats/atomic_file.hpp"
 #include "formats/hdf5_util.hpp"
@@ -36,14 +38,15 @@ void append_rows(hid_t set, hsize_t row, int rank, const hsize_t* tail, const vo
 
 struct TrajectoryWriter::Impl {
   h5::Handle file;
-  h5::Handle time, z, energy, iterations, gradient, converged, probes, contact;
+  h5::Handle time, z, energy, iterations, gradient, converged, probes, contact, estimate, probe_error;
+  bool estimates = false;
   hsize_t state = 0, P = 0, C = 0, frames = 0;
   std::string path;
 };
 
 TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, const Points& probe_rest,
                                    const std::string& scene_json, const std::string& method,
-                                   const std::vector<std::string>& contact_names)
+                                   const std::vector<std::string>& contact_names, const TrajectoryExtras& extras)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.path = path;
@@ -67,6 +70,7 @@ TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, con
     h5::write_attribute(meta.get(), "method", method);
     h5::write_attribute(meta.get(), "z_layout", state_size > 0 ? std::string("z[12 j + 4 r + c] = Z_j(r, c), x = X + sum_j W_j Z_j [X; 1]")
                                                                : std::string("none (full-order run: no reduced state)"));
+    if (!extras.modes_choice.empty()) h5::write_attribute(meta.get(), "modes_choice", extras.modes_choice);
   }
   h5::Handle frames = h5::create_group(f, "frames");
   h5::Handle probes = h5::create_group(f, "probes");
@@ -88,6 +92,16 @@ TrajectoryWriter::TrajectoryWriter(const std::string& path, long state_size, con
     for (const auto& n : contact_names) names += (names.empty() ? "" : "; ") + n;
     h5::write_attribute(frames.get(), "contact_bodies", names);
     h5::write_attribute(frames.get(), "contact_forces_unit", std::string("N, world frame, force of each body on the object"));
+  }
+  if (extras.error_estimates) {
+    // created now: SWMR writing allows no new datasets once it has started
+    s.estimates = true;
+    const hsize_t seven[1] = {7};
+    s.estimate = extendible(frames.get(), "error_estimate", 2, seven, H5T_IEEE_F64LE);
+    h5::write_attribute(s.estimate.get(), "columns", std::string(kEstimateColumns));
+    h5::write_attribute(s.estimate.get(), "meaning",
+                        std::string("a-posteriori estimate of the frame's error (docs/accuracy.md, \"Error estimates\"); NaN: not estimated"));
+    s.probe_error = extendible(probes.get(), "estimated_error", 3, p3, H5T_IEEE_F64LE);
   }
   require(H5Fstart_swmr_write(f) >= 0, "cannot start SWMR writing of '" + path + "'");
   require(H5Fflush(f, H5F_SCOPE_GLOBAL) >= 0, "cannot flush trajectory '" + path + "' (disk full?)");
@@ -120,6 +134,24 @@ void TrajectoryWriter::append(const FrameRecord& fr) {
     RowMatrixX forces = fr.contact_forces;
     const hsize_t c3[2] = {s.C, 3};
     append_rows(s.contact.get(), row, 3, c3, forces.data(), H5T_NATIVE_DOUBLE);
+  }
+  if (s.estimates) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    double row7[7] = {nan, nan, nan, nan, nan, nan, nan};
+    RowMatrixX err = RowMatrixX::Constant(long(s.P), 3, nan);
+    if (fr.estimate) {
+      const EstimateRecord& e = *fr.estimate;
+      const double values[7] = {double(e.modes), double(e.enlarged_modes), e.probe_mse, e.probe_max, e.body_mse, e.body_max, e.seconds};
+      std::copy(values, values + 7, row7);
+      if (e.probe_error.rows() == long(s.P)) err = e.probe_error;
+    }
+    const hsize_t seven[1] = {7};
+    append_rows(s.estimate.get(), row, 2, seven, row7, H5T_NATIVE_DOUBLE);
+    if (s.P > 0) append_rows(s.probe_error.get(), row, 3, p3, err.data(), H5T_NATIVE_DOUBLE);
+    else {
+      const hsize_t dims[3] = {row + 1, 0, 3};
+      require(H5Dset_extent(s.probe_error.get(), dims) >= 0, "cannot extend /probes/estimated_error");
+    }
   }
   RowMatrixX probes = fr.probes;
   if (s.P > 0) {
@@ -191,6 +223,14 @@ Trajectory read_trajectory(const std::string& path) {
       t.contact_bodies.push_back(names.substr(0, at));
       names = at == std::string::npos ? "" : names.substr(at + 2);
     }
+  }
+  if (h5::exists(f, "/frames/error_estimate")) {
+    t.error_estimate = h5::read_doubles(f, "/frames/error_estimate", path);
+    t.error_estimate.conservativeResize(std::min<long>(complete, t.error_estimate.rows()), Eigen::NoChange);
+  }
+  if (h5::exists(f, "/meta")) {
+    h5::Handle meta(H5Gopen2(f, "/meta", H5P_DEFAULT), H5Gclose);
+    if (H5Aexists(meta.get(), "modes_choice") > 0) t.modes_choice = h5::read_string_attribute(meta.get(), "modes_choice", path + ":/meta");
   }
   return t;
 }

@@ -18,6 +18,7 @@
 #include "freeform/formats/ply_file.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/modes/build_modes.hpp"
+#include "freeform/scene/object_estimates.hpp"
 #include "freeform/io/skinning_file.hpp"
 #include "freeform/io/splat_preview.hpp"
 #include "freeform/io/surface_output.hpp"
@@ -146,6 +147,7 @@ const std::vector<SettingField<Scene>>& scene_settings_table() {
       custom_setting<S>("solver", "", "object", "see below", "the Newton solver's settings"),
       custom_setting<S>("objects", "", "array", "required",
                         "the objects; they touch the ground, the colliders and, in dynamics, each other (`objects[].contact`)"),
+      custom_setting<S>("estimate", "", "object", "see below", "an error estimate without a reference, and the m it chooses"),
       custom_setting<S>("output", "", "object", "see below", "what is written"),
   };
   return table;
@@ -246,6 +248,26 @@ const std::vector<SettingField<SceneObject>>& object_settings_table() {
       setting<S>("objects[].contact", "", [](S& s) -> auto& { return s.contact; }, "true", any_value(),
                  "dynamics: touches every other object whose contact is on, all solved together (docs/simulation.md, \"Objects "
                  "in contact\"); false: passes through them. Static scenes solve each object alone"),
+  };
+  return table;
+}
+
+const std::vector<SettingField<SceneEstimate>>& estimate_settings_table() {
+  using S = SceneEstimate;
+  static const std::vector<SettingField<S>> table = {
+      setting<S>("estimate.enabled", "", [](S& s) -> auto& { return s.enabled; }, "false", any_value(),
+                 "static scenes: estimate each object's error at the last load step without a reference (`ffsim --estimate-error`): "
+                 "the answer of a space of more modes reached from the reduced one (docs/accuracy.md, \"Error estimates\"); "
+                 "printed and written to `/frames/error_estimate`"),
+      setting<S>("estimate.target_mse", "", [](S& s) -> auto& { return s.target_mse; }, "0", at_least(0),
+                 "> 0: each object uses the fewest of its mode file's modes (4, 6, 8, 12, 16, 24, 32, ... and all) whose estimated "
+                 "normalized MSE (at the probes, else over the body) meets it; refused when all of them do not"),
+      setting<S>("estimate.target_max", "", [](S& s) -> auto& { return s.target_max; }, "0", at_least(0),
+                 "> 0: the same for the estimated normalized max"),
+      setting<S>("estimate.modes_factor", "", [](S& s) -> auto& { return s.method.modes_factor; }, "4", between(1, 100),
+                 "the enlarged space has ceil(factor m) modes (at most the kernels)"),
+      setting<S>("estimate.tolerance", "", [](S& s) -> auto& { return s.method.tolerance; }, "5e-6", between(1e-12, 0.1),
+                 "the enlarged space's Newton stops when a step moves no point more than this times L"),
   };
   return table;
 }
@@ -362,6 +384,11 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       io::read_settings(o, sim::solver_settings_table(), "solver.", s.solver);
       o.finish();
     }
+    if (root.has("estimate")) {
+      io::JsonObject o = root.object("estimate");
+      io::read_settings(o, estimate_settings_table(), "estimate.", s.estimate);
+      o.finish();
+    }
     if (root.has("output")) {
       io::JsonObject o = root.object("output");
       io::read_settings(o, output_settings_table(), "output.", s.output);
@@ -402,6 +429,13 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       }
       o.finish();
       s.objects.push_back(obj);
+    }
+    if (s.estimate.enabled || s.estimate.chooses_modes()) {
+      require(s.is_static, std::string(s.estimate.enabled ? "estimate.enabled" : "estimate.target_mse / target_max") +
+                               " works on static scenes (\"integrator\": \"static\"): a time step's error is not estimated");
+      for (size_t i = 0; i < s.objects.size(); ++i)
+        require(!(s.estimate.chooses_modes() && s.objects[i].use_modes > 0),
+                "objects[" + std::to_string(i) + "].use_modes and estimate.target_mse / target_max both choose m; give one of them");
     }
     const long n = long(s.objects.size());
     for (size_t k = 0; k < s.contact.pairs.size(); ++k) {
@@ -478,6 +512,8 @@ struct ObjectRun {
   Eigen::Isometry3d frame = Eigen::Isometry3d::Identity();  ///< the object's rest frame: world = frame * X
   long world_index = -1;       ///< its index in the world of objects in contact (-1: stepped alone)
   geometry::TriangleMesh contact_surface;  ///< rest frame: its vertices touch the other objects
+  std::unique_ptr<ObjectEstimates> estimates;  ///< when the scene estimates errors
+  std::optional<sim::ErrorEstimate> estimate;  ///< of the last load step's answer
 };
 
 /// A scene collider's mesh, read once, and what is written of it.
@@ -619,6 +655,31 @@ void write_scene_previews(const Scene& scene, const std::vector<ObjectRun>& runs
 
 }  // namespace
 
+void apply_boundary(sim::Simulator& sim, const SceneObject& o, const modes::ModeSet& ms, size_t i, bool say) {
+  auto log = logger();
+  for (size_t b = 0; b < o.boundary.size(); ++b) {
+    const BoundaryCondition& bc = o.boundary[b];
+    const std::string where = "objects[" + std::to_string(i) + "].boundary[" + std::to_string(b) + "]";
+    if (bc.kind == BoundaryCondition::Kind::Held) {
+      const bool exact = sim.add_held(*bc.region);
+      if (say) log->info("{}: held {} ({})", where, bc.region->describe(), exact ? "exact, built into the modes" : "penalty");
+    } else if (bc.kind == BoundaryCondition::Kind::Driven) {
+      const auto [id, exact] = sim.add_driven(*bc.region, bc.motion);
+      if (say) log->info("{}: driven {} ({})", where, bc.region->describe(), exact ? "exact, its own handle" : "penalty");
+    } else if (bc.region) {
+      sim.add_pull(*bc.region, bc.force);
+    } else if (bc.points.rows() > 0) {
+      sim.add_pull(bc.points, bc.force);
+    } else {
+      const Points p = farthest_point(ms, *bc.farthest_from);
+      sim.add_pull(p, bc.force);
+      if (say)
+        log->info("{}: pull at ({:.4g}, {:.4g}, {:.4g}), the point farthest from {}", where, p(0, 0), p(0, 1), p(0, 2),
+                  bc.farthest_from->describe());
+    }
+  }
+}
+
 RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   auto log = logger();
   std::error_code ec;
@@ -660,29 +721,25 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     opt.gravity = o.rest_rotation.transpose() * scene.gravity;
     opt.initial_velocity = o.rest_rotation.transpose() * o.initial_velocity;
     opt.solver = scene.solver;
+    Points probe_rest(0, 3);
+    if (!o.probes.empty()) probe_rest = read_probe_file(o.probes);
+    std::string modes_choice;
+    if (scene.estimate.enabled || scene.estimate.chooses_modes()) {
+      run.estimates = std::make_unique<ObjectEstimates>(ms, o, i, opt, scene.estimate, scene.load_steps);
+      if (scene.estimate.chooses_modes()) {
+        require(o.use_modes <= 0, "objects[" + std::to_string(i) +
+                                      "]: use_modes and estimate.target_mse / target_max both choose m; give one of them");
+        ObjectEstimates::Choice choice = run.estimates->choose_modes(probe_rest);
+        opt.use_modes = choice.modes;
+        run.estimate = std::move(choice.estimate);
+        modes_choice = choice.account;
+        log->info("objects[{}]: {}", i, modes_choice);
+      }
+    }
     run.sim = std::make_unique<sim::Simulator>(ms, opt);
     run.frame.linear() = o.rest_rotation;
     run.frame.translation() = o.rest_translation;
-    for (size_t b = 0; b < o.boundary.size(); ++b) {
-      const BoundaryCondition& bc = o.boundary[b];
-      const std::string where = "objects[" + std::to_string(i) + "].boundary[" + std::to_string(b) + "]";
-      if (bc.kind == BoundaryCondition::Kind::Held) {
-        const bool exact = run.sim->add_held(*bc.region);
-        log->info("{}: held {} ({})", where, bc.region->describe(), exact ? "exact, built into the modes" : "penalty");
-      } else if (bc.kind == BoundaryCondition::Kind::Driven) {
-        const auto [id, exact] = run.sim->add_driven(*bc.region, bc.motion);
-        log->info("{}: driven {} ({})", where, bc.region->describe(), exact ? "exact, its own handle" : "penalty");
-      } else if (bc.region) {
-        run.sim->add_pull(*bc.region, bc.force);
-      } else if (bc.points.rows() > 0) {
-        run.sim->add_pull(bc.points, bc.force);
-      } else {
-        const Points p = farthest_point(ms, *bc.farthest_from);
-        run.sim->add_pull(p, bc.force);
-        log->info("{}: pull at ({:.4g}, {:.4g}, {:.4g}), the point farthest from {}", where, p(0, 0), p(0, 1), p(0, 2),
-                  bc.farthest_from->describe());
-      }
-    }
+    apply_boundary(*run.sim, o, ms, i, true);
     // geometry to deform, only what the outputs need
     const bool wants_surface = scene.output.mesh_format != MeshFormat::None || scene.output.vtu || !scene.output.png_frames.empty() ||
                                scene.ground.has_value() || !scene.colliders.empty() || object_contact;
@@ -787,16 +844,17 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
         throw Error("objects[" + std::to_string(i) + "] (" + o.modes + "): " + e.what() + " (in the object's rest frame)");
       }
     }
-    Points probe_rest(0, 3);
-    if (!o.probes.empty()) probe_rest = read_probe_file(o.probes);
     run.probes = run.sim->skin(probe_rest);
     const std::string traj = (fs::path(out_dir) / object_file_name(scene.output.trajectory, i, scene.objects.size())).string();
     std::vector<std::string> contact_bodies;
     if (scene.ground) contact_bodies.push_back("ground");
     for (const ColliderRun& c : collider_runs) contact_bodies.push_back(c.name);
     if (object_contact && o.contact) contact_bodies.push_back("objects");
+    io::TrajectoryExtras extras;
+    extras.error_estimates = run.estimates != nullptr;
+    extras.modes_choice = modes_choice;
     run.writer = std::make_unique<io::TrajectoryWriter>(traj, 12 * run.sim->handles(), to_world(o, probe_rest), scene.source,
-                                                        "reduced", contact_bodies);
+                                                        "reduced", contact_bodies, extras);
     log->info("objects[{}]: {} ({} modes used + {} driven handles, {} cubature points), trajectory {}", i, o.modes,
               run.sim->modes_used(), run.sim->handles() - run.sim->modes_used(), run.sim->cubature().size(), traj);
   }
@@ -840,8 +898,21 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     if (scene.ground) fr.contact_forces.row(row++) = (run.frame.linear() * run.sim->ground_force()).transpose();
     for (int id : run.colliders) fr.contact_forces.row(row++) = (run.frame.linear() * run.sim->collider_force(id)).transpose();
     if (run.world_index >= 0) fr.contact_forces.row(row++) = world->contact_force(run.world_index).transpose();
-    run.writer->append(fr);
     const bool last = frame == geometry_frames - 1;
+    if (last && run.estimate) {
+      const sim::ErrorEstimate& e = *run.estimate;
+      io::EstimateRecord rec;
+      rec.modes = e.modes;
+      rec.enlarged_modes = e.enlarged_modes;
+      rec.probe_mse = e.probes.points > 0 ? e.probes.normalized_mse : std::nan("");
+      rec.probe_max = e.probes.points > 0 ? e.probes.normalized_max : std::nan("");
+      rec.body_mse = e.body.normalized_mse;
+      rec.body_max = e.body.normalized_max;
+      rec.seconds = e.seconds;
+      rec.probe_error = e.probe_error * run.spec->rest_rotation.transpose();  // world frame
+      fr.estimate = rec;
+    }
+    run.writer->append(fr);
     char stem[64];
     std::snprintf(stem, sizeof stem, "%s_%05ld", run.name.c_str(), frame);
     if (run.has_cloud && scene.output.points && (frame % scene.output.every == 0 || last)) write_cloud_frame(run, out_dir, stem);
@@ -950,6 +1021,12 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
           summary.failures.push_back(msg);
           log->error("{}", msg);
         }
+      }
+      if (f == steps && runs[i].estimates && !runs[i].estimate) {
+        runs[i].estimate = runs[i].estimates->estimate(*runs[i].sim, runs[i].probes.rest);
+        const sim::ErrorEstimate& e = *runs[i].estimate;
+        log->info("objects[{}]: estimated error of the answer with m = {} (against {} modes, {} Newton iterations, {:.2f} s): {}", i,
+                  e.modes, e.enlarged_modes, e.iterations, e.seconds, describe(e));
       }
       emit(runs[i], f, scene.is_static ? double(f) / double(steps) : runs[i].sim->time(), &r);
       if (f == steps || f % std::max<long>(1, steps / 10) == 0)

@@ -263,7 +263,21 @@ struct Simulator::Impl {
     return relative * length;
   }
 
-  double kinetic() const { return inertia_term.kinetic(V); }
+  double kinetic() const { return inertia_term.mass().size() > 0 ? inertia_term.kinetic(V) : 0.0; }
+
+  /// M_A = sum_q rho_q V_q a_q a_q^T over the full quadrature, in chunks.
+  MatrixX mass_matrix() const {
+    MatrixX mass = MatrixX::Zero(N4, N4);
+    const long chunk = 4096;
+    for (long start = 0; start < quad_points.rows(); start += chunk) {
+      const long len = std::min(chunk, quad_points.rows() - start);
+      const Points X = quad_points.middleRows(start, len);
+      const SkinnedPoints sp = skin_points(X, basis.evaluate(X, m, false), false);
+      const VectorX rv = quad_density.segment(start, len).cwiseProduct(quad_volumes.segment(start, len));
+      mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
+    }
+    return mass;
+  }
   double mass_total() const { return quad_density.cwiseProduct(quad_volumes).sum(); }
 
   double elastic_only(const HandleMatrix& Zc) const {
@@ -354,8 +368,11 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   s.elastic = s.make_elastic_term(s.cubature, quad_material);
   if (choice.static_start.size() > 0) s.fitted_start = s.make_elastic_term(choice.static_start, quad_material);
 
-  // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small)
-  MatrixX mass = MatrixX::Zero(s.N4, s.N4);
+  // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small);
+  // static solves need no mass (reduced_mass() makes it when asked): at the error estimate's
+  // 4m modes it is 16x the reduced space's product
+  const bool with_mass = s.inertia || !options.initial_velocity.isZero();
+  MatrixX mass = MatrixX::Zero(with_mass ? s.N4 : 0, with_mass ? s.N4 : 0);
   VectorX gravity_moment = VectorX::Zero(s.N4);
   const long chunk = 4096;
   for (long start = 0; start < s.quad_points.rows(); start += chunk) {
@@ -366,7 +383,7 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
     s.weight_bound = start == 0 ? bound : s.weight_bound.cwiseMax(bound);
     const SkinnedPoints sp = skin_points(X, hw, false);
     const VectorX rv = s.quad_density.segment(start, len).cwiseProduct(s.quad_volumes.segment(start, len));
-    mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
+    if (with_mass) mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
     gravity_moment.noalias() += sp.a * rv;
   }
   s.Z.setZero(3, s.N4);
@@ -625,7 +642,7 @@ StepReport Simulator::Impl::solve_static_step(double fraction) {
   Impl& s = *this;
   if (s.fitted_start.empty()) {
     s.newton_solver.forget_factor();
-    return s.newton();
+    return s.newton(0, s.options.static_keeps_factor);
   }
   // Two passes (docs/simulation.md, "Static solves with a stored rule"): Newton on the fitted
   // rule, whose iterations cost a fraction of the full quadrature's, to kStaticStartTolerance;
@@ -723,7 +740,11 @@ long Simulator::static_start_points() const { return impl_->fitted_start.rule().
 const CubatureFitReport& Simulator::cubature_report() const { return impl_->cubature_report; }
 double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z); }
 double Simulator::kinetic_energy() const { return impl_->kinetic(); }
-const MatrixX& Simulator::reduced_mass() const { return impl_->inertia_term.mass(); }
+const MatrixX& Simulator::reduced_mass() const {
+  Impl& s = *impl_;
+  if (s.inertia_term.mass().size() == 0) s.inertia_term = InertiaTerm(s.mass_matrix(), s.options.time_step);  // static: made when asked
+  return s.inertia_term.mass();
+}
 double Simulator::objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) {
   if (gradient) gradient->resize(3, impl_->N4);
   return impl_->evaluate(Z, gradient, hessian, project);

@@ -8,6 +8,7 @@
 #include "freeform/core/settings_table.hpp"
 #include "freeform/geometry/region.hpp"
 #include "freeform/io/splat_preview.hpp"
+#include "freeform/sim/error_estimate.hpp"
 #include "freeform/sim/simulator.hpp"
 
 namespace freeform::scene {
@@ -70,6 +71,16 @@ struct SceneOutput {
   long every = 1;                   ///< write geometry every this many frames
 };
 
+/// The a-posteriori error estimate of static answers (sim/error_estimate.hpp, docs/accuracy.md)
+/// and the m it chooses.
+struct SceneEstimate {
+  bool enabled = false;      ///< estimate each object's error at the last load step (ffsim --estimate-error)
+  double target_mse = 0;     ///< > 0: each object takes the fewest of its modes whose estimated normalized MSE meets it
+  double target_max = 0;     ///< > 0: the same for the normalized max
+  sim::ErrorEstimateSettings method;
+  bool chooses_modes() const { return target_mse > 0 || target_max > 0; }
+};
+
 struct Scene {
   std::vector<SceneObject> objects;
   Eigen::Vector3d gravity = Eigen::Vector3d(0, -9.81, 0);
@@ -104,6 +115,7 @@ struct Scene {
   Contact contact;
   std::vector<SceneCollider> colliders;
   sim::SolverSettings solver;
+  SceneEstimate estimate;
   SceneOutput output;
   std::string source;  ///< the JSON text
   std::string folder;  ///< where relative paths start
@@ -117,6 +129,7 @@ const std::vector<SettingField<SceneObject>>& object_settings_table();
 const std::vector<SettingField<SceneOutput>>& output_settings_table();
 const std::vector<SettingField<Scene::Contact>>& contact_settings_table();
 const std::vector<SettingField<SceneCollider>>& collider_settings_table();
+const std::vector<SettingField<SceneEstimate>>& estimate_settings_table();
 
 /// Parses scene JSON; `folder` resolves relative paths. Errors name the field path.
 Scene parse_scene(const std::string& json_text, const std::string& folder, const std::string& source_name);
@@ -141,6 +154,9 @@ std::string object_file_name(const std::string& file, size_t i, size_t count);
 /// The point a "farthest_from" pull acts on: the mode file's quadrature point farthest from
 /// `region` (the same point for the reduced and the FEM runs of a scene).
 Points farthest_point(const modes::ModeSet& modes, const geometry::Region& region);
+
+/// Object i's held and driven regions and pulls, put on `sim` (logged when `say`).
+void apply_boundary(sim::Simulator& sim, const SceneObject& object, const modes::ModeSet& modes, size_t i, bool say);
 
 /// Runs the scene and writes its outputs into `out_dir` (created if needed).
 RunSummary run_scene(const Scene& scene, const std::string& out_dir);

@@ -72,6 +72,10 @@ struct SimulatorOptions {
   CubatureMethod cubature = CubatureMethod::Auto;
   long cubature_points = 0;  ///< grid: wanted size (0: coarsened 3x per axis); fitted: at most this many (0: 40 per handle)
   CubatureFitSettings cubature_fit;
+  /// static solves: keep the factorisation within a load step while Newton contracts fast,
+  /// corrected by L-BFGS pairs (the error estimate's enlarged space, whose Hessian costs 16x the
+  /// reduced one's; sim/error_estimate.hpp)
+  bool static_keeps_factor = false;
   double time_step = 1.0 / 60;
   bool is_static = false;
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  ///< m/s^2 in the object's rest frame

@@ -1,0 +1,62 @@
+#pragma once
+// An a-posteriori estimate of a static answer's error (docs/accuracy.md, "Error estimates").
+//
+// The reduced space of m modes sits inside the space of more eigenmodes of the same
+// eigenproblem (modes/enlarged_modes.hpp); every mode is a combination of the RKPM kernels, so
+// all K modes together are the linear-blend model whose handles are the kernels themselves.
+// The estimator starts the enlarged space's Newton from the reduced answer (the extra handles at
+// zero) with the same energy, loads and boundary conditions, on the full quadrature, and takes
+// the difference of the two answers' positions as the reduced answer's error. The enlarged
+// space's own error (modes beyond it, kernel spacing, quadrature) is not in it; the
+// saturation the estimate rests on, err(4m) << err(m), is measured in docs/accuracy.md.
+#include <memory>
+
+#include "freeform/modes/mode_set.hpp"
+#include "freeform/sim/error_metrics.hpp"
+#include "freeform/sim/simulator.hpp"
+
+namespace freeform::sim {
+
+struct ErrorEstimateSettings {
+  double modes_factor = 4;    ///< the enlarged space has ceil(factor m) modes (at most the kernels)
+  /// the enlarged space's Newton stops when a step moves no point more than this times L: a
+  /// hundredth of the smallest errors the beam table estimates (normalized max 5e-4)
+  double tolerance = 5e-6;
+};
+
+struct ErrorEstimate {
+  long modes = 0, enlarged_modes = 0;
+  ErrorMetrics probes;  ///< at the probe points given (points 0 without)
+  ErrorMetrics body;    ///< over the quadrature points, each weighted by its volume
+  Points probe_error;   ///< P x 3: x_enlarged - x_reduced at the probes (object frame)
+  int iterations = 0;   ///< the enlarged space's Newton iterations
+  bool converged = false;  ///< whether they reached the static tolerance (else the estimate is their last iterate)
+  double seconds = 0;   ///< the estimate's cost: the enlarged simulator's set-up and Newton
+};
+
+/// The number of modes the enlarged space of an m-mode answer has: ceil(factor m), at most
+/// `available` (the kernels of the eigenproblem).
+long enlarged_modes(long m, double factor, long available);
+
+class StaticErrorEstimator {
+public:
+  /// `enlarged`: modes::enlarged_mode_set for `reduced_modes` modes; `options`: the reduced
+  /// simulator's (the estimator makes them static on the full quadrature, each solve started on
+  /// the grid coarsened 2x per axis, with the locking-free term wherever the law has lambda > 0).
+  StaticErrorEstimator(const modes::ModeSet& enlarged, long reduced_modes, SimulatorOptions options,
+                       const ErrorEstimateSettings& settings);
+  ~StaticErrorEstimator();
+  StaticErrorEstimator(StaticErrorEstimator&&) noexcept;
+
+  /// The enlarged space's simulator: give it the reduced simulator's held and driven regions and pulls.
+  Simulator& enlarged();
+  /// The error of `reduced`'s current answer at load fraction `fraction`, at `probes` (rest
+  /// points, object frame) and over the body.
+  ErrorEstimate estimate(const Simulator& reduced, double fraction, const Points& probes);
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace freeform::sim

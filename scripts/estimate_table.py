@@ -1,0 +1,102 @@
+#!/usr/bin/env python3
+"""The error estimate's quality on the beam table (docs/accuracy.md, "Error estimates"): for bend
+and twist at each m, boundary-aware modes and free-boundary modes held by penalties, the
+estimated error (ffsim's estimate) beside the true error against the FEM reference, their ratio
+(the effectivity), and the estimate's cost beside the static solve's.
+
+    python3 scripts/estimate_table.py --reference-size 10 [--modes 6 16 32 64] [--factor 4]
+
+FEM references are ffref runs at 1/N m elements, computed once and reused (as beam_table.py).
+Writes docs/results/estimate_beam.csv and prints a markdown table.
+"""
+import argparse, csv, json, os, subprocess, time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENES = {"bend": "beam_bend_static", "twist": "beam_twist_static"}
+CONFIGS = {"bend": "beam_bend_modes", "twist": "beam_twist_modes"}
+
+
+def run(cmd):
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--reference-size", type=int, default=10, help="FEM elements across the cross-section")
+    ap.add_argument("--modes", type=int, nargs="+", default=[6, 16, 32, 64])
+    ap.add_argument("--tests", nargs="+", default=["bend", "twist"])
+    ap.add_argument("--holdings", nargs="+", default=["aware", "penalty1e3"])
+    ap.add_argument("--factor", type=float, default=None, help="estimate.modes_factor (default: the scene default)")
+    ap.add_argument("--tolerance", type=float, default=None, help="estimate.tolerance (default: the scene default)")
+    ap.add_argument("--threads", default="2")
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "estimate_table"))
+    ap.add_argument("--csv", default=os.path.join(ROOT, "docs", "results", "estimate_beam.csv"))
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    b = lambda name: os.path.join(args.build, name)
+    rows = []
+    for test in args.tests:
+        scene_path = os.path.join(ROOT, "data", "beam", SCENES[test] + ".json")
+        config = os.path.join(ROOT, "data", "beam", CONFIGS[test] + ".json")
+        ref_dir = os.path.join(args.out, f"fem_{test}_h{args.reference_size}")
+        ref = os.path.join(ref_dir, f"{test}_static.h5")
+        if not os.path.exists(ref):
+            seed = os.path.join(args.out, f"{test}_seed.h5")
+            run([b("ffbuild"), "-c", config, "-m", "6", "-o", seed, "-q"])
+            t0 = time.time()
+            run([b("ffref"), scene_path, "--modes", seed, "--fem-size", str(1.0 / args.reference_size), "-o", ref_dir, "-q",
+                 "--threads", args.threads])
+            print(f"FEM reference {test}: {time.time() - t0:.1f} s", flush=True)
+        for m in args.modes:
+            for holding in args.holdings:
+                aware = holding == "aware"
+                modes = os.path.join(args.out, f"{test}_{'aware' if aware else 'free'}_m{m}.h5")
+                if not os.path.exists(modes):
+                    cmd = [b("ffbuild"), "-m", str(m), "-o", modes, "-q", "--threads", args.threads]
+                    cmd += ["-c", config] if aware else ["box:5x1x1", "-E", "5e6", "--poisson", "0.45", "--density", "1000"]
+                    run(cmd)
+                with open(scene_path) as f:
+                    sc = json.load(f)
+                sc["objects"][0]["modes"] = modes
+                sc["objects"][0]["probes"] = os.path.join(ROOT, "data", "beam", "probes_41x9x9.txt")
+                sc["output"] = {"trajectory": sc["output"]["trajectory"], "mesh_format": "none", "vtu": False}
+                if not aware:
+                    sc.setdefault("solver", {})["penalty_factor"] = float(holding[len("penalty"):])
+                est = {}
+                if args.factor is not None:
+                    est["modes_factor"] = args.factor
+                if args.tolerance is not None:
+                    est["tolerance"] = args.tolerance
+                if est:
+                    sc["estimate"] = est
+                sc_path = os.path.join(args.out, "scene.json")
+                with open(sc_path, "w") as f:
+                    json.dump(sc, f)
+                out_json = os.path.join(args.out, "cmp.json")
+                run([b("ffcompare"), sc_path, "--reference", ref, "--estimate-error", "-o", os.path.join(args.out, "cmp"),
+                     "--json", out_json, "-q", "--threads", args.threads])
+                with open(out_json) as f:
+                    d = json.load(f)
+                o = d["objects"][0]
+                rows.append({"test": test, "m": m, "holding": holding, "enlarged_modes": o["enlarged_modes"],
+                             "true_mse": o["normalized_mse"], "estimated_mse": o["estimated_mse"],
+                             "effectivity_mse": round(o["effectivity_mse"], 3),
+                             "true_max": o["normalized_max"], "estimated_max": o["estimated_max"],
+                             "effectivity_max": round(o["effectivity_max"], 3),
+                             "solve_s": round(d["reduced_seconds"], 3), "estimate_s": round(o["estimate_seconds"], 3)})
+                print(rows[-1], flush=True)
+    os.makedirs(os.path.dirname(args.csv), exist_ok=True)
+    with open(args.csv, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    print("| test | m | holding | true MSE | estimated | effectivity | true max | estimated | effectivity | solve (s) | estimate (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['test']} | {r['m']} | {r['holding']} | {r['true_mse']:.2e} | {r['estimated_mse']:.2e} | {r['effectivity_mse']:.2f} "
+              f"| {r['true_max']:.1e} | {r['estimated_max']:.1e} | {r['effectivity_max']:.2f} | {r['solve_s']:.2f} | {r['estimate_s']:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
