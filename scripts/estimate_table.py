@@ -29,6 +29,7 @@ def main():
     ap.add_argument("--holdings", nargs="+", default=["aware", "penalty1e3"])
     ap.add_argument("--factor", type=float, default=None, help="estimate.modes_factor (default: the scene default)")
     ap.add_argument("--tolerance", type=float, default=None, help="estimate.tolerance (default: the scene default)")
+    ap.add_argument("--refinement", type=float, default=None, help="estimate.kernel_refinement (default: the scene default)")
     ap.add_argument("--threads", default="2")
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "estimate_table"))
     ap.add_argument("--csv", default=os.path.join(ROOT, "docs", "results", "estimate_beam.csv"))
@@ -66,6 +67,8 @@ def main():
                 est = {}
                 if args.factor is not None:
                     est["modes_factor"] = args.factor
+                if args.refinement is not None:
+                    est["kernel_refinement"] = args.refinement
                 if args.tolerance is not None:
                     est["tolerance"] = args.tolerance
                 if est:

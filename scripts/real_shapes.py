@@ -63,6 +63,8 @@ def main():
     ap.add_argument("--probes", type=int, default=2000)
     ap.add_argument("--shapes", nargs="*", help="file stems to run (default: every closed mesh)")
     ap.add_argument("--threads", default="2")
+    ap.add_argument("--estimate-error", action="store_true",
+                    help="also the reduced run's a-posteriori estimate of its error and its effectivity (docs/accuracy.md)")
     ap.add_argument("--resume", action="store_true",
                     help="reuse the mode files and comparisons an interrupted run left in --out")
     ap.add_argument("--csv", default=os.path.join(ROOT, "docs", "results", "real_shapes.csv"))
@@ -109,6 +111,7 @@ def main():
         tag = f"m{args.modes}" + (f"_hk{args.kernel_spacing:g}" if args.kernel_spacing > 0 else "")
         tag += f"_nu{args.poisson:g}" if args.poisson != 0.45 else ""
         scene_tag = tag + ("_pointwise" if args.volumetric == "pointwise" else "")
+        cmp_tag = scene_tag + ("_estimate" if args.estimate_error else "")
         modes = os.path.join(work, f"modes_{tag}.h5")
         cmd = [b("ffbuild"), src, "-o", modes, "--scale", repr(scale), "-m", str(args.modes), "--no-xdmf",
                "--no-cubature", "-E", repr(args.youngs), "--poisson", repr(args.poisson), "--density", repr(RHO),
@@ -162,10 +165,11 @@ def main():
             with h5py.File(refs["coarse"], "r") as f:
                 coarse_final = f["probes/positions"][-1]
             fem_self = float(np.mean(np.sum((coarse_final - ref_final) ** 2, axis=1)))  # L = 1 m
-            out_json = os.path.join(work, f"cmp_{load}_{scene_tag}.json")
+            out_json = os.path.join(work, f"cmp_{load}_{cmp_tag}.json")
             if not (args.resume and os.path.exists(out_json)):
-                run([b("ffcompare"), scene_path, "--reference", refs["ref"], "-o", os.path.join(work, f"cmp_{load}_{scene_tag}"),
-                     "--json", out_json, "-q", "--threads", args.threads], os.path.join(work, f"cmp_{load}_{scene_tag}.log"))
+                run([b("ffcompare"), scene_path, "--reference", refs["ref"], "-o", os.path.join(work, f"cmp_{load}_{cmp_tag}"),
+                     "--json", out_json, "-q", "--threads", args.threads] + (["--estimate-error"] if args.estimate_error else []),
+                    os.path.join(work, f"cmp_{load}_{cmp_tag}.log"))
             d = json.load(open(out_json))
             o = d["objects"][0]
             disp = float(np.max(np.linalg.norm(ref_final - probes, axis=1)))
@@ -174,6 +178,10 @@ def main():
                          "normalized_mse": o["normalized_mse"], "normalized_max": o["normalized_max"],
                          "fem_coarse_vs_ref_mse": fem_self, "build_s": o["build_seconds"],
                          "solve_s": d["reduced_seconds"], "fem_s": fem_s, "fem_free_dofs": fem_dofs})
+            if args.estimate_error:
+                rows[-1].update({"estimated_mse": o["estimated_mse"], "effectivity_mse": o["effectivity_mse"],
+                                 "estimated_max": o["estimated_max"], "effectivity_max": o["effectivity_max"],
+                                 "enlarged_modes": o["enlarged_modes"], "estimate_s": o["estimate_seconds"]})
             print({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in rows[-1].items()}, flush=True)
             write_csv(args.csv, rows)  # after every row: a stopped run keeps what it finished
     if not rows:
@@ -185,6 +193,14 @@ def main():
         print(f"| {r['shape']} | {r['load']} | {r['kernels']} | {r['largest_displacement']:.3f} | {r['normalized_mse']:.2e} "
               f"| {r['normalized_max']:.2e} | {r['fem_coarse_vs_ref_mse']:.1e} | {r['build_s']:.2f} | {r['solve_s']:.2f} "
               f"| {r['fem_s']:.1f} |")
+    if args.estimate_error:
+        print("\n| shape | load | normalized MSE | estimated | effectivity | normalized max | estimated | effectivity | FEM 1.5h vs h | "
+              "solve (s) | estimate (s) |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['shape']} | {r['load']} | {r['normalized_mse']:.2e} | {r['estimated_mse']:.2e} | {r['effectivity_mse']:.2f} "
+                  f"| {r['normalized_max']:.2e} | {r['estimated_max']:.2e} | {r['effectivity_max']:.2f} "
+                  f"| {r['fem_coarse_vs_ref_mse']:.1e} | {r['solve_s']:.2f} | {r['estimate_s']:.2f} |")
     for load in ("gravity", "point", "side"):
         sel = [r for r in rows if r["load"] == load]
         if sel:

@@ -13,7 +13,6 @@
 #include "freeform/fem/fem_solver.hpp"
 #include "freeform/fem/tet_mesh.hpp"
 #include "freeform/modes/build_modes.hpp"
-#include "freeform/modes/enlarged_modes.hpp"
 #include "freeform/sim/error_estimate.hpp"
 #include "freeform/sim/error_metrics.hpp"
 #include "freeform/scene/scene.hpp"
@@ -88,11 +87,7 @@ double reduced_error(bool twist, long m, int build_m = 32, double* estimated = n
   const double err = ff::sim::compare_positions(x, fem_solution(twist), 5.0).normalized_mse;
   std::printf("%s m = %ld: normalized MSE %.3e against the FEM at 1/4 m\n", twist ? "twist" : "bend", m, err);
   if (estimated) {
-    const ff::sim::ErrorEstimateSettings settings;
-    const ff::modes::ModeSet& file = modes(twist, build_m);
-    const long total = ff::sim::enlarged_modes(m, settings.modes_factor, file.active_kernels);
-    ff::sim::StaticErrorEstimator est(ff::modes::enlarged_mode_set(file, m, ff::modes::rebuild_with_modes(file, total), total), m, opt,
-                                      settings);
+    ff::sim::StaticErrorEstimator est = ff::sim::make_error_estimator(modes(twist, build_m), m, opt);
     EXPECT_TRUE(est.enlarged().add_held(kHeld));
     if (twist) EXPECT_TRUE(est.enlarged().add_driven(kDriven, twist_motion()).second);
     *estimated = est.estimate(sim, 1.0, probes()).probes.normalized_mse;

@@ -99,6 +99,46 @@ TEST(ErrorEstimate, IsTheEnlargedSpacesOwnAnswer) {
   EXPECT_GT(e.body.normalized_mse, 0.0);
 }
 
+// with finer kernels the enlarged space is the file's modes followed by a finer build's: the
+// weights of its first m handles are the file's, the others the finer build's, and its answer
+// reached from the reduced one is its answer from rest
+TEST(ErrorEstimate, FinerKernelsFollowTheFilesModes) {
+  const ff::modes::ModeSet file = small_beam(8);
+  const ff::modes::ModeSet finer = ff::modes::rebuild_with_modes(file, 8, 1.5);
+  ASSERT_GT(finer.basis.kernels.size(), 3 * file.basis.kernels.size() / 2);  // 854 against 464
+  const ff::modes::ModeSet big = ff::modes::enlarged_mode_set(file, 4, finer, 12);
+  ASSERT_EQ(big.basis.modes(), 12);
+  const ff::Points X = fft::random_points(300, {0, 0, 0}, {2, 0.5, 0.5});
+  const ff::modes::HandleWeights w = big.basis.evaluate(X), wf = file.basis.evaluate(X, 4), wn = finer.basis.evaluate(X, 8);
+  EXPECT_EQ((w.W.leftCols(4) - wf.W).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((w.gradient.leftCols(12) - wf.gradient).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((w.W.rightCols(8) - wn.W).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((w.gradient.rightCols(24) - wn.gradient).cwiseAbs().maxCoeff(), 0.0);
+  // the weights stored at the quadrature are the evaluated ones (the body figure uses them)
+  const ff::modes::HandleWeights at_q = big.basis.evaluate(big.quadrature.points, -1, false);
+  EXPECT_LT((at_q.W.leftCols(12) - big.weights).cwiseAbs().maxCoeff(), 1e-12);
+
+  const auto opt = static_options();
+  ff::sim::SimulatorOptions o4 = opt;
+  o4.use_modes = 4;
+  ff::sim::Simulator reduced(file, o4);
+  ff::sim::SimulatorOptions full_options = opt;
+  full_options.cubature = ff::sim::CubatureMethod::Full;
+  ff::sim::Simulator direct(big, full_options);
+  ASSERT_TRUE(reduced.add_held(kHeld));
+  ASSERT_TRUE(direct.add_held(kHeld));
+  solve(reduced);
+  solve(direct);
+  ff::sim::ErrorEstimateSettings settings;
+  settings.tolerance = 1e-10;
+  ff::sim::StaticErrorEstimator est(big, 4, opt, settings);
+  ASSERT_TRUE(est.enlarged().add_held(kHeld));
+  const ff::sim::ErrorEstimate e = est.estimate(reduced, 1.0, X);
+  const ff::Points truth = direct.skin(X).positions(direct.state()) - reduced.skin(X).positions(reduced.state());
+  ASSERT_GT(truth.cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_LT((e.probe_error - truth).cwiseAbs().maxCoeff(), 1e-6 * truth.cwiseAbs().maxCoeff());
+}
+
 // a case built so that the reduced space holds the answer: the driven end moved rigidly with no
 // other load or support moves the whole body rigidly, which the driven handle alone represents
 TEST(ErrorEstimate, ZeroWhenTheReducedSpaceHoldsTheAnswer) {
@@ -112,9 +152,8 @@ TEST(ErrorEstimate, ZeroWhenTheReducedSpaceHoldsTheAnswer) {
   ff::sim::Simulator reduced(file, opt);
   ASSERT_TRUE(reduced.add_driven(kDriven, motion).second);
   solve(reduced);
-  ff::sim::ErrorEstimateSettings settings;
-  ff::sim::StaticErrorEstimator est(ff::modes::enlarged_mode_set(file, 6, ff::modes::rebuild_with_modes(file, 24), 24), 6, opt,
-                                    settings);
+  ff::sim::StaticErrorEstimator est = ff::sim::make_error_estimator(file, 6, opt);  // 6 modes and 18 of finer kernels
+  ASSERT_EQ(est.enlarged().modes_used(), 24);
   ASSERT_TRUE(est.enlarged().add_driven(kDriven, motion).second);
   const ff::sim::ErrorEstimate e = est.estimate(reduced, 1.0, fft::random_points(200, {0, 0, 0}, {2, 0.5, 0.5}));
   EXPECT_LT(e.probes.normalized_max, 1e-12);
@@ -179,9 +218,7 @@ TEST(ErrorEstimate, SceneChoosesTheFewestModesThatMeetTheTarget) {
     ff::sim::Simulator reduced(file, o);
     ASSERT_TRUE(reduced.add_held(kHeld));
     solve(reduced);
-    ff::sim::ErrorEstimateSettings settings;
-    ff::sim::StaticErrorEstimator est(ff::modes::enlarged_mode_set(file, m, ff::modes::rebuild_with_modes(file, 4 * m), 4 * m), m,
-                                      static_options(), settings);
+    ff::sim::StaticErrorEstimator est = ff::sim::make_error_estimator(file, m, static_options());  // the scene's defaults
     ASSERT_TRUE(est.enlarged().add_held(kHeld));
     at.push_back(est.estimate(reduced, 1.0, ff::Points(0, 3)).body.normalized_mse);
   }

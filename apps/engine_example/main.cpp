@@ -5,10 +5,12 @@
 // with friction), stop it with a plate the engine moves every frame (a collider), step, and read
 // deformed positions of arbitrary points and the ground's and the plate's forces. Then two free
 // blocks thrown at each other in a world (one solve of both, contact between them), with the
-// force of one on the other read back.
+// force of one on the other read back. Between them, the bar's static sag and an estimate of its
+// error without a reference.
 //   engine_example [modes.h5]
 #include <freeform/freeform.hpp>
 #include <freeform/io/surface_output.hpp>
+#include <freeform/sim/error_estimate.hpp>
 #include <freeform/sim/simulator.hpp>
 #include <freeform/sim/world.hpp>
 
@@ -106,6 +108,26 @@ int main(int argc, char** argv) {
       if ((x.row(1).transpose() - expected).norm() > 1e-9) return 1;
     }
   }
+
+  // the bar's static sag under its own weight (the gripper at rest), and how far the reduced
+  // answer is from the truth, estimated without a reference: the build run again for 4x the
+  // modes, and that space's Newton from the answer (sim/error_estimate.hpp)
+  ff::sim::SimulatorOptions at_rest = options;
+  at_rest.is_static = true;
+  ff::sim::Simulator sag(modes, at_rest);
+  ff::sim::StaticErrorEstimator estimator = ff::sim::make_error_estimator(modes, sag.modes_used(), at_rest);
+  for (ff::sim::Simulator* s : {&sag, &estimator.enlarged()}) {
+    s->add_held(clamp);
+    s->add_driven(gripper, {});
+  }
+  for (int step = 1; step <= 4; ++step)
+    if (!sag.solve_static(step / 4.0).converged) return 1;
+  const ff::sim::ErrorEstimate error = estimator.estimate(sag, 1.0, probe);
+  std::printf("static sag: middle %.4f m down; estimated error (against %ld modes) normalized MSE %.2e, max %.2e over the body, "
+              "%.2f s\n",
+              -(sag.skin(probe.topRows(1)).positions(sag.state())(0, 1) - probe(0, 1)), error.enlarged_modes,
+              error.body.normalized_mse, error.body.normalized_max, error.seconds);
+  if (!(error.body.normalized_max < 0.1)) return 1;
 
   // two free blocks in a world: each its own simulator (its own frame, gravity off), placed
   // apart along x and thrown at each other; the world solves both together with the contact

@@ -53,12 +53,29 @@ HandleWeights SkinningBasis::evaluate(const Points& points, long use_modes, bool
       Eigen::Vector3d g;
       if ((*uncovered)[size_t(p)] && regions.blend(points.row(p).transpose(), &g) == 0.0) (*uncovered)[size_t(p)] = 0;
     }
-  return combine(basis, points, m, with_gradients);
+  const long own = std::min(m, own_modes());
+  HandleWeights out = combine(basis, points, own, with_gradients);
+  if (m == own) return out;
+  // the appended modes between the own ones and the driven handles
+  require(appended->driven_handles() == 0, "SkinningBasis: an appended basis has no driven handles of its own");
+  std::vector<char> theirs;
+  const HandleWeights more = appended->evaluate(points, m - own, with_gradients, uncovered ? &theirs : nullptr);
+  if (uncovered)
+    for (size_t p = 0; p < theirs.size(); ++p) (*uncovered)[p] = char((*uncovered)[p] || theirs[p]);
+  const long nd = driven_handles(), extra = m - own;
+  HandleWeights all;
+  all.W.resize(points.rows(), m + nd);
+  all.W << out.W.leftCols(own), more.W, out.W.rightCols(nd);
+  if (with_gradients) {
+    all.gradient.resize(points.rows(), 3 * (m + nd));
+    all.gradient << out.gradient.leftCols(3 * own), more.gradient.leftCols(3 * extra), out.gradient.rightCols(3 * nd);
+  }
+  return all;
 }
 
 HandleWeights SkinningBasis::combine(const rkpm::BasisAtPoints& basis, const Points& points, long use_modes,
                                      bool with_gradients, const std::vector<int>* kernel_of) const {
-  const long m = use_modes < 0 ? modes() : std::min(use_modes, modes());
+  const long m = use_modes < 0 ? own_modes() : std::min(use_modes, own_modes());
   const long nd = driven_handles(), n = m + nd;
   require(basis.rows == points.rows() && (!with_gradients || basis.gradient.size() == basis.value.size()),
           "SkinningBasis::combine: the basis must have a row per point (and gradients when they are asked for)");

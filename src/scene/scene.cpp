@@ -266,6 +266,9 @@ const std::vector<SettingField<SceneEstimate>>& estimate_settings_table() {
                  "> 0: the same for the estimated normalized max"),
       setting<S>("estimate.modes_factor", "", [](S& s) -> auto& { return s.method.modes_factor; }, "4", between(1, 100),
                  "the enlarged space has ceil(factor m) modes (at most the kernels)"),
+      setting<S>("estimate.kernel_refinement", "", [](S& s) -> auto& { return s.method.kernel_refinement; }, "2", between(1, 4),
+                 "> 1: the modes beyond m come from kernels this much finer on the same quadrature, so the estimate sees the "
+                 "kernel spacing's error too; 1: the next modes of the same kernels"),
       setting<S>("estimate.tolerance", "", [](S& s) -> auto& { return s.method.tolerance; }, "5e-6", between(1e-12, 0.1),
                  "the enlarged space's Newton stops when a step moves no point more than this times L"),
   };

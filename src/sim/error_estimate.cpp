@@ -4,6 +4,7 @@
 
 #include "freeform/core/error.hpp"
 #include "freeform/core/timer.hpp"
+#include "freeform/modes/enlarged_modes.hpp"
 
 namespace freeform::sim {
 
@@ -96,6 +97,17 @@ ErrorEstimate StaticErrorEstimator::estimate(const Simulator& reduced, double fr
   e.seconds = clock.seconds() + s.setup_seconds;
   s.setup_seconds = 0;  // counted once
   return e;
+}
+
+StaticErrorEstimator make_error_estimator(const modes::ModeSet& file, long m, const SimulatorOptions& options,
+                                          const ErrorEstimateSettings& settings) {
+  const bool finer = settings.kernel_refinement > 1;
+  // ARPACK finds fewer eigenpairs than the kernels; the build asks for six past m (mode_spectrum.hpp)
+  const long total = enlarged_modes(m, settings.modes_factor, std::max<long>(0, file.active_kernels - 8) + (finer ? m : 0));
+  require(total > m, "the error estimate of m = " + std::to_string(m) + " needs a space of more modes, but the eigenproblem has " +
+                         std::to_string(file.active_kernels) + " kernels; use fewer modes or finer kernels (kernel.spacing)");
+  const modes::ModeSet more = modes::rebuild_with_modes(file, finer ? total - m : total, settings.kernel_refinement);
+  return StaticErrorEstimator(modes::enlarged_mode_set(file, m, more, total), m, options, settings);
 }
 
 }  // namespace freeform::sim

@@ -4,6 +4,8 @@
 // (METHOD.md section 4, boundary_blend.hpp). This is what /basis of a mode file holds, so
 // weights and their gradients can be evaluated anywhere: quadrature points, mesh vertices,
 // splat centres, probe points.
+#include <memory>
+
 #include "freeform/core/types.hpp"
 #include "freeform/modes/boundary_blend.hpp"
 #include "freeform/rkpm/rkpm_basis.hpp"
@@ -26,8 +28,13 @@ struct SkinningBasis {
   BoundaryRegions regions;
   MatrixX coefficients;         ///< K x m, zero rows for kernels left out of the eigenproblem
   MatrixX driven_coefficients;  ///< K x n_driven
+  /// Modes on other kernels that follow these (before the driven handles), none in a mode file:
+  /// the error estimate's space of the file's modes and a finer build's (enlarged_modes.hpp).
+  /// It has no driven handles of its own.
+  std::shared_ptr<const SkinningBasis> appended;
 
-  long modes() const { return coefficients.cols(); }
+  long own_modes() const { return coefficients.cols(); }
+  long modes() const { return own_modes() + (appended ? appended->modes() : 0); }
   long driven_handles() const { return driven_coefficients.cols(); }
   long handles() const { return modes() + driven_handles(); }
 
@@ -37,7 +44,8 @@ struct SkinningBasis {
   HandleWeights evaluate(const Points& points, long use_modes = -1, bool with_gradients = true,
                          std::vector<char>* uncovered = nullptr) const;
 
-  /// evaluate's last step: the weights at `points` from their blended basis `blended` (in hand
+  /// evaluate's last step for the own modes (at most own_modes() of them): the weights at
+  /// `points` from their blended basis `blended` (in hand
   /// where the basis was needed anyway: the build's quadrature). Its columns are kernel indices,
   /// or `kernel_of[column]` when given (a basis restricted to some kernels; the others must have
   /// zero coefficients, so the sums are evaluate's to the bit).

@@ -19,6 +19,9 @@ namespace freeform::sim {
 
 struct ErrorEstimateSettings {
   double modes_factor = 4;    ///< the enlarged space has ceil(factor m) modes (at most the kernels)
+  /// > 1: the modes beyond the reduced ones come from kernels this much finer (on the same
+  /// quadrature), so the estimate also sees the kernel spacing's error; 1: the same kernels
+  double kernel_refinement = 2;
   /// the enlarged space's Newton stops when a step moves no point more than this times L: a
   /// hundredth of the smallest errors the beam table estimates (normalized max 5e-4)
   double tolerance = 5e-6;
@@ -58,5 +61,11 @@ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The estimator of an m-mode answer of `file`'s modes, its enlarged space of
+/// enlarged_modes(m, settings.modes_factor) modes rebuilt from the file's input at
+/// settings.kernel_refinement (modes/enlarged_modes.hpp; throws when the input is missing or changed).
+StaticErrorEstimator make_error_estimator(const modes::ModeSet& file, long m, const SimulatorOptions& options,
+                                          const ErrorEstimateSettings& settings = {});
 
 }  // namespace freeform::sim
