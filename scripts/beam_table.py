@@ -19,6 +19,40 @@ CONFIGS = {"bend": "beam_bend_modes", "twist": "beam_twist_modes"}
 def run(cmd):
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
+
+def beam_reference(build, out, test, size, threads):
+    """The FEM reference of the test's scene at 1/size m elements (ffref), computed once into out."""
+    ref_dir = os.path.join(out, f"fem_{test}_h{size}")
+    ref = os.path.join(ref_dir, f"{test}_static.h5")
+    if not os.path.exists(ref):
+        seed_modes = os.path.join(out, f"{test}_aware_seed.h5")
+        run([os.path.join(build, "ffbuild"), "-c", os.path.join(ROOT, "data", "beam", CONFIGS[test] + ".json"), "-m", "6",
+             "-o", seed_modes, "-q"])
+        t0 = time.time()
+        run([os.path.join(build, "ffref"), os.path.join(ROOT, "data", "beam", SCENES[test] + ".json"), "--modes", seed_modes,
+             "--fem-size", str(1.0 / size), "-o", ref_dir, "-q", "--threads", threads])
+        print(f"FEM reference {test}: {time.time() - t0:.1f} s", flush=True)
+    return ref
+
+
+def beam_case(build, out, test, m, holding, threads, rebuild_aware):
+    """The scene of one row: its own m-mode build (aware: the regions built in; penaltyF: free
+    modes held by penalties of factor F), the probe lattice."""
+    aware = holding == "aware"
+    modes = os.path.join(out, f"{test}_{'aware' if aware else 'free'}_m{m}.h5")
+    if (aware and rebuild_aware) or not os.path.exists(modes):
+        cmd = [os.path.join(build, "ffbuild"), "-m", str(m), "-o", modes, "-q", "--threads", threads]
+        cmd += (["-c", os.path.join(ROOT, "data", "beam", CONFIGS[test] + ".json")] if aware
+                else ["box:5x1x1", "-E", "5e6", "--poisson", "0.45", "--density", "1000"])
+        run(cmd)
+    with open(os.path.join(ROOT, "data", "beam", SCENES[test] + ".json")) as f:
+        sc = json.load(f)
+    sc["objects"][0]["modes"] = modes
+    sc["objects"][0]["probes"] = os.path.join(ROOT, "data", "beam", "probes_41x9x9.txt")
+    if not aware:
+        sc.setdefault("solver", {})["penalty_factor"] = float(holding[len("penalty"):])
+    return sc
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
@@ -32,30 +66,10 @@ def main():
     b = lambda name: os.path.join(args.build, name)
     rows = []
     for test in ("bend", "twist"):
-        scene = os.path.join(ROOT, "data", "beam", SCENES[test] + ".json")
-        config = os.path.join(ROOT, "data", "beam", CONFIGS[test] + ".json")
-        ref_dir = os.path.join(args.out, f"fem_{test}_h{args.reference_size}")
-        ref = os.path.join(ref_dir, f"{test}_static.h5")
-        if not os.path.exists(ref):
-            seed_modes = os.path.join(args.out, f"{test}_aware_seed.h5")
-            run([b("ffbuild"), "-c", config, "-m", "6", "-o", seed_modes, "-q"])
-            t0 = time.time()
-            run([b("ffref"), scene, "--modes", seed_modes, "--fem-size", str(1.0 / args.reference_size), "-o", ref_dir,
-                 "-q", "--threads", args.threads])
-            print(f"FEM reference {test}: {time.time() - t0:.1f} s")
+        ref = beam_reference(args.build, args.out, test, args.reference_size, args.threads)
         for m in args.modes:
             for holding in ["aware"] + [f"penalty{p:g}" for p in args.penalties]:
-                modes = os.path.join(args.out, f"{test}_{'aware' if holding == 'aware' else 'free'}_m{m}.h5")
-                if holding == "aware" or not os.path.exists(modes):
-                    cmd = [b("ffbuild"), "-m", str(m), "-o", modes, "-q", "--threads", args.threads]
-                    cmd += ["-c", config] if holding == "aware" else ["box:5x1x1", "-E", "5e6", "--poisson", "0.45", "--density", "1000"]
-                    run(cmd)
-                with open(scene) as f:
-                    sc = json.load(f)
-                sc["objects"][0]["modes"] = modes
-                sc["objects"][0]["probes"] = os.path.join(ROOT, "data", "beam", "probes_41x9x9.txt")
-                if holding != "aware":
-                    sc.setdefault("solver", {})["penalty_factor"] = float(holding[len("penalty"):])
+                sc = beam_case(args.build, args.out, test, m, holding, args.threads, rebuild_aware=True)
                 for volumetric in ("pointwise", "auto"):
                     sc.setdefault("solver", {})["volumetric"] = volumetric
                     sc_path = os.path.join(args.out, "scene.json")

@@ -9,15 +9,9 @@ estimated error (ffsim's estimate) beside the true error against the FEM referen
 FEM references are ffref runs at 1/N m elements, computed once and reused (as beam_table.py).
 Writes docs/results/estimate_beam.csv and prints a markdown table.
 """
-import argparse, csv, json, os, subprocess, time
+import argparse, csv, json, os
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SCENES = {"bend": "beam_bend_static", "twist": "beam_twist_static"}
-CONFIGS = {"bend": "beam_bend_modes", "twist": "beam_twist_modes"}
-
-
-def run(cmd):
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+from beam_table import ROOT, beam_case, beam_reference, run
 
 
 def main():
@@ -38,32 +32,11 @@ def main():
     b = lambda name: os.path.join(args.build, name)
     rows = []
     for test in args.tests:
-        scene_path = os.path.join(ROOT, "data", "beam", SCENES[test] + ".json")
-        config = os.path.join(ROOT, "data", "beam", CONFIGS[test] + ".json")
-        ref_dir = os.path.join(args.out, f"fem_{test}_h{args.reference_size}")
-        ref = os.path.join(ref_dir, f"{test}_static.h5")
-        if not os.path.exists(ref):
-            seed = os.path.join(args.out, f"{test}_seed.h5")
-            run([b("ffbuild"), "-c", config, "-m", "6", "-o", seed, "-q"])
-            t0 = time.time()
-            run([b("ffref"), scene_path, "--modes", seed, "--fem-size", str(1.0 / args.reference_size), "-o", ref_dir, "-q",
-                 "--threads", args.threads])
-            print(f"FEM reference {test}: {time.time() - t0:.1f} s", flush=True)
+        ref = beam_reference(args.build, args.out, test, args.reference_size, args.threads)
         for m in args.modes:
             for holding in args.holdings:
-                aware = holding == "aware"
-                modes = os.path.join(args.out, f"{test}_{'aware' if aware else 'free'}_m{m}.h5")
-                if not os.path.exists(modes):
-                    cmd = [b("ffbuild"), "-m", str(m), "-o", modes, "-q", "--threads", args.threads]
-                    cmd += ["-c", config] if aware else ["box:5x1x1", "-E", "5e6", "--poisson", "0.45", "--density", "1000"]
-                    run(cmd)
-                with open(scene_path) as f:
-                    sc = json.load(f)
-                sc["objects"][0]["modes"] = modes
-                sc["objects"][0]["probes"] = os.path.join(ROOT, "data", "beam", "probes_41x9x9.txt")
+                sc = beam_case(args.build, args.out, test, m, holding, args.threads, rebuild_aware=False)
                 sc["output"] = {"trajectory": sc["output"]["trajectory"], "mesh_format": "none", "vtu": False}
-                if not aware:
-                    sc.setdefault("solver", {})["penalty_factor"] = float(holding[len("penalty"):])
                 est = {}
                 if args.factor is not None:
                     est["modes_factor"] = args.factor
