@@ -56,11 +56,10 @@ const ff::modes::ModeSet& modes(bool twist, int build_m) {
   return it->second;
 }
 
-const ff::Points& fem_solution(bool twist) {
-  static ff::Points cache[2];
-  ff::Points& out = cache[twist ? 1 : 0];
+const ff::Points& fem_solution(bool twist, double h = 0.25) {
+  static std::map<std::pair<bool, double>, ff::Points> cache;
+  ff::Points& out = cache[{twist, h}];
   if (out.rows() > 0) return out;
-  const double h = 0.25;
   const auto xs = ff::fem::planes_with(0, 5, h, {0.1, 4.9}), ys = ff::fem::planes_with(0, 1, h, {});
   ff::fem::FemOptions opt;
   opt.gravity = twist ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0, -9.81, 0);
@@ -74,7 +73,7 @@ const ff::Points& fem_solution(bool twist) {
 
 /// The reduced answer's error at the probes, against the FEM; with `estimated`, also its
 /// a-posteriori estimate (sim/error_estimate.hpp, the default enlarged space of 4m modes).
-double reduced_error(bool twist, long m, int build_m = 32, double* estimated = nullptr) {
+double reduced_error(bool twist, long m, int build_m = 32, double* estimated = nullptr, double fem_h = 0.25) {
   ff::sim::SimulatorOptions opt;
   opt.is_static = true;
   opt.use_modes = m;
@@ -84,14 +83,14 @@ double reduced_error(bool twist, long m, int build_m = 32, double* estimated = n
   if (twist) EXPECT_TRUE(sim.add_driven(kDriven, twist_motion()).second);
   for (int s = 1; s <= kLoadSteps; ++s) EXPECT_TRUE(sim.solve_static(double(s) / kLoadSteps).converged);
   const ff::Points x = sim.skin(probes()).positions(sim.state());
-  const double err = ff::sim::compare_positions(x, fem_solution(twist), 5.0).normalized_mse;
-  std::printf("%s m = %ld: normalized MSE %.3e against the FEM at 1/4 m\n", twist ? "twist" : "bend", m, err);
+  const double err = ff::sim::compare_positions(x, fem_solution(twist, fem_h), 5.0).normalized_mse;
+  std::printf("%s m = %ld: normalized MSE %.3e against the FEM at h = %.3g m\n", twist ? "twist" : "bend", m, err, fem_h);
   if (estimated) {
     ff::sim::StaticErrorEstimator est = ff::sim::make_error_estimator(modes(twist, build_m), m, opt);
     EXPECT_TRUE(est.enlarged().add_held(kHeld));
     if (twist) EXPECT_TRUE(est.enlarged().add_driven(kDriven, twist_motion()).second);
     *estimated = est.estimate(sim, 1.0, probes()).probes.normalized_mse;
-    std::printf("  estimated %.3e (effectivity %.2f against the FEM at 1/4 m)\n", *estimated, *estimated / err);
+    std::printf("  estimated %.3e (effectivity %.2f)\n", *estimated, *estimated / err);
   }
   return err;
 }
@@ -106,11 +105,13 @@ TEST(BeamAccuracy, TwistM32) { EXPECT_LT(reduced_error(true, 32), 1.3 * TWIST32)
 // m = 40 takes the pressure degree 3 (default_pressure_degree, docs/locking.md): with the
 // earlier rule (degree 2 up to m = 63) the bend at m = 40 was 2x worse than at m = 32, not better
 // the a-posteriori estimate within a factor two of the error against the FEM (docs/accuracy.md,
-// "Error estimates", has the table at every m against the finer reference)
+// "Error estimates", has the table at every m against the h = 1/10 reference). The FEM here is
+// at h = 1/6: the one at 1/4 is 2.4e-6 from its limit (docs/fem.md), a fifth of the bend's
+// error at m = 16, and put the bend's effectivity at 2.14 where h = 1/10 gives 1.49
 TEST(BeamAccuracy, ErrorEstimateWithinAFactorTwoAtM16) {
   for (bool twist : {false, true}) {
     double estimated = 0;
-    const double err = reduced_error(twist, 16, 32, &estimated);
+    const double err = reduced_error(twist, 16, 32, &estimated, 1.0 / 6);
     EXPECT_GT(estimated, 0.5 * err) << (twist ? "twist" : "bend");
     EXPECT_LT(estimated, 2.0 * err) << (twist ? "twist" : "bend");
   }
