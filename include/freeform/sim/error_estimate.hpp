@@ -1,14 +1,15 @@
 #pragma once
 // An a-posteriori estimate of a static answer's error (docs/accuracy.md, "Error estimates").
 //
-// The reduced space of m modes sits inside the space of more eigenmodes of the same
-// eigenproblem (modes/enlarged_modes.hpp); every mode is a combination of the RKPM kernels, so
-// all K modes together are the linear-blend model whose handles are the kernels themselves.
-// The estimator starts the enlarged space's Newton from the reduced answer (the extra handles at
-// zero) with the same energy, loads and boundary conditions, on the full quadrature, and takes
-// the difference of the two answers' positions as the reduced answer's error. The enlarged
-// space's own error (modes beyond it, kernel spacing, quadrature) is not in it; the
-// saturation the estimate rests on, err(4m) << err(m), is measured in docs/accuracy.md.
+// Every mode is a combination of RKPM kernels, so the reduced space of m modes sits inside a
+// larger space of the same kind (modes/enlarged_modes.hpp): by default the file's m modes
+// followed by 3m modes of the same build on kernels twice as fine over the same quadrature, so
+// it holds both more modes and a finer kernel spacing. The estimator starts that space's Newton
+// from the reduced answer (the extra handles at zero) with the same loads, boundary conditions
+// and law, on the full quadrature, and takes the difference of the two answers' positions as the
+// reduced answer's error. What the larger space shares with the reduced one (the quadrature, a
+// penalty) is not in it, and the saturation it rests on (the larger space's error well below the
+// reduced one's) is measured in docs/accuracy.md.
 #include <memory>
 
 #include "freeform/modes/mode_set.hpp"
