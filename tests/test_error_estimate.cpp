@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 #include "freeform/io/mode_file.hpp"
@@ -251,6 +252,27 @@ TEST(ErrorEstimate, SceneChoosesTheFewestModesThatMeetTheTarget) {
     ADD_FAILURE() << "an unreachable target was accepted";
   } catch (const ff::Error& e) {
     EXPECT_NE(std::string(e.what()).find("no m of the mode file's 12 modes meets"), std::string::npos) << e.what();
+  }
+  // an input that is gone (the rebuild needs it) is refused before the solve, naming it
+  {
+    const std::string mesh = dir.file("spot.obj");
+    std::filesystem::copy_file(std::string(FREEFORM_SOURCE_DIR) + "/data/meshes/spot.obj", mesh);
+    ff::modes::BuildSettings b;
+    b.input = mesh;
+    b.modes = 4;
+    b.kernel_spacing = 0.3;
+    ff::io::write_mode_file(ff::modes::build_modes(b), dir.file("spot.h5"));
+    std::filesystem::remove(mesh);
+    const std::string text = R"({"integrator": "static", "load_steps": 2, "estimate": {"enabled": true},
+      "objects": [{"modes": "spot.h5", "boundary": [{"type": "held", "region": {"type": "half_space", "normal": [0, 1, 0], "offset": -0.5}}]}],
+      "output": {"mesh_format": "none", "vtu": false}})";
+    try {
+      ff::scene::run_scene(ff::scene::parse_scene(text, dir.path.string(), "s.json"), dir.file("out3"));
+      ADD_FAILURE() << "a missing input was accepted";
+    } catch (const ff::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("spot.obj', which is not found"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir.file("out3/trajectory.h5")));
   }
   // the estimate is for static answers, and the target and use_modes both choose m
   auto refused = [&](const std::string& text) {

@@ -20,6 +20,13 @@ struct QuietLog {
 };
 }  // namespace
 
+void require_rebuildable(const ModeSet& file) {
+  const std::string& input = file.settings.input;
+  require(is_primitive(input) || std::filesystem::exists(input),
+          "the error estimate rebuilds the modes from the mode file's input '" + input +
+              "', which is not found; run ffsim where ffbuild ran, or rebuild the mode file");
+}
+
 ModeSet rebuild_with_modes(const ModeSet& file, long modes, double refinement) {
   require(modes >= 1, "the enlarged space needs at least one mode");
   require(refinement >= 1 && std::isfinite(refinement), "estimate.kernel_refinement must be at least 1");
@@ -29,9 +36,7 @@ ModeSet rebuild_with_modes(const ModeSet& file, long modes, double refinement) {
   settings.complete_clusters = false;
   settings.kernel_spacing = file.settings.kernel_spacing / refinement;  // h_q and the blend width stay: the same quadrature
   const std::string& input = settings.input;
-  require(is_primitive(input) || std::filesystem::exists(input),
-          "the error estimate rebuilds the modes from the mode file's input '" + input +
-              "', which is not found; run ffsim where ffbuild ran, or rebuild the mode file");
+  require_rebuildable(file);
   ModeSet more;
   {
     QuietLog quiet;

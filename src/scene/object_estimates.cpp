@@ -39,6 +39,11 @@ ObjectEstimates::ObjectEstimates(const modes::ModeSet& file, const SceneObject& 
                                  const SceneEstimate& settings, long load_steps)
     : file_(file), object_(object), index_(index), options_(options), settings_(settings), load_steps_(load_steps) {
   require(options_.is_static, "error estimates work on static scenes");
+  try {
+    modes::require_rebuildable(file_);  // before the solve, not after it
+  } catch (const Error& e) {
+    throw Error("objects[" + std::to_string(index_) + "] (" + object_.modes + "): " + e.what());
+  }
 }
 
 sim::ErrorEstimate ObjectEstimates::estimate(const sim::Simulator& reduced, const Points& probes) {

@@ -9,6 +9,10 @@
 
 namespace freeform::modes {
 
+/// Throws freeform::Error, saying what to do, when the file's input is not where ffbuild read it
+/// (a primitive needs nothing): the rebuild needs it.
+void require_rebuildable(const ModeSet& file);
+
 /// The file's build again (its input and resolved settings, the same quadrature) for `modes`
 /// eigenmodes, with the kernel spacing divided by `refinement` (1: the same kernels), without
 /// the cubature fit. Throws freeform::Error when the input is missing or changed since the file
