@@ -20,6 +20,16 @@ def run(cmd):
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def write_rows(path, rows):
+    """The rows as a CSV file, their keys (the union over the rows) the columns."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
 def beam_reference(build, out, test, size, threads):
     """The FEM reference of the test's scene at 1/size m elements (ffref), computed once into out."""
     ref_dir = os.path.join(out, f"fem_{test}_h{size}")
@@ -86,11 +96,7 @@ def main():
                                  "build_s": round(o["build_seconds"], 3), "solve_s": round(d["reduced_seconds"], 3),
                                  "paper": PAPER.get((test, m), "")})
                     print(rows[-1], flush=True)
-    path = os.path.join(ROOT, "docs", "results", "beam_table.csv")
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(os.path.join(ROOT, "docs", "results", "beam_table.csv"), rows)
     print("| test | m | holding | volumetric | normalized MSE | normalized max | build (s) | solve (s) | paper |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:

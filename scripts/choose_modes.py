@@ -9,9 +9,9 @@ target and how far it is from the smallest m that does.
 
 Writes docs/results/choose_modes.csv and prints a markdown table.
 """
-import argparse, csv, json, os
+import argparse, json, os
 
-from beam_table import ROOT, beam_case, beam_reference, run
+from beam_table import ROOT, beam_case, beam_reference, run, write_rows
 
 LADDER = [4, 6, 8, 12, 16, 24, 32, 48, 64]
 
@@ -69,11 +69,7 @@ def main():
                          "steps_apart": LADDER.index(chosen) - LADDER.index(smallest) if smallest else "",
                          "choice": o.get("modes_choice", "")})
             print(rows[-1], flush=True)
-    os.makedirs(os.path.dirname(args.csv), exist_ok=True)
-    with open(args.csv, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(args.csv, rows)
     print("| test | target | chosen m | its estimate | its true error | meets | smallest m that meets | ladder steps apart |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:

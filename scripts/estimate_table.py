@@ -9,9 +9,9 @@ estimated error (ffsim's estimate) beside the true error against the FEM referen
 FEM references are ffref runs at 1/N m elements, computed once and reused (as beam_table.py).
 Writes docs/results/estimate_beam.csv and prints a markdown table.
 """
-import argparse, csv, json, os
+import argparse, json, os
 
-from beam_table import ROOT, beam_case, beam_reference, run
+from beam_table import ROOT, beam_case, beam_reference, run, write_rows
 
 
 def main():
@@ -62,11 +62,7 @@ def main():
                              "effectivity_max": round(o["effectivity_max"], 3),
                              "solve_s": round(d["reduced_seconds"], 3), "estimate_s": round(o["estimate_seconds"], 3)})
                 print(rows[-1], flush=True)
-    os.makedirs(os.path.dirname(args.csv), exist_ok=True)
-    with open(args.csv, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(args.csv, rows)
     print("| test | m | holding | true MSE | estimated | effectivity | true max | estimated | effectivity | solve (s) | estimate (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
