@@ -11,11 +11,11 @@
 namespace freeform::modes {
 
 namespace {
-/// The rebuild's stage lines and warnings (a cut cluster at the enlarged space's end, known from
-/// the file's own build) left out: ffsim's log says what the estimate did, once.
+/// The rebuild's stage lines left out (ffsim's log says what the estimate did, once); its
+/// warnings stay, numerical trouble in the enlarged space is said.
 struct QuietLog {
   spdlog::level::level_enum before = logger()->level();
-  QuietLog() { logger()->set_level(std::max(before, spdlog::level::err)); }
+  QuietLog() { logger()->set_level(std::max(before, spdlog::level::warn)); }
   ~QuietLog() { logger()->set_level(before); }
 };
 }  // namespace
@@ -72,7 +72,6 @@ ModeSet enlarged_mode_set(const ModeSet& file, long m, const ModeSet& more, long
     finer->driven_coefficients.resize(finer->coefficients.rows(), 0);
     // no driven handles of its own (the file's are the space's); its modes vanish on the driven
     // regions as on the held ones, through the blend the regions give
-    finer->appended.reset();
     out.basis.appended = finer;
   }
   out.weights.resize(file.weights.rows(), total);

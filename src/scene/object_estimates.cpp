@@ -52,18 +52,21 @@ sim::ErrorEstimate ObjectEstimates::estimate(const sim::Simulator& reduced, cons
   const long m = reduced.modes_used();
   const double refinement = settings_.method.kernel_refinement;
   const bool finer = refinement > 1;
-  // ARPACK finds fewer eigenpairs than the kernels; the build asks for six past m (mode_spectrum.hpp)
-  const long available = std::max<long>(0, file_.active_kernels - 8);
-  const long total = sim::enlarged_modes(m, settings_.method.modes_factor, available + (finer ? m : 0));
-  require(total > m, who + ": the error estimate of m = " + std::to_string(m) + " needs a space of more modes, but the eigenproblem has " +
-                         std::to_string(file_.active_kernels) + " kernels; use fewer modes or finer kernels (kernel.spacing)");
+  long total = 0;
+  try {
+    total = sim::enlarged_modes(m, settings_.method, file_.active_kernels, true);
+  } catch (const Error& e) {
+    throw Error(who + ": " + e.what());
+  }
   const long from_rebuild = finer ? total - m : total;  // the finer build's first modes, or the same build's up to total
   if (!more_ || more_->basis.modes() < from_rebuild) {
     // twice the last rebuild at least, so a rising ladder of m rebuilds a few times only
     const long want = std::max(from_rebuild, more_ ? 2 * more_->basis.modes() : from_rebuild);
     try {
       Stopwatch rebuild;
-      more_ = modes::rebuild_with_modes(file_, finer ? want : std::min(available, want), refinement);
+      // the file's own kernels give at most enlarged_modes' cap (ARPACK's margin below them)
+      const long cap = std::max<long>(0, file_.active_kernels - 8);
+      more_ = modes::rebuild_with_modes(file_, finer ? want : std::min(cap, want), refinement);
       logger()->debug("{}: the enlarged space's rebuild ({} modes, kernels {}x finer) took {:.2f} s", who, more_->basis.modes(),
                       refinement, rebuild.seconds());
     } catch (const Error& e) {
@@ -93,10 +96,8 @@ ObjectEstimates::Choice ObjectEstimates::choose_modes(const Points& probes) {
   Choice choice;
   choice.account = "target " + target + (probes.rows() > 0 ? " at the probes" : " over the body") + ";";
   const long file_modes = file_.basis.modes();
-  const long available = std::max<long>(0, file_.active_kernels - 8);
-  const long extra_room = settings_.method.kernel_refinement > 1 ? file_modes : 0;
   for (long m : mode_ladder(file_modes)) {
-    if (sim::enlarged_modes(m, settings_.method.modes_factor, available + extra_room) <= m) break;  // no larger space to estimate with
+    if (sim::enlarged_modes(m, settings_.method, file_.active_kernels, false) <= m) break;  // no larger space to estimate with
     sim::SimulatorOptions opt = options_;
     opt.use_modes = m;
     sim::Simulator trial(file_, opt);

@@ -302,6 +302,15 @@ const std::vector<SettingField<SceneOutput>>& output_settings_table() {
   return table;
 }
 
+void check_estimate(const Scene& s) {
+  if (!s.estimate.enabled && !s.estimate.chooses_modes()) return;
+  require(s.is_static, std::string(s.estimate.enabled ? "estimate.enabled" : "estimate.target_mse / target_max") +
+                           " works on static scenes (\"integrator\": \"static\"): a time step's error is not estimated");
+  for (size_t i = 0; i < s.objects.size(); ++i)
+    require(!(s.estimate.chooses_modes() && s.objects[i].use_modes > 0),
+            "objects[" + std::to_string(i) + "].use_modes and estimate.target_mse / target_max both choose m; give one of them");
+}
+
 Scene parse_scene(const std::string& text, const std::string& folder, const std::string& source_name) {
   json doc;
   try {
@@ -433,13 +442,7 @@ Scene parse_scene(const std::string& text, const std::string& folder, const std:
       o.finish();
       s.objects.push_back(obj);
     }
-    if (s.estimate.enabled || s.estimate.chooses_modes()) {
-      require(s.is_static, std::string(s.estimate.enabled ? "estimate.enabled" : "estimate.target_mse / target_max") +
-                               " works on static scenes (\"integrator\": \"static\"): a time step's error is not estimated");
-      for (size_t i = 0; i < s.objects.size(); ++i)
-        require(!(s.estimate.chooses_modes() && s.objects[i].use_modes > 0),
-                "objects[" + std::to_string(i) + "].use_modes and estimate.target_mse / target_max both choose m; give one of them");
-    }
+    check_estimate(s);
     const long n = long(s.objects.size());
     for (size_t k = 0; k < s.contact.pairs.size(); ++k) {
       const Scene::Contact::Pair& p = s.contact.pairs[k];
@@ -685,6 +688,7 @@ void apply_boundary(sim::Simulator& sim, const SceneObject& o, const modes::Mode
 
 RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
   auto log = logger();
+  check_estimate(scene);  // again: --use-modes and --estimate-error change a parsed scene
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   require(fs::is_directory(out_dir), "cannot create output directory '" + out_dir + "'; check -o");
@@ -730,8 +734,6 @@ RunSummary run_scene(const Scene& scene, const std::string& out_dir) {
     if (scene.estimate.enabled || scene.estimate.chooses_modes()) {
       run.estimates = std::make_unique<ObjectEstimates>(ms, o, i, opt, scene.estimate, scene.load_steps);
       if (scene.estimate.chooses_modes()) {
-        require(o.use_modes <= 0, "objects[" + std::to_string(i) +
-                                      "]: use_modes and estimate.target_mse / target_max both choose m; give one of them");
         ObjectEstimates::Choice choice = run.estimates->choose_modes(probe_rest);
         opt.use_modes = choice.modes;
         run.estimate = std::move(choice.estimate);

@@ -13,6 +13,16 @@ long enlarged_modes(long m, double factor, long available) {
   return std::min<long>(available, long(std::ceil(factor * double(m) - 1e-9)));
 }
 
+long enlarged_modes(long m, const ErrorEstimateSettings& settings, long active_kernels, bool required) {
+  // ARPACK finds fewer eigenpairs than the kernels; the build asks for six past m (mode_spectrum.hpp)
+  const long available = std::max<long>(0, active_kernels - 8) + (settings.kernel_refinement > 1 ? m : 0);
+  const long total = enlarged_modes(m, settings.modes_factor, available);
+  require(!required || total > m, "the error estimate of m = " + std::to_string(m) +
+                                      " needs a space of more modes, but the eigenproblem has " + std::to_string(active_kernels) +
+                                      " kernels; use fewer modes or finer kernels (kernel.spacing)");
+  return total;
+}
+
 struct StaticErrorEstimator::Impl {
   std::unique_ptr<Simulator> enlarged;
   long reduced_modes = 0;
@@ -33,10 +43,8 @@ StaticErrorEstimator::StaticErrorEstimator(const modes::ModeSet& enlarged, long 
   options.is_static = true;
   // the answer of the energy itself on the full quadrature, not of a rule fitted to it. Newton
   // keeps its factorisation while it contracts fast (L-BFGS corrects it): the bend at m = 32
-  // (128 modes) took 7 iterations and 2 factorisations where plain Newton took 4 and 4, 18 s
-  // against 29 s (a Hessian there costs 16 of the reduced space's). A start on the grid
-  // coarsened 2x per axis was tried and dropped: its Hessian was too poor a model for 128 modes
-  // (the full quadrature's first step cut to a quarter).
+  // (128 modes, the file's kernels) took 7 iterations and 2 factorisations where plain Newton
+  // took 4 and 4, 18 s against 29 s (a Hessian there costs 16 of the reduced space's).
   options.cubature = CubatureMethod::Full;
   options.static_keeps_factor = true;
   if (options.solver.volumetric == VolumetricMode::Auto) options.solver.volumetric = VolumetricMode::Projected;
@@ -102,10 +110,7 @@ ErrorEstimate StaticErrorEstimator::estimate(const Simulator& reduced, double fr
 StaticErrorEstimator make_error_estimator(const modes::ModeSet& file, long m, const SimulatorOptions& options,
                                           const ErrorEstimateSettings& settings) {
   const bool finer = settings.kernel_refinement > 1;
-  // ARPACK finds fewer eigenpairs than the kernels; the build asks for six past m (mode_spectrum.hpp)
-  const long total = enlarged_modes(m, settings.modes_factor, std::max<long>(0, file.active_kernels - 8) + (finer ? m : 0));
-  require(total > m, "the error estimate of m = " + std::to_string(m) + " needs a space of more modes, but the eigenproblem has " +
-                         std::to_string(file.active_kernels) + " kernels; use fewer modes or finer kernels (kernel.spacing)");
+  const long total = enlarged_modes(m, settings, file.active_kernels, true);
   const modes::ModeSet more = modes::rebuild_with_modes(file, finer ? total - m : total, settings.kernel_refinement);
   return StaticErrorEstimator(modes::enlarged_mode_set(file, m, more, total), m, options, settings);
 }

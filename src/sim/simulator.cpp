@@ -265,18 +265,31 @@ struct Simulator::Impl {
 
   double kinetic() const { return inertia_term.mass().size() > 0 ? inertia_term.kinetic(V) : 0.0; }
 
-  /// M_A = sum_q rho_q V_q a_q a_q^T over the full quadrature, in chunks.
-  MatrixX mass_matrix() const {
-    MatrixX mass = MatrixX::Zero(N4, N4);
+  /// Over the full quadrature, in chunks (memory stays small): the reduced mass M_A = sum_q
+  /// rho_q V_q a_q a_q^T (when `with_mass`), the gravity moment sum_q rho_q V_q a_q and each
+  /// handle's largest |weight|.
+  struct QuadratureSums {
+    MatrixX mass;
+    VectorX gravity_moment;
+    Eigen::RowVectorXd weight_bound;
+  };
+  QuadratureSums quadrature_sums(bool with_mass) const {
+    QuadratureSums out;
+    if (with_mass) out.mass = MatrixX::Zero(N4, N4);
+    out.gravity_moment = VectorX::Zero(N4);
     const long chunk = 4096;
     for (long start = 0; start < quad_points.rows(); start += chunk) {
       const long len = std::min(chunk, quad_points.rows() - start);
       const Points X = quad_points.middleRows(start, len);
-      const SkinnedPoints sp = skin_points(X, basis.evaluate(X, m, false), false);
+      const modes::HandleWeights hw = basis.evaluate(X, m, false);
+      const Eigen::RowVectorXd bound = hw.W.cwiseAbs().colwise().maxCoeff();
+      out.weight_bound = start == 0 ? bound : out.weight_bound.cwiseMax(bound);
+      const SkinnedPoints sp = skin_points(X, hw, false);
       const VectorX rv = quad_density.segment(start, len).cwiseProduct(quad_volumes.segment(start, len));
-      mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
+      if (with_mass) out.mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
+      out.gravity_moment.noalias() += sp.a * rv;
     }
-    return mass;
+    return out;
   }
   double mass_total() const { return quad_density.cwiseProduct(quad_volumes).sum(); }
 
@@ -368,24 +381,12 @@ Simulator::Simulator(const modes::ModeSet& ms, const SimulatorOptions& options) 
   s.elastic = s.make_elastic_term(s.cubature, quad_material);
   if (choice.static_start.size() > 0) s.fitted_start = s.make_elastic_term(choice.static_start, quad_material);
 
-  // reduced mass and gravity moment over the full quadrature, in chunks (memory stays small);
   // static solves need no mass (reduced_mass() makes it when asked): at the error estimate's
   // 4m modes it is 16x the reduced space's product
-  const bool with_mass = s.inertia || !options.initial_velocity.isZero();
-  MatrixX mass = MatrixX::Zero(with_mass ? s.N4 : 0, with_mass ? s.N4 : 0);
-  VectorX gravity_moment = VectorX::Zero(s.N4);
-  const long chunk = 4096;
-  for (long start = 0; start < s.quad_points.rows(); start += chunk) {
-    const long len = std::min(chunk, s.quad_points.rows() - start);
-    const Points X = s.quad_points.middleRows(start, len);
-    const modes::HandleWeights hw = s.basis.evaluate(X, s.m, false);
-    const Eigen::RowVectorXd bound = hw.W.cwiseAbs().colwise().maxCoeff();
-    s.weight_bound = start == 0 ? bound : s.weight_bound.cwiseMax(bound);
-    const SkinnedPoints sp = skin_points(X, hw, false);
-    const VectorX rv = s.quad_density.segment(start, len).cwiseProduct(s.quad_volumes.segment(start, len));
-    if (with_mass) mass.noalias() += sp.a * rv.asDiagonal() * sp.a.transpose();
-    gravity_moment.noalias() += sp.a * rv;
-  }
+  Impl::QuadratureSums sums = s.quadrature_sums(s.inertia || !options.initial_velocity.isZero());
+  MatrixX& mass = sums.mass;
+  VectorX& gravity_moment = sums.gravity_moment;
+  s.weight_bound = sums.weight_bound;
   s.Z.setZero(3, s.N4);
   s.V.setZero(3, s.N4);
   s.Z_tilde = s.Z;
@@ -742,7 +743,8 @@ double Simulator::elastic_energy() const { return impl_->elastic_only(impl_->Z);
 double Simulator::kinetic_energy() const { return impl_->kinetic(); }
 const MatrixX& Simulator::reduced_mass() const {
   Impl& s = *impl_;
-  if (s.inertia_term.mass().size() == 0) s.inertia_term = InertiaTerm(s.mass_matrix(), s.options.time_step);  // static: made when asked
+  if (s.inertia_term.mass().size() == 0)  // static: made when asked
+    s.inertia_term = InertiaTerm(s.quadrature_sums(true).mass, s.options.time_step);
   return s.inertia_term.mass();
 }
 double Simulator::objective(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) {

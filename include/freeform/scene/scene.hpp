@@ -134,6 +134,9 @@ const std::vector<SettingField<SceneEstimate>>& estimate_settings_table();
 /// Parses scene JSON; `folder` resolves relative paths. Errors name the field path.
 Scene parse_scene(const std::string& json_text, const std::string& folder, const std::string& source_name);
 Scene read_scene(const std::string& path);
+/// Throws freeform::Error when the scene's estimate settings cannot hold: an estimate or a
+/// target in a dynamic scene, a target beside an object's use_modes.
+void check_estimate(const Scene& scene);
 
 /// Reads a probe file (one "x y z" per line, '#' comments); errors name the line.
 Points read_probe_file(const std::string& path);

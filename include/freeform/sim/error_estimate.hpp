@@ -41,12 +41,16 @@ struct ErrorEstimate {
 /// The number of modes the enlarged space of an m-mode answer has: ceil(factor m), at most
 /// `available` (the kernels of the eigenproblem).
 long enlarged_modes(long m, double factor, long available);
+/// The same for a file whose eigenproblem has `active_kernels` kernels and the estimate's
+/// settings: ARPACK's margin below the kernels, and with finer kernels the file's m on top.
+/// With `required`, throws freeform::Error saying what to change when that is not above m.
+long enlarged_modes(long m, const ErrorEstimateSettings& settings, long active_kernels, bool required);
 
 class StaticErrorEstimator {
 public:
   /// `enlarged`: modes::enlarged_mode_set for `reduced_modes` modes; `options`: the reduced
-  /// simulator's (the estimator makes them static on the full quadrature, each solve started on
-  /// the grid coarsened 2x per axis, with the locking-free term wherever the law has lambda > 0).
+  /// simulator's (the estimator makes them static on the full quadrature, Newton keeping its
+  /// factorisation, with the locking-free term wherever the law has lambda > 0).
   StaticErrorEstimator(const modes::ModeSet& enlarged, long reduced_modes, SimulatorOptions options,
                        const ErrorEstimateSettings& settings);
   ~StaticErrorEstimator();
