@@ -8,6 +8,10 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 option(FREEFORM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FREEFORM_BUILD_APPS "Build ffbuild, ffsim and the benchmarks" ON)
+# The Python package (python/CMakeLists.txt) builds the library static, inside its extension
+# module, and installs only the module: a wheel holds no headers or CMake package.
+option(FREEFORM_SHARED "Build libfreeform as a shared library (static: position-independent, for the Python module)" ON)
+option(FREEFORM_INSTALL "Install rules for the library, its headers, tools and CMake package" ON)
 # Eigen's small dense kernels (the reduced Hessian, 4x4 moment matrices) run 2-3x faster with
 # the host's vector units. The flag is PUBLIC so that code linking FreeForm is compiled the same
 # way (Eigen's fixed-size types must agree on alignment across the library boundary).
@@ -52,7 +56,12 @@ configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/freefo
 
 # The library: include/ declares each stage, src/ compiles it (docs/design.md); the parsers (assimp, CGAL,
 # HDF5) and the ARPACK/CHOLMOD solve are compiled here so engines do not compile them.
-add_library(freeform SHARED
+if(FREEFORM_SHARED)
+  set(FREEFORM_LIBRARY_TYPE SHARED)
+else()
+  set(FREEFORM_LIBRARY_TYPE STATIC)
+endif()
+add_library(freeform ${FREEFORM_LIBRARY_TYPE}
   src/core/log.cpp
   src/core/hash.cpp
   src/core/settings_table.cpp
@@ -120,7 +129,7 @@ add_library(freeform SHARED
   src/fem/fem_scene.cpp
 )
 add_library(FreeForm::freeform ALIAS freeform)
-set_target_properties(freeform PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0 OUTPUT_NAME freeform)
+set_target_properties(freeform PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0 OUTPUT_NAME freeform POSITION_INDEPENDENT_CODE ON)
 target_include_directories(freeform
   PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -193,22 +202,26 @@ if(FREEFORM_BUILD_APPS)
   foreach(tool ffbuild ffsim ffref ffcompare ffbench_build ffbench_sim ffbench_world ffbench_locking)
     target_compile_options(${tool} PRIVATE ${FREEFORM_ARCH_FLAGS})
   endforeach()
-  install(TARGETS ffbuild ffsim ffref ffcompare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(FREEFORM_INSTALL)
+    install(TARGETS ffbuild ffsim ffref ffcompare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
 endif()
 
 # Installable package: find_package(FreeForm) gives FreeForm::freeform.
-install(TARGETS freeform EXPORT FreeFormTargets
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY include/freeform DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/freeform/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/freeform)
-install(EXPORT FreeFormTargets NAMESPACE FreeForm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
-configure_package_config_file(cmake/FreeFormConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
-write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfigVersion.cmake COMPATIBILITY SameMinorVersion)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+if(FREEFORM_INSTALL)
+  install(TARGETS freeform EXPORT FreeFormTargets
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(DIRECTORY include/freeform DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/freeform/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/freeform)
+  install(EXPORT FreeFormTargets NAMESPACE FreeForm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+  configure_package_config_file(cmake/FreeFormConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/FreeFormConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/FreeForm)
+endif()
 
 if(FREEFORM_BUILD_TESTS)
   enable_testing()

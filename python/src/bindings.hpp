@@ -1,0 +1,33 @@
+#pragma once
+// The extension module freeform._core (python/freeform/ wraps it): one unit per part of the
+// C++ API it exposes, in pipeline order. Long calls release the GIL; FreeForm's errors become
+// freeform.FreeFormError (a ValueError) with the C++ message.
+#include <pybind11/pybind11.h>
+
+#include <functional>
+#include <string>
+
+namespace freeform::python {
+
+/// Mode builds, build settings, mode sets and mode files (bind_build.cpp).
+void bind_build(pybind11::module_& m);
+/// Regions, motions and the simulator (bind_simulator.cpp).
+void bind_simulator(pybind11::module_& m);
+/// Scenes as ffsim runs them, trajectories, the FEM reference and the error metric (bind_scene.cpp).
+void bind_scene(pybind11::module_& m);
+
+/// While alive, every FreeForm log message also goes to `callback(level, text)` (called with
+/// the GIL held, from whichever thread logs); an empty callback changes nothing.
+class LogForwarding {
+public:
+  explicit LogForwarding(pybind11::object callback);
+  ~LogForwarding();
+  LogForwarding(const LogForwarding&) = delete;
+  LogForwarding& operator=(const LogForwarding&) = delete;
+
+private:
+  struct State;
+  State* state_ = nullptr;
+};
+
+}  // namespace freeform::python
