@@ -206,6 +206,13 @@ class Trajectory:
     def frames(self) -> int:
         return len(self.time)
 
+    def handle_state(self, frame: int = -1) -> np.ndarray:
+        """Frame `frame`'s Z (3 x 4n, the layout of Simulator.state); the file stores
+        z[12 j + 4 r + c] = Z_j(r, c)."""
+        z = self.state[frame]
+        n = z.size // 12
+        return z.reshape(n, 3, 4).transpose(1, 0, 2).reshape(3, 4 * n)
+
 
 def read_trajectory(path: str) -> Trajectory:
     """Reads a trajectory file (also one whose run was killed)."""

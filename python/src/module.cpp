@@ -45,6 +45,21 @@ private:
   py::object callback_;
 };
 
+// A sink that passes each message on to another logger, which applies its own level and sinks.
+class LoggerSink : public spdlog::sinks::base_sink<std::mutex> {
+public:
+  explicit LoggerSink(std::shared_ptr<spdlog::logger> target) : target_(std::move(target)) {}
+
+protected:
+  void sink_it_(const spdlog::details::log_msg& msg) override {
+    if (target_->should_log(msg.level)) target_->log(msg.source, msg.level, msg.payload);
+  }
+  void flush_() override { target_->flush(); }
+
+private:
+  std::shared_ptr<spdlog::logger> target_;
+};
+
 std::unique_ptr<tbb::global_control>& thread_limit() {
   static std::unique_ptr<tbb::global_control> limit;
   return limit;
@@ -60,11 +75,11 @@ LogForwarding::LogForwarding(py::object callback) {
   if (callback.is_none()) return;
   state_ = new State;
   state_->previous = logger();
-  auto sinks = state_->previous->sinks();
-  sinks.push_back(std::make_shared<PythonSink>(std::move(callback)));
-  state_->forwarding = std::make_shared<spdlog::logger>("freeform", sinks.begin(), sinks.end());
-  state_->forwarding->set_level(state_->previous->level());
-  state_->forwarding->set_pattern("[%^%l%$] %v");
+  // the callback hears info and above whatever the stderr level is (progress needs the stages)
+  const spdlog::sinks_init_list sinks = {std::make_shared<LoggerSink>(state_->previous),
+                                         std::make_shared<PythonSink>(std::move(callback))};
+  state_->forwarding = std::make_shared<spdlog::logger>("freeform", sinks);
+  state_->forwarding->set_level(std::min(state_->previous->level(), spdlog::level::info));
   set_logger(state_->forwarding);
 }
 
