@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libsuitesparse-dev libarpack2-dev libhdf5-dev libcgal-dev libassimp-dev
   libtbb-dev libspdlog-dev nlohmann-json3-dev libcli11-dev libnanoflann-dev libxxhash-dev
-  libpng-dev libgtest-dev python3
+  libpng-dev libgtest-dev python3 python3-dev python3-venv
   libopenblas0-pthread
 )
 missing=()

@@ -17,8 +17,9 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # CI skips the accuracy and convergence studies, each 6.8 s or more plain; they rerun, at larger
 # sizes, the code the kept tests run (docs/robustness.md lists which test covers what). `--all`
 # runs every test.
-# The installed-package consumer is the plain build's job.
-skip='installed_package_consumer'
+# The installed-package consumer and the Python package are the plain build's job (a Python
+# interpreter would need the sanitizer runtimes preloaded).
+skip='installed_package_consumer|python_package'
 if [[ "${1:-}" != "--all" ]]; then
   skip+='|BeamAccuracy\.|HardCases\.(StiffnessContrast|NearlyIncompressible|ThinPlate|RandomKernelPlacements|SparsePointCloud)'
   skip+='|FemSolver\.TipConverges|FittedCubature\.(StaticSag|StoredRuleIsReused|APoorRule)|FfbuildCli\.(BundledSplat|DefaultsScale)'

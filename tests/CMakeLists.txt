@@ -49,6 +49,10 @@ add_test(NAME installed_package_consumer
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 
+# The Python package: pip installs it into a virtual environment linked to this build, and pytest
+# compares it with the tools (scripts/test-python.sh, tests/python).
+add_test(NAME python_package COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/test-python.sh ${PROJECT_BINARY_DIR})
+
 # No numbered development history in the code, tests, scripts and docs (scripts/check_structure.sh).
 add_test(NAME structure_no_numbered_history COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_structure.sh)
 # Every #include points down the pipeline's layers (scripts/check_layers.py, docs/design.md).
