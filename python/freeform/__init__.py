@@ -36,7 +36,8 @@ __version__ = _core.__version__
 __all__ = [
     "FreeFormError", "ModeSet", "Region", "RigidMotion", "Simulator", "SkinnedPoints", "StepReport",
     "Trajectory", "build", "build_mesh", "build_point_cloud", "build_splats", "build_settings",
-    "compare", "compare_positions", "read_modes", "read_trajectory", "run_fem", "run_scene",
+    "compare", "compare_positions", "read_modes", "read_splats", "read_trajectory", "run_fem", "run_scene",
+    "splat_centres",
     "set_log_level", "set_threads",
 ]
 
@@ -178,6 +179,22 @@ def build_splats(centres: np.ndarray, scales: np.ndarray, rotations: np.ndarray,
                             np.asarray(rotations, dtype=np.float64),
                             np.asarray(opacities, dtype=np.float64).reshape(-1), c)
     return build(target, **kwargs)
+
+
+def read_splats(path: str, scale: float = 1.0) -> dict:
+    """A 3DGS splat file's Gaussians as FreeForm reads them (centres and scales times `scale`,
+    quaternions w, x, y, z, opacities in (0, 1)): numpy arrays in a dict."""
+    return _core.read_splats(os.fspath(path), scale)
+
+
+def splat_centres(modes: ModeSet) -> np.ndarray:
+    """The Gaussian centres of a splat build's input in the mode set's frame (input_scale
+    applied), the object's only when the build cropped the capture."""
+    if modes.input_kind != "splats":
+        raise FreeFormError(f"the mode set was built from a {modes.input_kind}, not from splats")
+    settings = modes.settings
+    centres = read_splats(settings["input"], settings.get("input_scale", 1.0))["centres"]
+    return centres[modes.object_points] if len(modes.object_points) else centres
 
 
 def _mode_settings(self: ModeSet) -> dict:

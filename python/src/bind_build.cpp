@@ -7,6 +7,7 @@
 #include "bindings.hpp"
 #include "freeform/core/error.hpp"
 #include "freeform/formats/ply_file.hpp"
+#include "freeform/geometry/gaussian_splats.hpp"
 #include "freeform/io/build_config.hpp"
 #include "freeform/io/mode_file.hpp"
 #include "freeform/modes/build_settings.hpp"
@@ -221,6 +222,25 @@ void bind_build(py::module_& m) {
       py::arg("config"), py::arg("settings_json"), py::arg("log_callback") = py::none(),
       "The modes and their dynamics cubature, as ffbuild builds them.");
 
+  m.def(
+      "read_splats",
+      [](const std::string& path, double scale) {
+        require(scale > 0, "scale must be > 0 (the build's input_scale)");
+        geometry::GaussianSplats g;
+        {
+          py::gil_scoped_release unlocked;
+          g = geometry::read_splats(path);
+        }
+        py::dict d;
+        d["centres"] = py::cast(Points(g.centres * scale));
+        d["scales"] = py::cast(Points(g.scales * scale));
+        d["rotations"] = py::cast(std::move(g.rotations));
+        d["opacities"] = py::cast(std::move(g.opacity));
+        return d;
+      },
+      py::arg("path"), py::arg("scale") = 1.0,
+      "A 3DGS splat file's Gaussians as FreeForm reads them: centres and scales (standard deviations) times "
+      "`scale`, unit quaternions (w, x, y, z), opacities in (0, 1).");
   m.def("write_mesh_input", &write_mesh_input, py::arg("path"), py::arg("vertices"), py::arg("faces"));
   m.def("write_point_cloud_input", &write_point_cloud_input, py::arg("path"), py::arg("points"), py::arg("normals"));
   m.def("write_splat_input", &write_splat_input, py::arg("path"), py::arg("centres"), py::arg("scales"),

@@ -205,6 +205,14 @@ void bind_simulator(py::module_& m) {
       .def("collider_gap", &Simulator::collider_gap, py::arg("id"))
       .def("set_point_forces", &Simulator::set_point_forces, py::arg("points"), py::arg("forces"))
       .def("step", &Simulator::step, py::call_guard<py::gil_scoped_release>(), "One implicit Euler step.")
+      .def("run_steps", [](Simulator& s, long steps) {
+            require(steps >= 1, "steps must be >= 1");
+            std::vector<sim::StepReport> reports;
+            reports.reserve(size_t(steps));
+            for (long k = 0; k < steps; ++k) reports.push_back(s.step());
+            return reports;
+          }, py::arg("steps"), py::call_guard<py::gil_scoped_release>(),
+          "Several implicit Euler steps in one call (the GIL released once); their reports.")
       .def("solve_static", &Simulator::solve_static, py::arg("fraction"), py::call_guard<py::gil_scoped_release>(),
            "Static equilibrium at a load fraction.")
       .def_property_readonly("time", &Simulator::time)
