@@ -26,6 +26,7 @@ pybind11_add_module(_core MODULE
   src/module.cpp
   src/bind_build.cpp
   src/bind_simulator.cpp
+  src/bind_world.cpp
   src/bind_scene.cpp)
 target_link_libraries(_core PRIVATE FreeForm::freeform)
 target_compile_options(_core PRIVATE -Wall -Wextra)

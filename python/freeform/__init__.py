@@ -25,6 +25,8 @@ from ._core import (
     Simulator,
     SkinnedPoints,
     StepReport,
+    World,
+    box_surface,
     compare_positions,
     read_modes,
     set_log_level,
@@ -35,7 +37,7 @@ __version__ = _core.__version__
 
 __all__ = [
     "FreeFormError", "ModeSet", "Region", "RigidMotion", "Simulator", "SkinnedPoints", "StepReport",
-    "Trajectory", "build", "build_mesh", "build_point_cloud", "build_splats", "build_settings",
+    "Trajectory", "World", "box_surface", "build", "build_mesh", "build_point_cloud", "build_splats", "build_settings",
     "compare", "compare_positions", "read_modes", "read_splats", "read_trajectory", "run_fem", "run_scene",
     "splat_centres",
     "set_log_level", "set_threads",

@@ -58,7 +58,15 @@ void apply_settings(const std::vector<SettingField<S>>& table, const std::string
   }
 }
 
-Eigen::Isometry3d isometry(const Eigen::Matrix4d& pose) {
+// Rest points P x 3, or an Error saying the shape.
+Points rest_points(const Points& points, const char* what) {
+  require(points.allFinite(), std::string(what) + " must be finite");
+  return points;
+}
+
+}  // namespace
+
+Eigen::Isometry3d pose_from_matrix(const Eigen::Matrix4d& pose) {
   require(pose.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1)), "a pose is a 4 x 4 rigid transform with last row 0 0 0 1");
   const Eigen::Matrix3d R = pose.topLeftCorner<3, 3>();
   require((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-9 && R.determinant() > 0,
@@ -68,14 +76,6 @@ Eigen::Isometry3d isometry(const Eigen::Matrix4d& pose) {
   iso.translation() = pose.topRightCorner<3, 1>();
   return iso;
 }
-
-// Rest points P x 3, or an Error saying the shape.
-Points rest_points(const Points& points, const char* what) {
-  require(points.allFinite(), std::string(what) + " must be finite");
-  return points;
-}
-
-}  // namespace
 
 void bind_simulator(py::module_& m) {
   py::class_<Region>(m, "Region", "A box, sphere or half-space of material (held, driven, pulled).")
@@ -195,11 +195,11 @@ void bind_simulator(py::module_& m) {
             require(F.rows() > 0 && F.minCoeff() >= 0 && F.maxCoeff() < V.rows(), "collider faces must index its vertices");
             geometry::TriangleMesh mesh{V, F};
             return s.add_collider(mesh, sim::ColliderContact{stiffness, distance, friction, slip_velocity},
-                                  rest_points(samples, "samples"), isometry(pose), name);
+                                  rest_points(samples, "samples"), pose_from_matrix(pose), name);
           }, py::arg("vertices"), py::arg("faces"), py::arg("samples"), py::arg("pose") = Eigen::Matrix4d::Identity(),
           py::arg("stiffness") = 0.0, py::arg("distance") = 0.0, py::arg("friction") = 0.0, py::arg("slip_velocity") = 0.0,
           py::arg("name") = "collider")
-      .def("set_collider_pose", [](Simulator& s, int id, const Eigen::Matrix4d& pose) { s.set_collider_pose(id, isometry(pose)); },
+      .def("set_collider_pose", [](Simulator& s, int id, const Eigen::Matrix4d& pose) { s.set_collider_pose(id, pose_from_matrix(pose)); },
            py::arg("id"), py::arg("pose"))
       .def("collider_force", &Simulator::collider_force, py::arg("id"))
       .def("collider_gap", &Simulator::collider_gap, py::arg("id"))

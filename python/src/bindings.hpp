@@ -4,6 +4,8 @@
 // freeform.FreeFormError (a ValueError) with the C++ message.
 #include <pybind11/pybind11.h>
 
+#include <Eigen/Geometry>
+
 #include <functional>
 #include <string>
 
@@ -13,8 +15,13 @@ namespace freeform::python {
 void bind_build(pybind11::module_& m);
 /// Regions, motions and the simulator (bind_simulator.cpp).
 void bind_simulator(pybind11::module_& m);
+/// Several simulators stepped together in contact (bind_world.cpp).
+void bind_world(pybind11::module_& m);
 /// Scenes as ffsim runs them, trajectories, the FEM reference and the error metric (bind_scene.cpp).
 void bind_scene(pybind11::module_& m);
+
+/// A 4 x 4 rigid transform (last row 0 0 0 1, a rotation block), or an Error saying what is wrong.
+Eigen::Isometry3d pose_from_matrix(const Eigen::Matrix4d& pose);
 
 /// While alive, every FreeForm log message also goes to `callback(level, text)` (called with
 /// the GIL held, from whichever thread logs); an empty callback changes nothing.

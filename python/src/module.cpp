@@ -123,5 +123,6 @@ PYBIND11_MODULE(_core, m) {
 
   freeform::python::bind_build(m);
   freeform::python::bind_simulator(m);
+  freeform::python::bind_world(m);
   freeform::python::bind_scene(m);
 }
