@@ -7,8 +7,8 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 status=0
-history=$(grep -rnE "\b([Ss]ession|[Ss]essions|[Ii]ssue|[Ss]top) [0-9]+" include src apps tests scripts docs README.md .ci \
-  --include='*.hpp' --include='*.cpp' --include='*.h' --include='*.md' --include='*.py' --include='*.sh' --include='run' \
+history=$(grep -rnE "\b([Ss]ession|[Ss]essions|[Ii]ssue|[Ss]top) [0-9]+" include src apps tests scripts docs python examples README.md pyproject.toml .ci \
+  --include='*.hpp' --include='*.cpp' --include='*.h' --include='*.md' --include='*.py' --include='*.pyi' --include='*.sh' --include='*.toml' --include='run' \
   --exclude=check_structure.sh)
 if [ -n "$history" ]; then
   echo "numbered development history (say what the code does now; history is the git log's):"
