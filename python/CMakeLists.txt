@@ -29,6 +29,13 @@ pybind11_add_module(_core MODULE
   src/bind_world.cpp
   src/bind_scene.cpp)
 target_link_libraries(_core PRIVATE FreeForm::freeform)
+if(NOT FREEFORM_PYTHON_PREFIX AND FREEFORM_NATIVE)
+  # Linked statically, the module and the library are one program: an inline function or Eigen
+  # kernel the bindings compile for another architecture would be the one copy the library
+  # calls too (the linker keeps one), and the numbers would differ from the tools' in the last
+  # bits. So the bindings are compiled as the library is.
+  target_compile_options(_core PRIVATE -march=native)
+endif()
 target_compile_options(_core PRIVATE -Wall -Wextra)
 # an installed FreeForm is found where it was installed (its lib/ goes into the module's RPATH)
 set_target_properties(_core PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)

@@ -1,6 +1,7 @@
 """Builds from Python against ffbuild: the same mode file to the bit, the same errors, arrays of
 the promised shape and dtype without copies."""
 import json
+import sys
 import threading
 
 import h5py
@@ -180,8 +181,9 @@ def test_builds_report_progress_and_release_the_gil(beam_config):
     assert [s for _, s, _, _ in seen] == list(ff.BUILD_STAGES)
     assert [f for f, _, _, _ in seen] == sorted(f for f, _, _, _ in seen) and seen[-1][0] == 1.0
     # between the first and last stage the build is in C++: holding the GIL there would let this
-    # loop run only in the switch intervals around the callbacks (5 ms each), a few percent of it
+    # loop run only in the switch intervals around the callbacks (one each), a few percent of it
     seconds = seen[-1][2] - seen[0][2]
     counted = seen[-1][3] - seen[0][3]
+    held_at_most = len(seen) * sys.getswitchinterval() * rate
     assert seconds > 0.2
-    assert counted > 0.25 * rate * seconds
+    assert counted > max(0.1 * rate * seconds, 3 * held_at_most)
