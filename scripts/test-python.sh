@@ -13,7 +13,7 @@ venv=$build/python-venv
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
 # the build requirements of pyproject.toml, installed once so the package builds without isolation
-"${pip[@]}" install "scikit-build-core>=0.8" "pybind11>=2.10" "numpy>=1.21" "pytest>=7" "h5py>=3"
+"${pip[@]}" install "scikit-build-core>=0.8" "pybind11>=2.10" "numpy>=1.21" "pytest>=7" "h5py>=3" "plyfile>=0.8"
 cmake --install "$build" --prefix "$build/python-prefix" >/dev/null
 "${pip[@]}" install --no-build-isolation . -C cmake.define.FREEFORM_PYTHON_PREFIX="$build/python-prefix" \
   -C build-dir="$build/python-build"
