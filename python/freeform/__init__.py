@@ -18,6 +18,7 @@ import numpy as np
 
 from . import _core
 from ._core import (
+    ErrorEstimator,
     FreeFormError,
     ModeSet,
     Region,
@@ -36,7 +37,7 @@ from ._core import (
 __version__ = _core.__version__
 
 __all__ = [
-    "FreeFormError", "ModeSet", "Region", "RigidMotion", "Simulator", "SkinnedPoints", "StepReport",
+    "ErrorEstimator", "FreeFormError", "ModeSet", "Region", "RigidMotion", "Simulator", "SkinnedPoints", "StepReport",
     "Trajectory", "World", "box_surface", "build", "build_mesh", "build_point_cloud", "build_splats", "build_settings",
     "compare", "compare_positions", "read_modes", "read_splats", "read_trajectory", "run_fem", "run_scene",
     "splat_centres",

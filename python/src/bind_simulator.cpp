@@ -8,6 +8,7 @@
 #include "bindings.hpp"
 #include "freeform/core/error.hpp"
 #include "freeform/io/build_config.hpp"
+#include "freeform/sim/error_estimate.hpp"
 #include "freeform/sim/simulator.hpp"
 
 namespace py = pybind11;
@@ -242,6 +243,56 @@ void bind_simulator(py::module_& m) {
             return py::make_tuple(E, g, hessian ? py::cast(std::move(H)) : py::object(py::none()));
           }, py::arg("state"), py::arg("hessian") = false,
           "The step's objective at Z: energy, gradient (3 x 4n) and optionally Hessian (12n x 12n).");
+
+  py::class_<sim::StaticErrorEstimator>(m, "ErrorEstimator",
+                                        "An a-posteriori estimate of a static answer's error (docs/accuracy.md, "
+                                        "\"Error estimates\"): a larger space of the same build, started from the answer.")
+      .def(py::init([](const modes::ModeSet& file, const Simulator& reduced, double modes_factor, double kernel_refinement,
+                       double tolerance) {
+             sim::ErrorEstimateSettings settings;
+             settings.modes_factor = modes_factor;
+             settings.kernel_refinement = kernel_refinement;
+             settings.tolerance = tolerance;
+             require(reduced.options().is_static, "the error estimate is of static answers: the simulator must be static=True");
+             py::gil_scoped_release unlocked;
+             return std::make_unique<sim::StaticErrorEstimator>(
+                 sim::make_error_estimator(file, reduced.modes_used(), reduced.options(), settings));
+           }),
+           py::arg("modes"), py::arg("reduced"), py::kw_only(), py::arg("modes_factor") = 4.0,
+           py::arg("kernel_refinement") = 2.0, py::arg("tolerance") = 5e-6,
+           "The estimator of `reduced`'s answers (a static simulator of `modes`); it rebuilds the larger space "
+           "from the mode file's input.")
+      .def_property_readonly("enlarged", &sim::StaticErrorEstimator::enlarged, py::return_value_policy::reference_internal,
+                             "The larger space's simulator: give it the reduced simulator's held and driven regions and pulls.")
+      .def(
+          "estimate",
+          [](sim::StaticErrorEstimator& e, const Simulator& reduced, double fraction, const Points& probes) {
+            sim::ErrorEstimate r;
+            {
+              py::gil_scoped_release unlocked;
+              r = e.estimate(reduced, fraction, probes);
+            }
+            const auto metrics = [](const sim::ErrorMetrics& m) {
+              py::dict d;
+              d["normalized_mse"] = m.normalized_mse;
+              d["normalized_max"] = m.normalized_max;
+              d["points"] = m.points;
+              d["length"] = m.length;
+              return d;
+            };
+            py::dict d;
+            d["modes"] = r.modes;
+            d["enlarged_modes"] = r.enlarged_modes;
+            d["probes"] = metrics(r.probes);
+            d["body"] = metrics(r.body);
+            d["probe_error"] = py::cast(std::move(r.probe_error));
+            d["iterations"] = r.iterations;
+            d["converged"] = r.converged;
+            d["seconds"] = r.seconds;
+            return d;
+          },
+          py::arg("reduced"), py::arg("fraction"), py::arg("probes"),
+          "The error of reduced's current answer at load fraction `fraction`, at rest `probes` and over the body.");
 }
 
 }  // namespace freeform::python
