@@ -3,8 +3,10 @@
 ffref's probe positions at several element sizes h, extrapolated to h = 0 by Richardson's rule
 x(h) = x* + C h^p, with one order p per scene and frame fitted to every probe coordinate of three
 successive sizes. Two triples of sizes give two extrapolations; their difference estimates the
-extrapolated reference's own error. Writes the extrapolation of the finest triple as a trajectory
-that ffcompare --reference reads (the finest mesh's file with its probes replaced), and
+extrapolated reference's own error. Where one order does not fit the differences (misfit above
+MISFIT: they do not shrink as a power of h), the finest mesh is the reference, its error
+estimated by its difference from the next finest. Writes the reference as a trajectory that
+ffcompare --reference reads (the finest mesh's file with its probes replaced), and
 docs/results/fem_reference.csv. Needs numpy and h5py.
 
     python3 scripts/fem_reference.py [--sizes 6 8 10 12] [--runs out/fem_ref]
@@ -22,6 +24,7 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 L = 5.0  # the beam's length: the metric's L
+MISFIT = 0.2  # the largest relative misfit of one order to the differences of three sizes
 
 
 def probes(path):
@@ -60,11 +63,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[6, 8, 10, 12], help="elements across the 1 m cross-section")
     ap.add_argument("--runs", default=os.path.join(ROOT, "out", "fem_ref"))
+    ap.add_argument("--tests", nargs="+", default=["bend", "twist"])
     args = ap.parse_args()
     sizes = sorted(args.sizes)
     assert len(sizes) >= 3, "three sizes or more"
     rows = []
-    for test in ("bend", "twist"):
+    for test in args.tests:
         files = {n: os.path.join(args.runs, f"fem_{test}_h{n}", f"{test}_static.h5") for n in sizes}
         x = {n: probes(files[n]) for n in sizes}
         frames = x[sizes[0]].shape[0]
@@ -82,22 +86,31 @@ def main():
                 orders.append((p, misfit))
             extrapolated[tuple(t)] = (out, orders[-1])
         best_t = tuple(triples[-1])
-        best = extrapolated[best_t][0]
+        fits = extrapolated[best_t][1][1] <= MISFIT
+        best = extrapolated[best_t][0] if fits else x[sizes[-1]]
+        if fits and len(triples) > 1:
+            estimate = nmse(extrapolated[tuple(triples[-2])][0][-1], best[-1])
+        else:
+            estimate = nmse(x[sizes[-2]][-1], x[sizes[-1]][-1])
+        chosen = ("extrapolated " + "/".join(map(str, best_t))) if fits else f"h = 1/{sizes[-1]}"
+        rows.append({"test": test, "what": "reference: " + chosen, "order": "", "order_misfit": "",
+                     "nmse_vs_best": estimate, "nmax_vs_best": ""})
         for t, (e, (p, misfit)) in extrapolated.items():
             rows.append({"test": test, "what": "extrapolated " + "/".join(map(str, t)), "order": round(p, 3),
                          "order_misfit": misfit, "nmse_vs_best": nmse(e[-1], best[-1]), "nmax_vs_best": nmax(e[-1], best[-1])})
         for n in sizes:
             rows.append({"test": test, "what": f"h = 1/{n}", "order": "", "order_misfit": "",
                          "nmse_vs_best": nmse(x[n][-1], best[-1]), "nmax_vs_best": nmax(x[n][-1], best[-1])})
-        target = os.path.join(args.runs, f"fem_{test}_extrapolated", f"{test}_static.h5")
+        target = os.path.join(args.runs, f"fem_{test}_reference", f"{test}_static.h5")
         os.makedirs(os.path.dirname(target), exist_ok=True)
         shutil.copyfile(files[sizes[-1]], target)
         with h5py.File(target, "r+") as f:
             f["/probes/positions"][...] = best
-            f["/meta"].attrs["method"] = "fem-extrapolated"
-            f["/meta"].attrs["reference"] = (f"Richardson extrapolation to h = 0 of ffref at h = 1/{best_t[0]}, "
-                                             f"1/{best_t[1]}, 1/{best_t[2]} m (scripts/fem_reference.py)")
-        print(f"{test}: wrote {target}")
+            if fits:
+                f["/meta"].attrs["method"] = "fem-extrapolated"
+                f["/meta"].attrs["reference"] = (f"Richardson extrapolation to h = 0 of ffref at h = 1/{best_t[0]}, "
+                                                 f"1/{best_t[1]}, 1/{best_t[2]} m (scripts/fem_reference.py)")
+        print(f"{test}: {chosen}, estimated within {estimate:.1e} (normalized MSE) of its limit; wrote {target}")
     for r in rows:
         print(r)
     path = os.path.join(ROOT, "docs", "results", "fem_reference.csv")
