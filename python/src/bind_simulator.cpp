@@ -205,6 +205,34 @@ void bind_simulator(py::module_& m) {
       .def("collider_force", &Simulator::collider_force, py::arg("id"))
       .def("collider_gap", &Simulator::collider_gap, py::arg("id"))
       .def("set_point_forces", &Simulator::set_point_forces, py::arg("points"), py::arg("forces"))
+      .def(
+          "add_energy_term",
+          [](Simulator& s, py::function term) {
+            // called from the solver's thread with the GIL released: take it for the call
+            auto call = std::make_shared<py::function>(std::move(term));
+            s.add_energy_term([call](const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) {
+              py::gil_scoped_acquire gil;
+              const py::tuple out = (*call)(Z, gradient != nullptr, hessian != nullptr);
+              require(out.size() == 3, "an energy term returns (energy, gradient or None, hessian or None)");
+              const double E = out[0].cast<double>();
+              if (gradient) {
+                require(!out[1].is_none(), "the energy term was asked for its gradient and returned None");
+                const MatrixX g = out[1].cast<MatrixX>();
+                require(g.rows() == 3 && g.cols() == gradient->cols(), "an energy term's gradient is 3 x 4n");
+                *gradient += g;
+              }
+              if (hessian) {
+                require(!out[2].is_none(), "the energy term was asked for its Hessian and returned None");
+                const MatrixX H = out[2].cast<MatrixX>();
+                require(H.rows() == hessian->rows() && H.cols() == hessian->cols(), "an energy term's Hessian is 12n x 12n");
+                *hessian += H;
+              }
+              return E;
+            });
+          },
+          py::arg("term"),
+          "An energy of the engine's own over the handles: term(Z, want_gradient, want_hessian) returns (E, dE/dZ "
+          "(3 x 4n) or None, d2E/dz2 (12n x 12n, z[r * 4n + c] = Z[r, c]) or None), called once per evaluation.")
       .def("step", &Simulator::step, py::call_guard<py::gil_scoped_release>(), "One implicit Euler step.")
       .def("run_steps", [](Simulator& s, long steps) {
             require(steps >= 1, "steps must be >= 1");

@@ -126,3 +126,37 @@ def test_a_thousand_steps_leak_nothing(beam_modes):
     # Python objects: under 64 bytes a step; native memory: the peak RSS grows by under 4 MiB
     assert after_python - before_python < 64 * 1000
     assert after_rss - before_rss < 4096
+
+
+def test_an_energy_term_from_python_acts_as_the_pull_it_models(beam_modes):
+    # E(Z) = -f . x(X) at one point is the potential of a force f there: the same run as add_pull
+    modes = ff.read_modes(str(beam_modes))
+    point = np.array([[1.9, 0.2, 0.2]])
+    force = np.array([0.0, 3.0, 1.0])
+    pulled = ff.Simulator(modes, gravity=GRAVITY)
+    pulled.add_held(HELD)
+    pulled.add_pull(point, force)
+    engine = ff.Simulator(modes, gravity=GRAVITY)
+    engine.add_held(HELD)
+    a = engine.skin(point).a[:, 0]  # x = X + Z a
+    calls = []
+
+    def potential(Z, want_gradient, want_hessian):
+        calls.append((want_gradient, want_hessian))
+        n4 = Z.shape[1]
+        return (-force @ (point[0] + Z @ a), -np.outer(force, a) if want_gradient else None,
+                np.zeros((3 * n4, 3 * n4)) if want_hessian else None)
+
+    engine.add_energy_term(potential)
+    for _ in range(10):
+        assert pulled.step().converged and engine.step().converged
+    assert np.abs(engine.state - pulled.state).max() <= 1e-10 * np.abs(pulled.state).max()
+    assert any(h for _, h in calls) and any(g for g, _ in calls)
+
+    def broken(Z, want_gradient, want_hessian):
+        return (0.0, np.zeros((2, 2)) if want_gradient else None, None)
+
+    bad = ff.Simulator(modes, gravity=GRAVITY)
+    bad.add_energy_term(broken)
+    with pytest.raises(ff.FreeFormError, match="gradient is 3 x 4n"):
+        bad.step()
