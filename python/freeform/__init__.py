@@ -119,6 +119,15 @@ class _StageProgress:
         if self.callback is not None:
             self.callback(index / len(BUILD_STAGES), stage, message)
 
+    def finish(self) -> None:
+        """The build is done: the stages it skipped (no cubature fit) count as reached."""
+        if self.reached < len(BUILD_STAGES):
+            if self.bar is not None:
+                self.bar.update(len(BUILD_STAGES) - self.reached)
+            self.reached = len(BUILD_STAGES)
+            if self.callback is not None:
+                self.callback(1.0, "done", "")
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
@@ -132,13 +141,15 @@ def build(input: Optional[str] = None, *, config: Optional[str] = None, progress
     ``modes=16``, ``material={"E": 5e6, "nu": 0.45}``, ``boundary={"held": [Region...]}``; a
     `config` file is read first and the keywords go on top of it. A bad setting raises
     FreeFormError with the config reader's message. `progress`: a callable
-    ``(fraction, stage, message)``, True for a tqdm bar, False for none; by default a bar when
+    ``(fraction, stage, message)`` (the last call has fraction 1.0), True for a tqdm bar, False for none; by default a bar when
     tqdm is installed and stderr is a terminal. The GIL is released while it builds.
     """
     text = _settings_json(input, settings)
     reporter = _StageProgress(progress)
     try:
-        return _core.build(os.fspath(config or ""), text, reporter if reporter.active else None)
+        modes = _core.build(os.fspath(config or ""), text, reporter if reporter.active else None)
+        reporter.finish()
+        return modes
     finally:
         reporter.close()
 

@@ -187,3 +187,10 @@ def test_builds_report_progress_and_release_the_gil(beam_config):
     held_at_most = len(seen) * sys.getswitchinterval() * rate
     assert seconds > 0.2
     assert counted > max(0.1 * rate * seconds, 3 * held_at_most)
+
+
+def test_progress_ends_at_one_without_a_cubature_fit():
+    seen = []
+    ff.build("box:1x0.3x0.3", modes=4, fit_cubature=False, progress=lambda f, s, m: seen.append((f, s)))
+    assert [s for _, s in seen] == list(ff.BUILD_STAGES[:-1]) + ["done"]
+    assert seen[-1][0] == 1.0
