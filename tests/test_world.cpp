@@ -491,3 +491,39 @@ TEST(World, TheSameCollisionInMillimetresIsTheMetresOneScaled) {
   EXPECT_GT((in_metres.topRows(at_start.rows()) - at_start).rowwise().norm().minCoeff(), 0.1);  // they moved
   EXPECT_LT((in_millimetres - in_metres).rowwise().norm().maxCoeff(), 1e-6 * 0.5);
 }
+
+TEST(World, AnOffsetImpactConvergesWithTheDefaultBudget) {
+  // two 0.3 m blocks at 1.5 and -1 m/s, the right one 5 cm higher: they meet corner-and-edge
+  // first and the impact step takes the world's Newton 61-85 iterations, more than a step alone
+  // (60). The default contact budget carries every step; the step-alone budget does not
+  modes::BuildSettings s;
+  s.input = "box:0.3x0.3x0.3";
+  s.modes = 6;
+  s.complete_clusters = true;
+  s.material = {1e6, 0.3, 800};
+  s.fit_cubature = false;
+  const modes::ModeSet block = pipeline::build(s);
+  const geometry::TriangleMesh surface = io::box_surface({0, 0, 0}, {0.3, 0.3, 0.3}, 6);
+  auto failed_steps = [&](int contact_iterations) {
+    sim::SimulatorOptions o;
+    o.solver.contact_iterations = contact_iterations;
+    o.initial_velocity = {1.5, 0, 0};
+    sim::Simulator left(block, o);
+    o.initial_velocity = {-1.0, 0, 0};
+    sim::Simulator right(block, o);
+    sim::World world;
+    world.add_object(left, Eigen::Isometry3d::Identity(), surface, "left");
+    world.add_object(right, Eigen::Isometry3d(Eigen::Translation3d(0.4, 0.05, 0)), surface, "right");
+    int failed = 0;
+    std::string message;
+    for (int k = 0; k < 30; ++k) {
+      const sim::StepReport r = world.step();
+      if (!r.converged) ++failed, message = r.message;
+      EXPECT_GT(world.contact_gap(), 0) << "step " << k;
+    }
+    if (failed > 0) EXPECT_NE(message.find("solver.contact_iterations"), std::string::npos) << message;
+    return failed;
+  };
+  EXPECT_EQ(failed_steps(sim::SolverSettings{}.contact_iterations), 0);
+  EXPECT_GT(failed_steps(60), 0);
+}

@@ -30,10 +30,11 @@ void zero_fixed(HandleMatrix& M, const std::vector<char>& fixed) {
 }
 }  // namespace
 
-std::string not_converged_message(int iterations, double gradient_norm, double initial_gradient_norm) {
+std::string not_converged_message(int iterations, double gradient_norm, double initial_gradient_norm,
+                                  const char* budget_setting) {
   std::ostringstream msg;
   msg << "Newton did not converge in " << iterations << " iterations (gradient norm " << gradient_norm << " from "
-      << initial_gradient_norm << "); raise solver.max_iterations, use more load steps or a smaller time step";
+      << initial_gradient_norm << "); raise " << budget_setting << ", use more load steps or a smaller time step";
   return msg.str();
 }
 

@@ -12,6 +12,9 @@ const std::vector<SettingField<SolverSettings>>& solver_settings_table() {
                  "1e-6 for time steps, 1e-9 for static solves (docs/benchmarks.md)"),
       setting<S>("solver.max_iterations", "", [](S& s) -> auto& { return s.max_iterations; }, "60", at_least(1),
                  "per time step or load step; not converging is an error in the log, the frame's `converged` flag, and exit code 1"),
+      setting<S>("solver.contact_iterations", "", [](S& s) -> auto& { return s.contact_iterations; }, "200", at_least(1),
+                 "Newton iterations of a step in which objects come near each other (an impact between objects takes more than "
+                 "a step alone; docs/simulation.md)"),
       setting<S>("solver.reuse_hessian", "", [](S& s) -> auto& { return s.reuse_hessian; }, "true", any_value(),
                  "dynamics: keep the Hessian factorisation across iterations and steps while Newton contracts (gradient ratio < 0.5, full steps)"),
       setting<S>("solver.watchdog", "", [](S& s) -> auto& { return s.watchdog; }, "true", any_value(),

@@ -29,6 +29,7 @@ struct World::Impl {
   long columns = 0;
   std::unique_ptr<ObjectContactTerm> term;
   NewtonSettings newton;
+  int contact_iterations = 0;  ///< the budget of a group whose objects come near each other (the objects' largest)
   // a solver per group of objects solved together, kept across steps while the group stays the
   // same (its factorisation and quasi-Newton pairs are of that group's Hessian)
   std::map<std::vector<long>, NewtonSolver> solvers;
@@ -82,8 +83,8 @@ struct World::Impl {
   StepReport stiffening_minimise(NewtonSolver& solver, const NewtonObjective& f, HandleMatrix& Z, bool near,
                                  double tolerance, bool reuse) {
     constexpr int kStiffenEvery = 10;
-    const int budget = newton.max_iterations;
     if (!near) return solver.minimise(f, Z, tolerance, reuse);  // an object nothing nears: as its simulator steps
+    const int budget = contact_iterations;
     StepReport total;
     for (int used = 0; used < budget;) {
       const int piece = std::min(kStiffenEvery, budget - used);
@@ -94,7 +95,7 @@ struct World::Impl {
       if (term->stiffen(full_state(Z))) solver.forget_factor();
     }
     if (!total.converged && total.iterations >= budget)
-      total.message = not_converged_message(budget, total.gradient_norm, total.initial_gradient_norm);
+      total.message = not_converged_message(budget, total.gradient_norm, total.initial_gradient_norm, "solver.contact_iterations");
     return total;
   }
 
@@ -340,7 +341,10 @@ int World::add_object(Simulator& simulator, const Eigen::Isometry3d& placement, 
   w.term = std::move(term);
   // one setting for every group's solver: the largest iteration budget of the objects', the first's others
   w.newton.max_iterations = 0;
-  for (const Simulator* s : w.objects) w.newton.max_iterations = std::max(w.newton.max_iterations, s->options().solver.max_iterations);
+  for (const Simulator* s : w.objects) {
+    w.newton.max_iterations = std::max(w.newton.max_iterations, s->options().solver.max_iterations);
+    w.contact_iterations = std::max(w.contact_iterations, s->options().solver.contact_iterations);
+  }
   w.newton.quasi_newton_pairs = w.objects[0]->options().solver.quasi_newton_pairs;
   w.newton.watchdog = w.objects[0]->options().solver.watchdog;
   w.solvers.clear();

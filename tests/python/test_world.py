@@ -24,11 +24,10 @@ def momentum(sim, modes):
 
 
 def test_two_blocks_thrown_at_each_other_bounce_keeping_their_momentum(block):
-    # unequal speeds, so the momentum check sees a net momentum; the impact of these takes the
-    # world's Newton more than the default 60 iterations in one step
-    solver = {"max_iterations": 400}
-    left = ff.Simulator(block, initial_velocity=[1.5, 0, 0], solver=solver)
-    right = ff.Simulator(block, initial_velocity=[-1.0, 0, 0], solver=solver)
+    # unequal speeds, so the momentum check sees a net momentum (the impact takes the world's
+    # Newton more iterations than a step alone: solver.contact_iterations)
+    left = ff.Simulator(block, initial_velocity=[1.5, 0, 0])
+    right = ff.Simulator(block, initial_velocity=[-1.0, 0, 0])
     world = ff.World()
     V, F = ff.box_surface([0, 0, 0], [0.3, 0.3, 0.3], 6)
     assert V.shape[1] == 3 and F.shape[1] == 3 and F.dtype == np.int32

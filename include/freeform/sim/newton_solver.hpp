@@ -33,8 +33,10 @@ struct StepReport {
   std::vector<double> energy_history;  ///< total energy after each Newton iteration
 };
 
-/// "Newton did not converge in `iterations` iterations (gradient norm ... from ...)", with the hint.
-std::string not_converged_message(int iterations, double gradient_norm, double initial_gradient_norm);
+/// "Newton did not converge in `iterations` iterations (gradient norm ... from ...)", with the
+/// hint naming `budget_setting`, the setting that gave those iterations.
+std::string not_converged_message(int iterations, double gradient_norm, double initial_gradient_norm,
+                                  const char* budget_setting = "solver.max_iterations");
 
 /// Adds the report of one round of a step (a solve after a collider increment) to the step's:
 /// counts summed, the last round's state and energies, the first round's initial gradient.
