@@ -67,6 +67,15 @@ py::array_t<double> stack(const std::vector<RowMatrixX>& frames) {
 
 }  // namespace
 
+py::dict metrics_dict(const sim::ErrorMetrics& metrics) {
+  py::dict d;
+  d["normalized_mse"] = metrics.normalized_mse;
+  d["normalized_max"] = metrics.normalized_max;
+  d["points"] = metrics.points;
+  d["length"] = metrics.length;
+  return d;
+}
+
 void bind_scene(py::module_& m) {
   m.def(
       "run_scene",
@@ -128,13 +137,7 @@ void bind_scene(py::module_& m) {
   m.def(
       "compare_positions",
       [](const Points& test, const Points& reference, double length, const std::optional<VectorX>& weights) {
-        const sim::ErrorMetrics e = sim::compare_positions(test, reference, length, weights ? &*weights : nullptr);
-        py::dict d;
-        d["normalized_mse"] = e.normalized_mse;
-        d["normalized_max"] = e.normalized_max;
-        d["points"] = e.points;
-        d["length"] = e.length;
-        return d;
+        return metrics_dict(sim::compare_positions(test, reference, length, weights ? &*weights : nullptr));
       },
       py::arg("test"), py::arg("reference"), py::arg("length"), py::arg("weights") = py::none(),
       "The normalized MSE and max of ../shared/EVALUATION.md between two point sets (L = length).");

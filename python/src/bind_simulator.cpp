@@ -300,19 +300,11 @@ void bind_simulator(py::module_& m) {
               py::gil_scoped_release unlocked;
               r = e.estimate(reduced, fraction, probes);
             }
-            const auto metrics = [](const sim::ErrorMetrics& m) {
-              py::dict d;
-              d["normalized_mse"] = m.normalized_mse;
-              d["normalized_max"] = m.normalized_max;
-              d["points"] = m.points;
-              d["length"] = m.length;
-              return d;
-            };
             py::dict d;
             d["modes"] = r.modes;
             d["enlarged_modes"] = r.enlarged_modes;
-            d["probes"] = metrics(r.probes);
-            d["body"] = metrics(r.body);
+            d["probes"] = metrics_dict(r.probes);
+            d["body"] = metrics_dict(r.body);
             d["probe_error"] = py::cast(std::move(r.probe_error));
             d["iterations"] = r.iterations;
             d["converged"] = r.converged;

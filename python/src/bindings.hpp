@@ -9,6 +9,8 @@
 #include <functional>
 #include <string>
 
+#include "freeform/sim/error_metrics.hpp"
+
 namespace freeform::python {
 
 /// Mode builds, build settings, mode sets and mode files (bind_build.cpp).
@@ -22,6 +24,10 @@ void bind_scene(pybind11::module_& m);
 
 /// A 4 x 4 rigid transform (last row 0 0 0 1, a rotation block), or an Error saying what is wrong.
 Eigen::Isometry3d pose_from_matrix(const Eigen::Matrix4d& pose);
+
+/// The error metric of ../shared/EVALUATION.md as a dict: normalized_mse, normalized_max, points,
+/// length (bind_scene.cpp).
+pybind11::dict metrics_dict(const sim::ErrorMetrics& metrics);
 
 /// While alive, every FreeForm log message also goes to `callback(level, text)` (called with
 /// the GIL held, from whichever thread logs); an empty callback changes nothing.
