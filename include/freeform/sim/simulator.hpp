@@ -49,8 +49,8 @@ struct SolverSettings {
   double tolerance = 0;
   int max_iterations = 60;   ///< Newton iterations per time step or load step
   /// Newton iterations of a world step in which objects come near each other: an impact between
-  /// objects takes more than a step alone (61 to 85 in offset collisions of two blocks, where 60
-  /// failed 3 of 15; docs/simulation.md)
+  /// objects takes more than a step alone (61 to 85 in offset collisions of two blocks in the
+  /// native build, where 60 failed 3 of 15; docs/simulation.md)
   int contact_iterations = 200;
   bool reuse_hessian = true; ///< dynamics: keep the factorisation while Newton converges fast
   int quasi_newton_pairs = 8; ///< dynamics: L-BFGS pairs that correct a kept factorisation (0: plain reuse)
