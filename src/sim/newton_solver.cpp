@@ -237,7 +237,8 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
       break;
     }
     const HandleMatrix step = Z_new - Z;
-    const double step_move = f.largest_move(step);
+    // a point's move is linear in the step, so a line search's step alpha D moves it alpha times D's
+    const double step_move = watched ? f.largest_move(step) : alpha * move;
     logger()->debug("newton {}: energy {:.9g} -> {:.9g}, |g| {:.3e}, step {:.3g} of {:.3g} allowed by contact, move {:.3e} m{}", it, E,
                     E_new, G.norm(), alpha, alpha_start, step_move, watched ? " (watchdog)" : "");
     const HandleMatrix G_old = G;

@@ -3,6 +3,8 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "freeform/core/error.hpp"
@@ -30,6 +32,20 @@ SkinnedPoints skin_points(const Points& points, const modes::HandleWeights& weig
     }
   });
   return s;
+}
+
+double SkinnedPoints::largest_move(const HandleMatrix& D) const {
+  // three dot products per point with D's rows (D^T's columns, contiguous) in one pass over a:
+  // the product D a repacks all of a (4n x P) at every call, which cost about as much as the
+  // gradient evaluation's own pass at m = 32 (docs/benchmarks.md, "ffsim on the beam")
+  const Eigen::Matrix<double, Eigen::Dynamic, 3> Dt = D.transpose();
+  double largest = 0;
+  for (long p = 0; p < a.cols(); ++p) {
+    const auto ap = a.col(p);
+    const Eigen::Vector3d u(Dt.col(0).dot(ap), Dt.col(1).dot(ap), Dt.col(2).dot(ap));
+    largest = std::max(largest, u.squaredNorm());
+  }
+  return std::sqrt(largest);
 }
 
 Points WeightedPoints::positions(const HandleMatrix& Z) const {

@@ -102,6 +102,7 @@ struct Simulator::Impl {
     const ElasticTerm& e = term ? *term : objective_term ? *objective_term : elastic;
     const double elastic_energy = e.evaluate(Zc, grad, hess, project);
     if (elastic_out) *elastic_out = elastic_energy;
+    if (grad) last_elastic = {Zc, *grad, elastic_energy, &e};  // the other terms add to grad below
     double E = elastic_energy;
     if (inertia) E += inertia_term.evaluate(Zc, Z_tilde, grad, hess);
     E += loads.evaluate(Zc, load, grad);
@@ -232,7 +233,7 @@ struct Simulator::Impl {
     const NewtonObjective f = objective();
     const bool reuse = keep_factor || (inertia && options.solver.reuse_hessian);
     StepReport report = newton_solver.minimise(f, Z, newton_tolerance(tolerance), reuse);
-    report.elastic_energy = elastic_only(Z);
+    if (!inertia) report.elastic_energy = reported_elastic(Z);  // a time step's comes with end_step
     return report;
   }
 
@@ -244,7 +245,7 @@ struct Simulator::Impl {
       evaluate(Zc, nullptr, &H.make_dense(3 * N4), project, nullptr, model ? hessian_term : nullptr);
     };
     // the largest move over the objective's cubature points
-    f.largest_move = [this](const HandleMatrix& D) { return (D * elastic.points().a).colwise().norm().maxCoeff(); };
+    f.largest_move = [this](const HandleMatrix& D) { return elastic.points().largest_move(D); };
     if (ground.active() || !colliders.empty())
       f.max_step = [this](const HandleMatrix& Zc, const HandleMatrix& D) {
         double alpha = ground.active() ? ground.max_step(Zc, D) : 1.0;
@@ -295,6 +296,30 @@ struct Simulator::Impl {
 
   double elastic_only(const HandleMatrix& Zc) const {
     return (objective_term ? *objective_term : elastic).evaluate(Zc, nullptr, nullptr, false);
+  }
+
+  // the elastic part of the objective's last evaluation with a gradient: where, its gradient,
+  // its energy and the term evaluated
+  struct ElasticSample {
+    HandleMatrix Z, gradient;
+    double energy = 0;
+    const ElasticTerm* term = nullptr;
+  };
+  mutable ElasticSample last_elastic;
+
+  /// The elastic energy at Zc for a step's report. Newton's converged answer is its last
+  /// evaluated state plus one correction that moves no point more than the tolerance, so the
+  /// last evaluation's energy plus its gradient times that correction is the energy there to
+  /// second order in the tolerance; an evaluation of its own cost a fifth of a time step at
+  /// m = 32 (docs/benchmarks.md). Evaluated when Zc is farther from the last evaluation.
+  double reported_elastic(const HandleMatrix& Zc) const {
+    const ElasticTerm& e = objective_term ? *objective_term : elastic;
+    const ElasticSample& last = last_elastic;
+    if (last.term == &e && last.Z.cols() == Zc.cols()) {
+      const HandleMatrix correction = Zc - last.Z;
+      if (e.points().largest_move(correction) <= newton_tolerance()) return last.energy + last.gradient.cwiseProduct(correction).sum();
+    }
+    return elastic_only(Zc);
   }
 
   /// The pressure space of the locking-free volumetric term (pressure_space.hpp) when the
@@ -618,6 +643,7 @@ StepReport Simulator::end_step(StepReport report) {
   s.V_previous = s.V;
   s.V = (s.Z - s.Z_start) / s.options.time_step;
   report.kinetic_energy = s.kinetic();
+  report.elastic_energy = s.reported_elastic(s.Z);
   return report;
 }
 

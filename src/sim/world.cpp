@@ -399,8 +399,9 @@ StepReport World::step() {
     it = std::find(groups.begin(), groups.end(), it->first) == groups.end() ? w.solvers.erase(it) : std::next(it);
   total.elastic_energy = total.kinetic_energy = 0;
   for (Simulator* s : w.objects) {
-    total.kinetic_energy += s->end_step(StepReport{}).kinetic_energy;
-    total.elastic_energy += s->elastic_energy();
+    const StepReport ended = s->end_step(StepReport{});
+    total.kinetic_energy += ended.kinetic_energy;
+    total.elastic_energy += ended.elastic_energy;
   }
   return total;
 }

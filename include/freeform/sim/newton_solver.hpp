@@ -27,7 +27,7 @@ struct StepReport {
   bool converged = false;
   double gradient_norm = 0, initial_gradient_norm = 0;
   double energy = 0;          ///< total incremental potential at the end
-  double elastic_energy = 0;  ///< J
+  double elastic_energy = 0;  ///< J, at the end (to second order in the Newton tolerance: simulator.cpp)
   double kinetic_energy = 0;  ///< J
   std::string message;        ///< why it did not converge, with a hint
   std::vector<double> energy_history;  ///< total energy after each Newton iteration

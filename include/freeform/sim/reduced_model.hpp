@@ -33,6 +33,8 @@ struct SkinnedPoints {
     x.noalias() += (Z * a).transpose();
     return x;
   }
+  /// max_p |D a_p| (m): the largest displacement of the points under a change D of the handles.
+  double largest_move(const HandleMatrix& D) const;
 };
 
 /// Output points skinned from their handle weights and gradients themselves: 4n numbers a point

@@ -198,7 +198,7 @@ public:
   double step_tolerance() const;
   /// The state Newton works on during a step (the step's start until the solve moves it).
   HandleMatrix& step_state();
-  /// Ends the step: velocity from the state reached, and the report's kinetic energy.
+  /// Ends the step: velocity from the state reached, and the report's kinetic and elastic energy.
   StepReport end_step(StepReport report);
 
 private:
