@@ -28,9 +28,11 @@ struct Run {
   bool converged = true;
 };
 
-Run run_row(const ff::modes::ModeSet& modes, int objects, int settle, int steps, bool ground, bool pushed, double tolerance) {
+Run run_row(const ff::modes::ModeSet& modes, int objects, int settle, int steps, bool ground, bool pushed, double tolerance,
+            bool watchdog) {
   ff::sim::SimulatorOptions o;
   o.solver.tolerance = tolerance;
+  o.solver.watchdog = watchdog;
   o.time_step = 1.0 / 60;
   o.gravity = {0, -9.81, 0};
   o.solver.max_iterations = 200;
@@ -75,13 +77,14 @@ int main(int argc, char** argv) {
   std::vector<int> counts = {1, 2, 5, 10, 20};
   int m = 16, steps = 60, repeat = 3, settle = 0;
   double tolerance = 0;
-  bool rest = false, verbose = false;
+  bool rest = false, verbose = false, no_watchdog = false;
   app.add_option("--objects", counts, "numbers of cubes");
   app.add_option("--modes", m, "modes per cube")->check(CLI::PositiveNumber);
   app.add_option("--steps", steps, "steps per run")->check(CLI::PositiveNumber);
   app.add_option("--repeat", repeat, "runs per count (median)")->check(CLI::PositiveNumber);
   app.add_option("--settle", settle, "steps before the timed ones")->check(CLI::NonNegativeNumber);
   app.add_option("--tolerance", tolerance, "Newton tolerance (largest point move / L; 0: the default for time steps)")->check(CLI::NonNegativeNumber);
+  app.add_flag("--no-watchdog", no_watchdog, "plain backtracking when a full Newton step raises the energy (every solve)");
   app.add_flag("--rest", rest, "no cube pushed: they stand on the ground");
   app.add_flag("-v,--verbose", verbose, "also debug messages (the world's groups, each Newton iteration)");
   CLI11_PARSE(app, argc, argv);
@@ -97,7 +100,7 @@ int main(int argc, char** argv) {
   std::printf("objects,handles,ground,pushed,settle,steps_per_second,newton_per_step,factorizations_per_step,converged\n");
   auto report = [&](int n, bool ground) {
     std::vector<Run> runs;
-    for (int k = 0; k < repeat; ++k) runs.push_back(run_row(modes, n, settle, steps, ground, !rest, tolerance));
+    for (int k = 0; k < repeat; ++k) runs.push_back(run_row(modes, n, settle, steps, ground, !rest, tolerance, !no_watchdog));
     std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) { return a.steps_per_second < b.steps_per_second; });
     const Run& mid = runs[runs.size() / 2];
     const bool all = std::all_of(runs.begin(), runs.end(), [](const Run& r) { return r.converged; });

@@ -115,7 +115,7 @@ void NewtonSolver::remember_step(const HandleMatrix& step, const HandleMatrix& g
 // changes (the factorisation at Z is restored) and the caller backtracks as usual.
 bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, const HandleMatrix& D, HandleMatrix G_trial,
                             double bound, StepReport& report, HandleMatrix& Z_out, double& E_out, HandleMatrix& G_out) {
-  if (!settings_.watchdog) return false;
+  if (!settings_.watchdog || f.in_contact) return false;
   eigen::BlockCholesky factor0 = std::move(factor_);  // refactor() builds a new one
   const auto s0 = qn_s_, y0 = qn_y_;
   const auto rho0 = qn_rho_;

@@ -252,6 +252,8 @@ struct Simulator::Impl {
         for (const ColliderContactTerm& c : colliders) alpha = std::min(alpha, c.max_step(Zc, D));
         return alpha;
       };
+    // not a collider's touch: an arm's strike needs the watchdog (docs/simulation.md, "Watchdog step")
+    f.in_contact = ground.active() && ground.touching();
     f.fixed = fixed_mask();
     return f;
   }

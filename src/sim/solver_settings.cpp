@@ -19,7 +19,8 @@ const std::vector<SettingField<SolverSettings>>& solver_settings_table() {
                  "dynamics: keep the Hessian factorisation across iterations and steps while Newton contracts (gradient ratio < 0.5, full steps)"),
       setting<S>("solver.watchdog", "", [](S& s) -> auto& { return s.watchdog; }, "true", any_value(),
                  "when a full Newton step raises the energy, try one more Newton step from it before backtracking, and keep both if "
-                 "they land below the Armijo bound (docs/robustness.md); ffsim and the FEM reference (ffref, ffcompare) both read it"),
+                 "they land below the Armijo bound (docs/robustness.md); not in steps that start on the ground or with objects near "
+                 "each other (docs/simulation.md); ffsim and the FEM reference (ffref, ffcompare) both read it"),
       setting<S>("solver.quasi_newton_pairs", "", [](S& s) -> auto& { return s.quasi_newton_pairs; }, "8", between(0, 100),
                  "dynamics: L-BFGS pairs that correct the kept factorisation (0: plain reuse; docs/simulation.md)"),
       setting<S>("solver.penalty_factor", "", [](S& s) -> auto& { return s.penalty_factor; }, "1000", positive(),

@@ -120,8 +120,8 @@ struct World::Impl {
   /// contact of its pairs, with the other objects standing at `world_state`), over the group's
   /// handles side by side. The contact is evaluated whenever the world has other objects, so that
   /// no iterate of an object alone crosses one standing still (CCD), even an iterate of a solve
-  /// a merge then discards.
-  NewtonObjective group_objective(const std::vector<NewtonObjective>& parts) {
+  /// a merge then discards. `near`: the group's objects come near each other (or another's).
+  NewtonObjective group_objective(const std::vector<NewtonObjective>& parts, bool near) {
     const bool touching = objects.size() > 1;
     const long cols = member_offsets.back();
     std::vector<std::vector<long>> coordinates;  // per member: the Hessian's coordinates of its handles
@@ -192,6 +192,8 @@ struct World::Impl {
           objects[size_t(members[k])]->step_state() = Zg.middleCols(member_offsets[k], handles_of(members[k]));
         observer();
       };
+    f.in_contact = near;
+    for (size_t k = 0; k < members.size(); ++k) f.in_contact = f.in_contact || own(k).in_contact;
     f.fixed.assign(size_t(3 * cols), 0);
     for (size_t k = 0; k < members.size(); ++k) {
       const long n4 = handles_of(members[k]);
@@ -212,7 +214,7 @@ struct World::Impl {
     for (long b : group) tolerance = std::min(tolerance, objects[size_t(b)]->step_tolerance());
     term->set_moving(group, world_state);
     HandleMatrix Zg = group_state(world_state);
-    const NewtonObjective f = group_objective(parts);
+    const NewtonObjective f = group_objective(parts, near);
     const auto solver = solvers.try_emplace(group, newton).first;
     const StepReport r = stiffening_minimise(solver->second, f, Zg, near, tolerance, reuse);
     term->set_moving({}, world_state);

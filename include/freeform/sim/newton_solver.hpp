@@ -57,6 +57,11 @@ struct NewtonObjective {
   /// The largest fraction (<= 1) of a step D from Z that the objective admits (continuous
   /// collision detection of a contact term); empty: 1. The line search starts there.
   std::function<double(const HandleMatrix& Z, const HandleMatrix& D)> max_step;
+  /// The step starts on the ground (a sample within its dhat) or with objects near each other.
+  /// Newton then takes no watchdog step: a full step that raises the energy there mostly rose
+  /// against a barrier, and the watchdog's Hessian at that trial point is one more
+  /// factorisation per iteration that saves none (docs/simulation.md, "Watchdog step").
+  bool in_contact = false;
   /// Coordinates (index r * 4n + c of Z(r, c)) that stay where they are: held or driven handles.
   std::vector<char> fixed;
   /// Called with every state Newton moves to (each iteration's and the converged answer's);

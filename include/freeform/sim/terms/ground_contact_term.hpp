@@ -51,6 +51,8 @@ public:
   double lowest_gap(const HandleMatrix& Z) const;
 
   bool active() const { return samples_.size() > 0; }
+  /// A sample was within dhat of the plane at the step's start (begin_step).
+  bool touching() const { return (lagged_normal_.array() > 0).any(); }
   const GroundContact& settings() const { return contact_; }
 
 private:
