@@ -24,7 +24,7 @@ namespace {
 constexpr double kSide = 0.5, kGap = 1e-3;
 
 struct Run {
-  double steps_per_second = 0, newton_per_step = 0, factorizations_per_step = 0;
+  double steps_per_second = 0, newton_per_step = 0, factorizations_per_step = 0, watchdog_per_step = 0, watchdog_kept_per_step = 0;
   bool converged = true;
 };
 
@@ -56,17 +56,21 @@ Run run_row(const ff::modes::ModeSet& modes, int objects, int settle, int steps,
   }
   Run r;
   for (int k = 0; k < settle; ++k) r.converged = world.step().converged && r.converged;
-  long iterations = 0, factorizations = 0;
+  long iterations = 0, factorizations = 0, watchdog_steps = 0, watchdog_kept = 0;
   ff::Stopwatch clock;
   for (int k = 0; k < steps; ++k) {
     const ff::sim::StepReport s = world.step();
     iterations += s.iterations;
     factorizations += s.factorizations;
+    watchdog_steps += s.watchdog_steps;
+    watchdog_kept += s.watchdog_accepted;
     r.converged = r.converged && s.converged;
   }
   r.steps_per_second = steps / clock.seconds();
   r.newton_per_step = double(iterations) / steps;
   r.factorizations_per_step = double(factorizations) / steps;
+  r.watchdog_per_step = double(watchdog_steps) / steps;
+  r.watchdog_kept_per_step = double(watchdog_kept) / steps;
   return r;
 }
 
@@ -97,15 +101,15 @@ int main(int argc, char** argv) {
   s.material = {1e7, 0.3, 500};
   ff::modes::ModeSet modes = ff::modes::build_modes(s);
   ff::sim::store_fitted_cubature(modes);
-  std::printf("objects,handles,ground,pushed,settle,steps_per_second,newton_per_step,factorizations_per_step,converged\n");
+  std::printf("objects,handles,ground,pushed,settle,steps_per_second,newton_per_step,factorizations_per_step,watchdog_per_step,watchdog_kept_per_step,converged\n");
   auto report = [&](int n, bool ground) {
     std::vector<Run> runs;
     for (int k = 0; k < repeat; ++k) runs.push_back(run_row(modes, n, settle, steps, ground, !rest, tolerance, !no_watchdog));
     std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) { return a.steps_per_second < b.steps_per_second; });
     const Run& mid = runs[runs.size() / 2];
     const bool all = std::all_of(runs.begin(), runs.end(), [](const Run& r) { return r.converged; });
-    std::printf("%d,%d,%d,%d,%d,%.2f,%.2f,%.2f,%d\n", n, n * m, int(ground), int(!rest), settle, mid.steps_per_second,
-                mid.newton_per_step, mid.factorizations_per_step, int(all));
+    std::printf("%d,%d,%d,%d,%d,%.2f,%.2f,%.2f,%.2f,%.2f,%d\n", n, n * m, int(ground), int(!rest), settle, mid.steps_per_second,
+                mid.newton_per_step, mid.factorizations_per_step, mid.watchdog_per_step, mid.watchdog_kept_per_step, int(all));
     std::fflush(stdout);
   };
   for (int n : counts) {
