@@ -2,7 +2,7 @@
 // "Objects in contact"). A row of N cubes (0.5 m, E 1e7 Pa, m modes each) stands on the ground
 // 1 mm apart, every other one pushed toward its neighbour at 0.2 m/s, so that neighbours
 // collide, rub and rest on the ground together (implicit Euler, h = 1/60 s, gravity, friction
-// 0.3). Medians over --repeat runs of --steps steps, one thread, timed after --settle steps that
+// 0.3 unless --friction). Medians over --repeat runs of --steps steps, one thread, timed after --settle steps that
 // are not; --rest pushes nothing (the cubes stand on the ground). N = 1 is also run without the
 // ground (free fall): the price of resting contact for one object.
 #include <CLI/CLI.hpp>
@@ -28,8 +28,12 @@ struct Run {
   bool converged = true;
 };
 
+struct Contact {
+  double friction = 0.3, slip_velocity = 0;  // 0: the automatic 1e-5 L/s
+};
+
 Run run_row(const ff::modes::ModeSet& modes, int objects, int settle, int steps, bool ground, bool pushed, double tolerance,
-            bool watchdog) {
+            bool watchdog, const Contact& friction) {
   ff::sim::SimulatorOptions o;
   o.solver.tolerance = tolerance;
   o.solver.watchdog = watchdog;
@@ -38,7 +42,8 @@ Run run_row(const ff::modes::ModeSet& modes, int objects, int settle, int steps,
   o.solver.max_iterations = 200;
   std::vector<std::unique_ptr<ff::sim::Simulator>> sims;
   ff::sim::WorldContact contact;
-  contact.friction = 0.3;
+  contact.friction = friction.friction;
+  contact.slip_velocity = friction.slip_velocity;
   ff::sim::World world(contact);
   const ff::geometry::TriangleMesh surface = ff::io::box_surface({0, 0, 0}, {kSide, kSide, kSide}, 6);
   for (int i = 0; i < objects; ++i) {
@@ -48,7 +53,8 @@ Run run_row(const ff::modes::ModeSet& modes, int objects, int settle, int steps,
     placement.translation() = Eigen::Vector3d(i * (kSide + kGap), kGap, 0);
     if (ground) {
       ff::sim::GroundContact g;
-      g.friction = 0.3;
+      g.friction = friction.friction;
+      g.slip_velocity = friction.slip_velocity;
       g.offset = -kGap;  // y >= -1 mm in the cube's own frame: the world's ground at y = 0
       sims.back()->set_ground(g, surface.V);
     }
@@ -82,6 +88,7 @@ int main(int argc, char** argv) {
   int m = 16, steps = 60, repeat = 3, settle = 0;
   double tolerance = 0;
   bool rest = false, verbose = false, no_watchdog = false;
+  Contact friction;
   app.add_option("--objects", counts, "numbers of cubes");
   app.add_option("--modes", m, "modes per cube")->check(CLI::PositiveNumber);
   app.add_option("--steps", steps, "steps per run")->check(CLI::PositiveNumber);
@@ -89,6 +96,8 @@ int main(int argc, char** argv) {
   app.add_option("--settle", settle, "steps before the timed ones")->check(CLI::NonNegativeNumber);
   app.add_option("--tolerance", tolerance, "Newton tolerance (largest point move / L; 0: the default for time steps)")->check(CLI::NonNegativeNumber);
   app.add_flag("--no-watchdog", no_watchdog, "plain backtracking when a full Newton step raises the energy (every solve)");
+  app.add_option("--friction", friction.friction, "friction coefficient, between the cubes and with the ground")->check(CLI::NonNegativeNumber);
+  app.add_option("--slip-velocity", friction.slip_velocity, "v_slip (m/s; 0: automatic, 1e-5 of the size per second)")->check(CLI::NonNegativeNumber);
   app.add_flag("--rest", rest, "no cube pushed: they stand on the ground");
   app.add_flag("-v,--verbose", verbose, "also debug messages (the world's groups, each Newton iteration)");
   CLI11_PARSE(app, argc, argv);
@@ -104,7 +113,7 @@ int main(int argc, char** argv) {
   std::printf("objects,handles,ground,pushed,settle,steps_per_second,newton_per_step,factorizations_per_step,watchdog_per_step,watchdog_kept_per_step,converged\n");
   auto report = [&](int n, bool ground) {
     std::vector<Run> runs;
-    for (int k = 0; k < repeat; ++k) runs.push_back(run_row(modes, n, settle, steps, ground, !rest, tolerance, !no_watchdog));
+    for (int k = 0; k < repeat; ++k) runs.push_back(run_row(modes, n, settle, steps, ground, !rest, tolerance, !no_watchdog, friction));
     std::sort(runs.begin(), runs.end(), [](const Run& a, const Run& b) { return a.steps_per_second < b.steps_per_second; });
     const Run& mid = runs[runs.size() / 2];
     const bool all = std::all_of(runs.begin(), runs.end(), [](const Run& r) { return r.converged; });

@@ -63,14 +63,24 @@ bool NewtonSolver::refactor(const NewtonObjective& f, const HandleMatrix& Z, Ste
   // small diagonal shift on top
   for (int attempt = 0; attempt < 3; ++attempt) {
     eigen::BlockSparseMatrix H;
-    f.hessian(Z, H, attempt >= 1, model_hessian_);
+    HessianRequest request;
+    request.project = attempt >= 1;
+    request.model = model_hessian_;
+    request.friction_bound = friction_bound_;
+    f.hessian(Z, H, request);
     for (size_t i = 0; i < f.fixed.size(); ++i)
       if (f.fixed[i]) H.fix(long(i));
     if (attempt == 2) H.shift_diagonal(1e-8 * H.largest_diagonal());
     const bool factored = factor_.compute(std::move(H));
     ++report.factorizations;
+    logger()->debug("newton: Hessian factored{}{}", request.friction_bound ? ", friction's curvature bounded" : "",
+                    request.project ? ", projected" : "");
     clear_pairs();
-    if (factored) { have_factor_ = true; return true; }
+    if (factored) {
+      have_factor_ = true;
+      factor_bounded_ = friction_bound_;
+      return true;
+    }
   }
   have_factor_ = false;
   return false;
@@ -117,6 +127,7 @@ bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, con
                             double bound, StepReport& report, HandleMatrix& Z_out, double& E_out, HandleMatrix& G_out) {
   if (!settings_.watchdog || f.in_contact) return false;
   eigen::BlockCholesky factor0 = std::move(factor_);  // refactor() builds a new one
+  const bool bounded0 = factor_bounded_;
   const auto s0 = qn_s_, y0 = qn_y_;
   const auto rho0 = qn_rho_;
   const HandleMatrix Z_trial = Z + D;
@@ -147,6 +158,7 @@ bool NewtonSolver::watchdog(const NewtonObjective& f, const HandleMatrix& Z, con
     qn_y_ = y0;
     qn_rho_ = rho0;
     have_factor_ = true;
+    factor_bounded_ = bounded0;
   }
   ++report.watchdog_steps;
   if (ok) ++report.watchdog_accepted;
@@ -158,6 +170,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
   StepReport report;
   const long N4 = Z.cols();
   model_hessian_ = true;
+  friction_bound_ = false;
   if (!reuse) have_factor_ = false;
   HandleMatrix G(3, N4);
   double E = f.value(Z, &G);
@@ -171,11 +184,25 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
   report.initial_gradient_norm = G.norm();
   double previous_gnorm = report.initial_gradient_norm;
   bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
+  // Friction's upper bound (contact::slip_potential) contracts linearly where contacts slide, by
+  // a ratio r the moves of successive directions show; a move then leaves about r / (1 - r) of
+  // itself still to go, and the tolerance is met when that remainder is below it.
+  double bounded_move = 0;  // the last direction's move with the bound (0: none yet)
+  double ratio = -1;        // the contraction of successive bounded moves (< 0: not seen yet)
+  bool bound_too_slow = false;
+  const auto within_tolerance = [&](double m) {
+    if (!factor_bounded_) return m <= tol;
+    if (ratio < 0) return false;
+    return m <= tol * std::min(1.0, (1 - ratio) / ratio);
+  };
   for (int it = 0; it < budget; ++it) {
     bool fresh = !have_factor_;  // the factorisation is of the Hessian at this Z
-    if (!have_factor_ && !refactor(f, Z, report)) {
-      report.message = "the Hessian could not be factored (not positive definite even after projection)";
-      break;
+    if (!have_factor_) {
+      if (!refactor(f, Z, report)) {
+        report.message = "the Hessian could not be factored (not positive definite even after projection)";
+        break;
+      }
+      stale = false;
     }
     auto direction = [&] {
       HandleMatrix d = as_matrix(-inverse_hessian_times(as_vector(G)), N4);
@@ -184,7 +211,19 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     };
     HandleMatrix D = direction();
     double move = f.largest_move(D);
-    if (move <= tol) {  // converged, whatever the age of the factorisation
+    if (factor_bounded_) {
+      ratio = bounded_move > 0 ? move / bounded_move : -1;
+      bounded_move = move;
+      if (ratio > 0.9) {  // too slow: the exact curvature for the rest of this call
+        friction_bound_ = false;
+        bound_too_slow = stale = true;
+        ratio = -1;
+      }
+    } else {
+      bounded_move = 0;
+      ratio = -1;
+    }
+    if (within_tolerance(move)) {  // converged, whatever the age of the factorisation
       // the last correction is still taken (one solve, no evaluation): a warm start that is
       // already within tolerance (an inertial prediction) would otherwise carry its error on;
       // bounded by collision detection as every step is (a gap can be far below the tolerance)
@@ -223,6 +262,11 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     }
     if (!accepted) {
       if (reuse && report.factorizations == 0) { have_factor_ = false; continue; }
+      if (f.friction && !friction_bound_ && !bound_too_slow) {  // once more with friction's upper bound
+        friction_bound_ = true;
+        have_factor_ = false;
+        continue;
+      }
       // rounding floor: the step no longer changes the energy measurably
       if (std::abs(E_new - E) <= 1e-13 * std::max(1.0, std::abs(E)) && alpha * move <= 1e3 * tol) {
         report.converged = true;
@@ -235,6 +279,13 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
       report.message = msg.str();
       report.iterations = it + 1;
       break;
+    }
+    // a step cut back by the line search (not by collision detection) where contacts rub mostly
+    // crossed a friction kink (a sliding contact that sticks): the next factorisation takes
+    // friction's upper bound, whose steps stop short of the kinks (contact::slip_potential)
+    if (f.friction && !friction_bound_ && !bound_too_slow && alpha < alpha_start) {
+      friction_bound_ = true;
+      have_factor_ = false;
     }
     const HandleMatrix step = Z_new - Z;
     // a point's move is linear in the step, so a line search's step alpha D moves it alpha times D's
@@ -251,12 +302,13 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     zero_fixed(G, f.fixed);
     if (reuse && !watched) remember_step(step, G - G_old);
     const double gnorm = G.norm();
-    // keep a reused factorisation only while Newton contracts fast
+    // keep a reused factorisation only while Newton contracts fast; friction's bound while its
+    // full steps are taken (the L-BFGS pairs correct its curvature along them)
     if (!reuse) have_factor_ = false;
-    else if (!gradient_at_new || watched || gnorm > 0.5 * previous_gnorm) stale = true;
+    else if (!gradient_at_new || watched || (gnorm > 0.5 * previous_gnorm && !factor_bounded_)) stale = true;
     previous_gnorm = gnorm;
     report.iterations = it + 1;
-    if (step_move <= tol) { report.converged = true; break; }
+    if (within_tolerance(step_move)) { report.converged = true; break; }
   }
   if (!report.converged && report.message.empty())
     report.message = not_converged_message(budget, G.norm(), report.initial_gradient_norm);

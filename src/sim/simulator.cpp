@@ -98,7 +98,7 @@ struct Simulator::Impl {
   /// The objective at Zc: the elastic energy of `term` (default: the objective's own rule) plus
   /// inertia, loads, penalties and the ground.
   double evaluate(const HandleMatrix& Zc, HandleMatrix* grad, MatrixX* hess, bool project, double* elastic_out = nullptr,
-                  const ElasticTerm* term = nullptr) const {
+                  const ElasticTerm* term = nullptr, bool friction_bound = false) const {
     const ElasticTerm& e = term ? *term : objective_term ? *objective_term : elastic;
     const double elastic_energy = e.evaluate(Zc, grad, hess, project);
     if (elastic_out) *elastic_out = elastic_energy;
@@ -108,10 +108,10 @@ struct Simulator::Impl {
     E += loads.evaluate(Zc, load, grad);
     // penalty targets move with the time in dynamics, with the load fraction in static solves
     for (const PenaltyTerm& pen : penalties) E += pen.evaluate(Zc, inertia ? time : load, !inertia, grad, hess);
-    if (ground.active()) E += ground.evaluate(Zc, grad, hess);
+    if (ground.active()) E += ground.evaluate(Zc, grad, hess, friction_bound);
     for (const ColliderContactTerm& c : colliders) {
       if (std::isinf(E)) return E;
-      E += c.evaluate(Zc, grad, hess, project);
+      E += c.evaluate(Zc, grad, hess, project, friction_bound);
     }
     for (const Simulator::EnergyTerm& term : engine_terms) {
       HandleMatrix g;
@@ -241,8 +241,8 @@ struct Simulator::Impl {
   NewtonObjective objective() {
     NewtonObjective f;
     f.value = [this](const HandleMatrix& Zc, HandleMatrix* grad) { return evaluate(Zc, grad, nullptr, false); };
-    f.hessian = [this](const HandleMatrix& Zc, eigen::BlockSparseMatrix& H, bool project, bool model) {
-      evaluate(Zc, nullptr, &H.make_dense(3 * N4), project, nullptr, model ? hessian_term : nullptr);
+    f.hessian = [this](const HandleMatrix& Zc, eigen::BlockSparseMatrix& H, const HessianRequest& r) {
+      evaluate(Zc, nullptr, &H.make_dense(3 * N4), r.project, nullptr, r.model ? hessian_term : nullptr, r.friction_bound);
     };
     // the largest move over the objective's cubature points
     f.largest_move = [this](const HandleMatrix& D) { return elastic.points().largest_move(D); };
@@ -254,6 +254,8 @@ struct Simulator::Impl {
       };
     // not a collider's touch: an arm's strike needs the watchdog (docs/simulation.md, "Watchdog step")
     f.in_contact = ground.active() && ground.touching();
+    f.friction = ground.active() && ground.rubbing();
+    for (const ColliderContactTerm& c : colliders) f.friction = f.friction || c.rubbing();
     f.fixed = fixed_mask();
     return f;
   }

@@ -153,14 +153,14 @@ struct World::Impl {
       }
       return E;
     };
-    f.hessian = [this, own, touching, coordinates](const HandleMatrix& Zg, eigen::BlockSparseMatrix& H, bool project, bool model) {
+    f.hessian = [this, own, touching, coordinates](const HandleMatrix& Zg, eigen::BlockSparseMatrix& H, const HessianRequest& r) {
       H = eigen::BlockSparseMatrix(coordinates);
       for (size_t k = 0; k < members.size(); ++k) {
         eigen::BlockSparseMatrix one;
-        own(k).hessian(Zg.middleCols(member_offsets[k], handles_of(members[k])), one, project, model);
+        own(k).hessian(Zg.middleCols(member_offsets[k], handles_of(members[k])), one, r);
         H.diagonal(long(k)) = std::move(one.diagonal(0));
       }
-      if (touching) term->evaluate(full_state(Zg), nullptr, &H);
+      if (touching) term->evaluate(full_state(Zg), nullptr, &H, r.friction_bound);
     };
     f.largest_move = [this, own](const HandleMatrix& D) {
       double move = 0;
@@ -193,7 +193,11 @@ struct World::Impl {
         observer();
       };
     f.in_contact = near;
-    for (size_t k = 0; k < members.size(); ++k) f.in_contact = f.in_contact || own(k).in_contact;
+    f.friction = touching && term->rubbing();
+    for (size_t k = 0; k < members.size(); ++k) {
+      f.in_contact = f.in_contact || own(k).in_contact;
+      f.friction = f.friction || own(k).friction;
+    }
     f.fixed.assign(size_t(3 * cols), 0);
     for (size_t k = 0; k < members.size(); ++k) {
       const long n4 = handles_of(members[k]);
@@ -375,9 +379,10 @@ StepReport World::step() {
   const HandleMatrix warm = w.joint_step_state();
   if (w.term->max_step(Z0, warm - Z0) < 1) w.scatter(Z0);
   w.term->begin_step(Z0, h);
-  // the objects that can touch in this step, by the motion from the start to the warm start; the
-  // solve joins more where they come nearer (Impl::solve)
-  std::vector<std::vector<long>> groups = w.components(w.term->near_pairs(Z0, w.joint_step_state()));
+  // the objects that can touch in this step, by the motion from the start to the warm start
+  // even where that start is not taken (it crosses another object: they are about to touch);
+  // the solve joins more where they come nearer (Impl::solve)
+  std::vector<std::vector<long>> groups = w.components(w.term->near_pairs(Z0, warm));
   const bool alone = w.objects.size() == 1;
   const bool reuse = w.objects[0]->options().solver.reuse_hessian;
   StepReport total;

@@ -42,16 +42,25 @@ std::string not_converged_message(int iterations, double gradient_norm, double i
 /// counts summed, the last round's state and energies, the first round's initial gradient.
 void add_round(StepReport& total, const StepReport& round, bool first);
 
+/// Which Hessian Newton asks the objective for.
+struct HessianRequest {
+  bool project = false;  ///< projected per point to positive semi-definite
+  /// a cheaper model of it may be given (a static solve's fitted rule); false once Newton has
+  /// seen the model contract slowly
+  bool model = false;
+  /// friction's curvature from its quadratic upper bound (contact::slip_potential), asked for
+  /// after a backtracked step in contact; a converged answer is confirmed without it
+  bool friction_bound = false;
+};
+
 /// The objective as Newton sees it.
 struct NewtonObjective {
   /// E(Z); with `gradient` (3 x 4n, sized by the caller), dE/dZ written into it.
   std::function<double(const HandleMatrix& Z, HandleMatrix* gradient)> value;
   /// d^2E/dz^2 over the coordinates r * 4n + c of Z(r, c) (12n x 12n, block (r, r') = d^2 E /
   /// dZ_r dZ_r') written into `hessian`: one dense block for one object (make_dense), or a block
-  /// per object and coupling blocks where objects touch (a world). Projected per point when
-  /// `project`. `model`: a cheaper model of it may be given (a static solve's fitted rule);
-  /// false once Newton has seen the model contract slowly.
-  std::function<void(const HandleMatrix& Z, eigen::BlockSparseMatrix& hessian, bool project, bool model)> hessian;
+  /// per object and coupling blocks where objects touch (a world), as `request` asks.
+  std::function<void(const HandleMatrix& Z, eigen::BlockSparseMatrix& hessian, const HessianRequest& request)> hessian;
   /// The largest displacement (m) of the object's points under a change `step` of Z.
   std::function<double(const HandleMatrix& step)> largest_move;
   /// The largest fraction (<= 1) of a step D from Z that the objective admits (continuous
@@ -62,6 +71,8 @@ struct NewtonObjective {
   /// against a barrier, and the watchdog's Hessian at that trial point is one more
   /// factorisation per iteration that saves none (docs/simulation.md, "Watchdog step").
   bool in_contact = false;
+  /// Some contact has friction in this step (its normal force lagged at the step's start).
+  bool friction = false;
   /// Coordinates (index r * 4n + c of Z(r, c)) that stay where they are: held or driven handles.
   std::vector<char> fixed;
   /// Called with every state Newton moves to (each iteration's and the converged answer's);
@@ -101,6 +112,8 @@ private:
   eigen::BlockCholesky factor_;
   bool have_factor_ = false;
   bool model_hessian_ = true;  // the objective's Hessian model is still in use this call
+  bool friction_bound_ = false;  // the next factorisation takes friction's upper bound (HessianRequest)
+  bool factor_bounded_ = false;  // the kept factorisation took it
   std::vector<VectorX> qn_s_, qn_y_;  // L-BFGS pairs since the factorisation, oldest first
   std::vector<double> qn_rho_;
 };

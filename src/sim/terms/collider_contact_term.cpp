@@ -136,7 +136,7 @@ struct ColliderContactTerm::Impl {
   }
 
   /// Per sample: energy, gradient in x and Hessian coefficient; false when it touches nothing.
-  bool sample_terms(long i, const Eigen::Vector3d& x, bool project, double& energy, Eigen::Vector3d& g,
+  bool sample_terms(long i, const Eigen::Vector3d& x, bool project, bool friction_bound, double& energy, Eigen::Vector3d& g,
                     Eigen::Matrix3d* coefficient) const {
     const double dh = contact.distance;
     const bool rubbing = eps > 0 && lagged_normal(i) > 0;
@@ -171,7 +171,7 @@ struct ColliderContactTerm::Impl {
       const double scale = contact.friction * lagged_normal(i);
       const Eigen::Vector3d y_now = pose * touched.row(i).transpose(), y_start = start_pose * touched.row(i).transpose();
       const Eigen::Vector2d u = tangents[size_t(i)].transpose() * ((x - start.row(i).transpose()) - (y_now - y_start));
-      const contact::SlipPotential f = contact::slip_potential(u, eps);
+      const contact::SlipPotential f = contact::slip_potential(u, eps, friction_bound);
       energy += scale * f.value;
       g += scale * (tangents[size_t(i)] * f.gradient);
       if (coefficient) *coefficient += scale * (tangents[size_t(i)] * f.hessian * tangents[size_t(i)].transpose());
@@ -264,7 +264,10 @@ const Eigen::Isometry3d& ColliderContactTerm::pose() const { return impl_->pose;
 const std::string& ColliderContactTerm::name() const { return impl_->name; }
 const ColliderContact& ColliderContactTerm::settings() const { return impl_->contact; }
 
-double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) const {
+bool ColliderContactTerm::rubbing() const { return impl_->eps > 0 && (impl_->lagged_normal.array() > 0).any(); }
+
+double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project,
+                                     bool friction_bound) const {
   const Impl& s = *impl_;
   const Points X = s.positions(Z);
   std::vector<long> near;
@@ -275,7 +278,7 @@ double ColliderContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradie
     double e = 0;
     Eigen::Vector3d g;
     Eigen::Matrix3d c;
-    const bool active = s.sample_terms(i, X.row(i).transpose(), project, e, g, hessian ? &c : nullptr);
+    const bool active = s.sample_terms(i, X.row(i).transpose(), project, friction_bound, e, g, hessian ? &c : nullptr);
     if (std::isinf(e)) return kInf;
     if (!active) continue;
     E += e;
@@ -355,7 +358,7 @@ Eigen::Vector3d ColliderContactTerm::force(const HandleMatrix& Z) const {
   for (long i = 0; i < X.rows(); ++i) {
     double e = 0;
     Eigen::Vector3d g;
-    if (s.sample_terms(i, X.row(i).transpose(), true, e, g, nullptr)) total -= g;
+    if (s.sample_terms(i, X.row(i).transpose(), true, false, e, g, nullptr)) total -= g;
   }
   return total;
 }

@@ -59,7 +59,7 @@ void GroundContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
 }
 
 bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& energy, Eigen::Vector3d& gradient_x,
-                                     Eigen::Matrix3d* coefficient) const {
+                                     Eigen::Matrix3d* coefficient, bool friction_bound) const {
   const double dh = contact_.distance;
   const double d = n_.dot(x) - c_;
   if (!(d > 0)) {
@@ -81,7 +81,7 @@ bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& e
   if (rubbing) {
     const double scale = contact_.friction * lagged_normal_(i);
     const Eigen::Vector2d u = tangents_.transpose() * (x - start_.row(i).transpose());
-    const contact::SlipPotential f = contact::slip_potential(u, eps_);
+    const contact::SlipPotential f = contact::slip_potential(u, eps_, friction_bound);
     energy += scale * f.value;
     gradient_x += scale * (tangents_ * f.gradient);
     if (coefficient) *coefficient += scale * (tangents_ * f.hessian * tangents_.transpose());
@@ -89,7 +89,7 @@ bool GroundContactTerm::sample_terms(long i, const Eigen::Vector3d& x, double& e
   return true;
 }
 
-double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const {
+double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool friction_bound) const {
   const long N4 = samples_.a.rows();
   // the gaps of all samples in one product (n^T Z a); positions, in one product too, only of the
   // samples that touch (gap below dhat) or rub (friction from the step's start)
@@ -111,7 +111,7 @@ double GroundContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient
     const long i = near[size_t(j)];
     double e = 0;
     const Eigen::Vector3d x = samples_.rest.row(i).transpose() + displacement.col(j);
-    if (sample_terms(i, x, e, grads[size_t(j)], hessian ? &coefs[size_t(j)] : nullptr)) E += e;
+    if (sample_terms(i, x, e, grads[size_t(j)], hessian ? &coefs[size_t(j)] : nullptr, friction_bound)) E += e;
   }
   contact::add_sample_terms(A, grads, coefs, gradient, hessian);
   return E;

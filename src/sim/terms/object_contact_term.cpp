@@ -197,7 +197,7 @@ struct ObjectContactTerm::Impl {
   }
 
   /// The rows of the barrier at x and of friction (lagged contacts); false when surfaces touch.
-  bool rows(const std::vector<WorldPoints>& x, std::vector<ContactRow>& out, double* energy) const {
+  bool rows(const std::vector<WorldPoints>& x, std::vector<ContactRow>& out, double* energy, bool friction_bound = false) const {
     out.clear();
     double E = 0;
     const bool clear = for_each_contact(x, false, [&](long a, long i, long b, const Nearest& n, const Eigen::Vector3d& p) {
@@ -229,7 +229,7 @@ struct ObjectContactTerm::Impl {
         c += l.at.wb(k) * x[size_t(l.at.b)].row(l.at.vb[size_t(k)]).transpose();
       }
       const Eigen::Vector2d u = l.tangent.transpose() * ((xi - l.x0) - (c - l.c0));
-      const contact::SlipPotential f = contact::slip_potential(u, l.eps);
+      const contact::SlipPotential f = contact::slip_potential(u, l.eps, friction_bound);
       const double scale = friction[pair_index(l.at.a, l.at.b)] * l.normal_force;
       E += scale * f.value;
       ContactRow row = l.at;
@@ -569,13 +569,21 @@ void ObjectContactTerm::begin_step(const HandleMatrix& Z, double time_step) {
                                        const Eigen::Vector3d& q) { lag(s.edge_edge(a, e, b, f, st), d, p, q); });
 }
 
-double ObjectContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const {
+double ObjectContactTerm::evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian,
+                                   bool friction_bound) const {
   const Impl& s = *impl_;
   std::vector<ContactRow> rows;
   double E = 0;
-  if (!s.rows(s.positions(Z), rows, &E)) return kInf;
+  if (!s.rows(s.positions(Z), rows, &E, friction_bound)) return kInf;
   s.assemble(rows, gradient, hessian);
   return E;
+}
+
+bool ObjectContactTerm::rubbing() const {
+  const Impl& s = *impl_;
+  return std::any_of(s.lagged.begin(), s.lagged.end(), [&s](const Lagged& l) {
+    return s.counts(l.at.a, l.at.b, false) && l.normal_force > 0 && s.friction[s.pair_index(l.at.a, l.at.b)] > 0;
+  });
 }
 
 double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D) const {

@@ -52,8 +52,10 @@ public:
   const Eigen::Isometry3d& pose() const;
 
   /// E(Z) (+infinity when a sample touches the collider); adds the gradient and Hessian when
-  /// given, the Hessian's negative part dropped when `project`.
-  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project) const;
+  /// given, the Hessian's negative part dropped when `project`, friction's curvature from its
+  /// quadratic upper bound when `friction_bound` (contact::slip_potential).
+  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool project,
+                  bool friction_bound = false) const;
 
   /// The largest fraction (<= 1) of the change D from Z that keeps every sample's distance to
   /// the collider above contact::floor_gap of what it is (along the straight path of each sample,
@@ -67,6 +69,8 @@ public:
   Eigen::Vector3d force(const HandleMatrix& Z) const;
   /// The smallest sample-to-collider distance at Z (m).
   double lowest_gap(const HandleMatrix& Z) const;
+  /// A sample touching at the step's start has friction this step.
+  bool rubbing() const;
   const std::string& name() const;
   const ColliderContact& settings() const;
 

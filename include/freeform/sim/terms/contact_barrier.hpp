@@ -44,25 +44,34 @@ inline double barrier_curvature(double d, double dh) {
 /// The friction potential of one contact for the tangential slip u (2-vector): f0(|u|), its
 /// gradient f1(|u|)/|u| u and IPC's positive semi-definite Hessian f1/y I - u u^T / (eps^2 y)
 /// below eps (eigenvalues f1/y and 2 (1 - y/eps) / eps), f1/y (I - u u^T / y^2) beyond.
+///
+/// `upper_bound`: the Hessian f1/y I instead, the curvature of the quadratic in u that touches
+/// f0(|u|) at u and lies above it everywhere (f0(sqrt(s)) is concave in s = |u|^2). Along u the
+/// exact curvature is f1' (0 beyond eps), so a Newton step from a sliding contact whose answer
+/// sticks overshoots the kink at u = 0 and the line search halves toward it; the bound's step
+/// stops short of the kink instead, and near a sticking answer contracts quadratically (the
+/// majorise-minimise step of iteratively reweighted least squares). Where the answer slides it
+/// contracts only linearly, so Newton asks for it only after a backtracked step (newton_solver.cpp).
 struct SlipPotential {
   double value = 0;
   Eigen::Vector2d gradient = Eigen::Vector2d::Zero();
   Eigen::Matrix2d hessian = Eigen::Matrix2d::Zero();
 };
 
-inline SlipPotential slip_potential(const Eigen::Vector2d& u, double eps) {
+inline SlipPotential slip_potential(const Eigen::Vector2d& u, double eps, bool upper_bound = false) {
   SlipPotential out;
   const double y = u.norm();
   if (y >= eps) {
     out.value = y;
     out.gradient = u / y;
-    out.hessian = (Eigen::Matrix2d::Identity() - u * u.transpose() / (y * y)) / y;
+    out.hessian = Eigen::Matrix2d::Identity() / y;
+    if (!upper_bound) out.hessian -= u * u.transpose() / (y * y * y);
   } else {
     out.value = -y * y * y / (3 * eps * eps) + y * y / eps + eps / 3;
     const double f1_over_y = -y / (eps * eps) + 2 / eps;
     out.gradient = f1_over_y * u;
     out.hessian = f1_over_y * Eigen::Matrix2d::Identity();
-    if (y > 0) out.hessian -= u * u.transpose() / (eps * eps * y);
+    if (y > 0 && !upper_bound) out.hessian -= u * u.transpose() / (eps * eps * y);
   }
   return out;
 }

@@ -38,8 +38,10 @@ public:
   /// length `time_step`; 0: no friction, as in static solves).
   void begin_step(const HandleMatrix& Z, double time_step);
 
-  /// E(Z) (+infinity when a sample is at or below the plane); adds the gradient and Hessian when given.
-  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian) const;
+  /// E(Z) (+infinity when a sample is at or below the plane); adds the gradient and Hessian when
+  /// given, friction's curvature from its quadratic upper bound when `friction_bound`
+  /// (contact::slip_potential).
+  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, MatrixX* hessian, bool friction_bound = false) const;
 
   /// The largest fraction (<= 1) of the change D from Z that keeps every gap above a tenth of
   /// what it is (point-to-plane continuous collision detection: gaps are linear along D).
@@ -53,13 +55,15 @@ public:
   bool active() const { return samples_.size() > 0; }
   /// A sample was within dhat of the plane at the step's start (begin_step).
   bool touching() const { return (lagged_normal_.array() > 0).any(); }
+  /// A sample touching at the step's start has friction this step.
+  bool rubbing() const { return eps_ > 0 && touching(); }
   const GroundContact& settings() const { return contact_; }
 
 private:
   /// Per sample: the force on it (3-vector) and the Hessian coefficient c_i (3 x 3); false
   /// when the sample touches nothing. Returns +infinity energy through `energy` at d <= 0.
   bool sample_terms(long i, const Eigen::Vector3d& x, double& energy, Eigen::Vector3d& force,
-                    Eigen::Matrix3d* coefficient) const;
+                    Eigen::Matrix3d* coefficient, bool friction_bound = false) const;
 
   /// n . x_i - c for every sample at Z (one product).
   VectorX gaps(const HandleMatrix& Z) const;

@@ -66,8 +66,12 @@ public:
   bool stiffen(const HandleMatrix& Z);
   /// E(Z) (+infinity when two surfaces touch); adds the gradient (3 x 4N) and the projected
   /// Hessian when given: to body b's diagonal block (its own layout r * 4n_b + c) and to the
-  /// coupling block of each pair in contact.
-  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const;
+  /// coupling block of each pair in contact; friction's curvature from its quadratic upper bound
+  /// when `friction_bound` (contact::slip_potential).
+  double evaluate(const HandleMatrix& Z, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian,
+                  bool friction_bound = false) const;
+  /// A contact of the moving objects (set_moving) lagged at the step's start has friction.
+  bool rubbing() const;
   /// The largest fraction (<= 1) of the joint change D from Z that keeps every vertex-triangle
   /// and edge-edge distance above contact::floor_gap of itself.
   double max_step(const HandleMatrix& Z, const HandleMatrix& D) const;
