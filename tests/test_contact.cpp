@@ -7,11 +7,15 @@
 
 #include <cmath>
 #include <fstream>
+#include <random>
+
+#include <Eigen/Eigenvalues>
 
 #include "freeform/io/mode_file.hpp"
 #include "freeform/io/surface_output.hpp"
 #include "freeform/scene/scene.hpp"
 #include "freeform/sim/simulator.hpp"
+#include "freeform/sim/terms/contact_barrier.hpp"
 #include "freeform/sim/terms/ground_contact_term.hpp"
 
 using namespace freeform;
@@ -151,6 +155,73 @@ TEST(GroundContact, ABlockOnAnInclineSlidesWithCoulombsAcceleration) {
   const double a = fft::fitted_acceleration(x, 30, 90, h);
   const double expected = 9.81 * (std::sin(theta) - mu * std::cos(theta));
   EXPECT_NEAR(a / expected, 1.0, 0.02) << "acceleration " << a << " m/s^2, Coulomb " << expected;
+}
+
+// The friction Hessian's upper bound (contact::slip_potential, taken by Newton after a
+// backtracked step in contact): its quadratic at u lies above f0(|v|) for every v, sliding or
+// within the smoothing; IPC's exact Hessian's quadratic does not (it dips below f0 across the
+// kink at zero slip), which is why a step from a sliding contact overshoots a sticking answer.
+TEST(GroundContact, FrictionsUpperBoundLiesAboveItsPotentialAndTheExactQuadraticDoesNot) {
+  const double eps = 1e-3;
+  std::mt19937 gen(11);
+  std::normal_distribution<double> n(0, 1);
+  const auto quadratic = [](const sim::contact::SlipPotential& f, const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+    return f.value + f.gradient.dot(v - u) + 0.5 * (v - u).dot(f.hessian * (v - u));
+  };
+  const auto f0 = [eps](const Eigen::Vector2d& v) { return sim::contact::slip_potential(v, eps).value; };
+  double worst_bound = 0, worst_exact = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Eigen::Vector2d u = eps * std::exp(2 * n(gen)) * Eigen::Vector2d(n(gen), n(gen)).normalized();
+    const Eigen::Vector2d v = eps * std::exp(2 * n(gen)) * Eigen::Vector2d(n(gen), n(gen)).normalized();
+    const auto bound = sim::contact::slip_potential(u, eps, true), exact = sim::contact::slip_potential(u, eps);
+    EXPECT_EQ(bound.value, exact.value);
+    EXPECT_EQ(bound.gradient, exact.gradient);
+    const double scale = std::max({f0(u), f0(v), eps});
+    worst_bound = std::min(worst_bound, (quadratic(bound, u, v) - f0(v)) / scale);
+    worst_exact = std::min(worst_exact, (quadratic(exact, u, v) - f0(v)) / scale);
+    // the bound's curvature is the exact one's plus a positive semi-definite part
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(bound.hessian - exact.hessian).eigenvalues().minCoeff(),
+              -1e-12 * bound.hessian.norm());
+  }
+  EXPECT_GT(worst_bound, -1e-12);
+  EXPECT_LT(worst_exact, -0.5);  // measured -2: the exact quadratic is far below across the kink
+}
+
+// A cube thrown along the ground stops where Coulomb says: implicit Euler with the friction
+// force mu m g decelerates it by a = mu g a step, v_k = v0 - k a h while positive, so it slides
+// h sum_k v_k and then sticks. This is the stop a sliding contact's Newton step overshot.
+TEST(GroundContact, AThrownBlockStopsWhereCoulombSaysAndStaysThere) {
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.gravity = {0, -9.81, 0};
+  const double h = o.time_step, mu = 0.3, v0 = 1.5, a = mu * 9.81;
+  sim::Simulator S(ms, o);
+  sim::GroundContact c;
+  c.offset = -0.5e-3 * ms.bounding_length;
+  c.friction = mu;
+  S.set_ground(c, surface_samples(0.5));
+  const auto probe = S.skin(centre(0.5));
+  for (int k = 0; k < 60; ++k) ASSERT_TRUE(S.step().converged);  // settled: the lagged normal force is the weight
+  // thrown along x: the first mode is constant, so its translation column moves every point alike
+  const double w0 = S.skin(centre(0.5)).a(3, 0);
+  HandleMatrix V = HandleMatrix::Zero(3, S.state().cols());
+  V(0, 3) = v0 / w0;
+  S.set_state(S.state(), V);
+  const double x0 = probe.positions(S.state())(0, 0);
+  double expected = 0;
+  for (int k = 1; v0 - k * a * h > 0; ++k) expected += h * (v0 - k * a * h);
+  int iterations = 0;
+  std::vector<double> x;
+  for (int k = 0; k < 120; ++k) {
+    const auto r = S.step();
+    ASSERT_TRUE(r.converged) << k << ": " << r.message;
+    iterations += r.iterations;
+    x.push_back(probe.positions(S.state())(0, 0) - x0);
+  }
+  // measured 0.99987 of it, and 3e-8 m of creep in the second second
+  EXPECT_NEAR(x[59] / expected, 1.0, 0.01) << "slid " << x[59] << " m, Coulomb " << expected << " m";
+  EXPECT_LT(std::abs(x.back() - x[59]), 1e-4 * 0.5) << "moved " << x.back() - x[59] << " m after stopping";
+  RecordProperty("newton_iterations", iterations);
 }
 
 TEST(GroundContact, AFastBodyNeverCrossesTheGround) {
