@@ -186,14 +186,17 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
   bool stale = false;  // the kept factorisation is contracting slowly: refactor unless this is the last step
   // Friction's upper bound (contact::slip_potential) contracts linearly where contacts slide, by
   // a ratio r the moves of successive directions show; a move then leaves about r / (1 - r) of
-  // itself still to go, and the tolerance is met when that remainder is below it.
+  // itself still to go, and the tolerance is met when that remainder is below it. Until two
+  // moves show r (a bounded factorisation kept from the last call), r is the largest the solver
+  // keeps the bound for, kMaxRatio: a body at rest then converges without a step.
+  constexpr double kMaxRatio = 0.9;
   double bounded_move = 0;  // the last direction's move with the bound (0: none yet)
   double ratio = -1;        // the contraction of successive bounded moves (< 0: not seen yet)
   bool bound_too_slow = false;
   const auto within_tolerance = [&](double m) {
     if (!factor_bounded_) return m <= tol;
-    if (ratio < 0) return false;
-    return m <= tol * std::min(1.0, (1 - ratio) / ratio);
+    const double r = ratio < 0 ? kMaxRatio : ratio;
+    return m <= tol * std::min(1.0, (1 - r) / r);
   };
   for (int it = 0; it < budget; ++it) {
     bool fresh = !have_factor_;  // the factorisation is of the Hessian at this Z
@@ -214,7 +217,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     if (factor_bounded_) {
       ratio = bounded_move > 0 ? move / bounded_move : -1;
       bounded_move = move;
-      if (ratio > 0.9) {  // too slow: the exact curvature for the rest of this call
+      if (ratio > kMaxRatio) {  // too slow: the exact curvature for the rest of this call
         friction_bound_ = false;
         bound_too_slow = stale = true;
         ratio = -1;
