@@ -118,17 +118,22 @@ TEST(GroundContact, ARestingBodyCarriesItsWeightAndStaysPut) {
 }
 
 namespace {
+/// The cube under `gravity` on the ground y >= 0 with friction mu, starting within the barrier's band.
+sim::Simulator cube_on_ground(const Eigen::Vector3d& gravity, double mu) {
+  sim::SimulatorOptions o;
+  o.gravity = gravity;
+  sim::Simulator S(stiff_cube(), o);
+  sim::GroundContact c;
+  c.offset = -0.5e-3 * stiff_cube().bounding_length;
+  c.friction = mu;
+  S.set_ground(c, surface_samples(0.5));
+  return S;
+}
+
 /// The cube on a ground tilted by theta (gravity tilted instead), friction mu: the centre's
 /// positions along the slope, one per step of 1/60 s, for `steps` steps.
 std::vector<double> slide(double theta, double mu, int steps) {
-  const auto& ms = stiff_cube();
-  sim::SimulatorOptions o;
-  o.gravity = 9.81 * Eigen::Vector3d(std::sin(theta), -std::cos(theta), 0);
-  sim::Simulator S(ms, o);
-  sim::GroundContact c;
-  c.offset = -0.5e-3 * ms.bounding_length;
-  c.friction = mu;
-  S.set_ground(c, surface_samples(0.5));
+  sim::Simulator S = cube_on_ground(9.81 * Eigen::Vector3d(std::sin(theta), -std::cos(theta), 0), mu);
   const auto probe = S.skin(centre(0.5));
   std::vector<double> x;
   for (int k = 0; k < steps; ++k) {
@@ -191,15 +196,9 @@ TEST(GroundContact, FrictionsUpperBoundLiesAboveItsPotentialAndTheExactQuadratic
 // force mu m g decelerates it by a = mu g a step, v_k = v0 - k a h while positive, so it slides
 // h sum_k v_k and then sticks. This is the stop a sliding contact's Newton step overshot.
 TEST(GroundContact, AThrownBlockStopsWhereCoulombSaysAndStaysThere) {
-  const auto& ms = stiff_cube();
-  sim::SimulatorOptions o;
-  o.gravity = {0, -9.81, 0};
-  const double h = o.time_step, mu = 0.3, v0 = 1.5, a = mu * 9.81;
-  sim::Simulator S(ms, o);
-  sim::GroundContact c;
-  c.offset = -0.5e-3 * ms.bounding_length;
-  c.friction = mu;
-  S.set_ground(c, surface_samples(0.5));
+  const double mu = 0.3, v0 = 1.5, a = mu * 9.81;
+  sim::Simulator S = cube_on_ground({0, -9.81, 0}, mu);
+  const double h = S.options().time_step;
   const auto probe = S.skin(centre(0.5));
   for (int k = 0; k < 60; ++k) ASSERT_TRUE(S.step().converged);  // settled: the lagged normal force is the weight
   // thrown along x: the first mode is constant, so its translation column moves every point alike
