@@ -220,7 +220,6 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
       if (ratio > kMaxRatio) {  // too slow: the exact curvature for the rest of this call
         friction_bound_ = false;
         bound_too_slow = stale = true;
-        ratio = -1;
       }
     } else {
       bounded_move = 0;
