@@ -193,6 +193,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
   double bounded_move = 0;  // the last direction's move with the bound (0: none yet)
   double ratio = -1;        // the contraction of successive bounded moves (< 0: not seen yet)
   bool bound_too_slow = false;
+  const auto may_bound = [&] { return f.friction && !friction_bound_ && !bound_too_slow; };
   const auto within_tolerance = [&](double m) {
     if (!factor_bounded_) return m <= tol;
     const double r = ratio < 0 ? kMaxRatio : ratio;
@@ -264,7 +265,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     }
     if (!accepted) {
       if (reuse && report.factorizations == 0) { have_factor_ = false; continue; }
-      if (f.friction && !friction_bound_ && !bound_too_slow) {  // once more with friction's upper bound
+      if (may_bound()) {  // once more with friction's upper bound
         friction_bound_ = true;
         have_factor_ = false;
         continue;
@@ -285,7 +286,7 @@ StepReport NewtonSolver::minimise(const NewtonObjective& f, HandleMatrix& Z, dou
     // a step cut back by the line search (not by collision detection) where contacts rub mostly
     // crossed a friction kink (a sliding contact that sticks): the next factorisation takes
     // friction's upper bound, whose steps stop short of the kinks (contact::slip_potential)
-    if (f.friction && !friction_bound_ && !bound_too_slow && alpha < alpha_start) {
+    if (may_bound() && alpha < alpha_start) {
       friction_bound_ = true;
       have_factor_ = false;
     }

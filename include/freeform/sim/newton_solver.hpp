@@ -49,7 +49,7 @@ struct HessianRequest {
   /// seen the model contract slowly
   bool model = false;
   /// friction's curvature from its quadratic upper bound (contact::slip_potential), asked for
-  /// after a backtracked step in contact; a converged answer is confirmed without it
+  /// after a backtracked step in a step with friction (newton_solver.cpp)
   bool friction_bound = false;
 };
 
