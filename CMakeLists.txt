@@ -107,6 +107,7 @@ add_library(freeform ${FREEFORM_LIBRARY_TYPE}
   src/sim/terms/elastic_term.cpp
   src/sim/terms/penalty_term.cpp
   src/sim/terms/contact_barrier.cpp
+  src/sim/terms/contact_point_pairs.cpp
   src/sim/terms/ground_contact_term.cpp
   src/sim/terms/collider_contact_term.cpp
   src/sim/terms/object_contact_term.cpp
@@ -171,7 +172,7 @@ set(FREEFORM_SANITIZED_SOURCES
   src/scene/scene.cpp src/fem/fem_scene.cpp
   src/sim/neo_hookean.cpp src/sim/reduced_model.cpp src/sim/cubature.cpp src/sim/nnls.cpp
   src/sim/fitted_cubature.cpp src/sim/terms/elastic_term.cpp src/sim/terms/penalty_term.cpp
-  src/sim/terms/contact_barrier.cpp src/sim/terms/ground_contact_term.cpp src/sim/terms/collider_contact_term.cpp
+  src/sim/terms/contact_barrier.cpp src/sim/terms/contact_point_pairs.cpp src/sim/terms/ground_contact_term.cpp src/sim/terms/collider_contact_term.cpp
   src/sim/terms/object_contact_term.cpp src/geometry/triangle_grid.cpp
   src/sim/newton_solver.cpp src/sim/solver_settings.cpp src/sim/cubature_choice.cpp
   src/sim/simulator.cpp src/sim/world.cpp

@@ -25,6 +25,7 @@ add_executable(freeform_tests
   test_splat_preview.cpp
   test_hard_cases.cpp
   test_contact.cpp
+  test_contact_point_pairs.cpp
   test_colliders.cpp
   test_world.cpp
   test_error_estimate.cpp

@@ -19,6 +19,7 @@
 #include "freeform/geometry/triangle_distance.hpp"
 #include "freeform/geometry/triangle_grid.hpp"
 #include "freeform/sim/terms/contact_barrier.hpp"
+#include "freeform/sim/terms/contact_point_pairs.hpp"
 
 namespace freeform::sim {
 
@@ -30,16 +31,7 @@ constexpr double kMostBoost = 1024;  // the adaptive stiffness's largest factor
 
 using WorldPoints = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
-/// A world-space contact between a point of body `a` and one of body `b`, each a combination of
-/// up to three of its vertices (a vertex and a triangle's closest point, or two edges' closest
-/// points): its energy's gradient g and Hessian H in y = sum_k wa_k x_va_k - sum_k wb_k x_vb_k.
-struct ContactRow {
-  long a = 0, b = 0;
-  std::array<long, 3> va{}, vb{};
-  Eigen::Vector3d wa = Eigen::Vector3d::Zero(), wb = Eigen::Vector3d::Zero();
-  Eigen::Vector3d g = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-};
+using ContactRow = contact::PointPair;
 
 /// A contact lagged at the step's start, for friction: its two points (a vertex and a triangle's
 /// point, or two edges' points) with their weights fixed, as a row without g and H.
@@ -262,22 +254,6 @@ struct ObjectContactTerm::Impl {
     return r;
   }
 
-  /// u_a = sum_k wa_k a_va_k for the first body, u_b = -sum_k wb_k a_vb_k for the second.
-  VectorX vertex_map(const ContactRow& r) const {
-    const MatrixX& A = bodies[size_t(r.a)].vertices.a;
-    VectorX u = VectorX::Zero(A.rows());
-    for (int k = 0; k < 3; ++k)
-      if (r.wa(k) != 0) u += r.wa(k) * A.col(r.va[size_t(k)]);
-    return u;
-  }
-  VectorX triangle_map(const ContactRow& r) const {
-    const MatrixX& A = bodies[size_t(r.b)].vertices.a;
-    VectorX u = VectorX::Zero(A.rows());
-    for (int k = 0; k < 3; ++k)
-      if (r.wb(k) != 0) u -= r.wb(k) * A.col(r.vb[size_t(k)]);
-    return u;
-  }
-
   /// Visits every pair of edges (one of a, one of b, a < b) closer than the pair's dhat at x, of
   /// the pairs the solve moves (or all), with the closest points' parameters; false when two
   /// edges touch.
@@ -327,73 +303,36 @@ struct ObjectContactTerm::Impl {
     return out;
   }
 
-  /// Adds the rows' gradients and Hessians to the joint ones: dE/dZ_b = R_b^T g u_b^T, and
-  /// block (b, b') of rows (r, r') = sum_rows (R_b^T H R_b')(r, r') u_b u_b'^T, one product
-  /// U_b diag(.) U_b'^T per body pair and coefficient pair.
+  /// Adds the rows' gradients and Hessians to the joint ones, pair of bodies by pair
+  /// (contact_point_pairs.hpp: dE/dZ_b = R_b^T g u_b^T per row, u_b its point's map on body b's
+  /// handles; the Hessian summed over the rows or over their vertices, whichever is cheaper).
   void assemble(const std::vector<ContactRow>& rows, HandleMatrix* gradient, eigen::BlockSparseMatrix* hessian) const {
     if (rows.empty()) return;
-    // group the rows by (vertex body, triangle body)
-    std::vector<std::vector<size_t>> groups(bodies.size() * bodies.size());
-    for (size_t j = 0; j < rows.size(); ++j) groups[size_t(rows[j].a) * bodies.size() + size_t(rows[j].b)].push_back(j);
-    for (size_t gi = 0; gi < groups.size(); ++gi) {
-      const std::vector<size_t>& group = groups[gi];
-      if (group.empty()) continue;
-      const long A = long(gi / bodies.size()), B = long(gi % bodies.size());
+    if (!gradient && !hessian) return;
+    // per unordered pair of bodies: a row read from the other side (y -> -y, the same H, g -> -g)
+    // joins the pair's other rows, so each pair's Hessian blocks take one set of products
+    std::vector<ContactRow> sided(rows);
+    std::vector<std::vector<size_t>> pairs(bodies.size() * bodies.size());
+    for (size_t j = 0; j < sided.size(); ++j) {
+      ContactRow& r = sided[j];
+      if (r.a > r.b) std::swap(r.a, r.b), std::swap(r.va, r.vb), std::swap(r.wa, r.wb), r.g = -r.g;
+      pairs[pair_index(r.a, r.b)].push_back(j);
+    }
+    for (size_t pi = 0; pi < pairs.size(); ++pi) {
+      if (pairs[pi].empty()) continue;
+      const long A = long(pi / bodies.size()), B = long(pi % bodies.size());
       const ContactBody &ba = bodies[size_t(A)], &bb = bodies[size_t(B)];
-      const long na = ba.vertices.a.rows(), nb = bb.vertices.a.rows(), k = long(group.size());
-      const Eigen::Matrix3d Ra = ba.placement.linear(), Rb = bb.placement.linear();
-      MatrixX Ua(na, k), Ub(nb, k);
-      for (long j = 0; j < k; ++j) {
-        Ua.col(j) = vertex_map(rows[group[size_t(j)]]);
-        Ub.col(j) = triangle_map(rows[group[size_t(j)]]);
-      }
-      if (gradient && (moving(A) || moving(B))) {
-        Eigen::Matrix<double, 3, Eigen::Dynamic> Ga(3, k), Gb(3, k);
-        for (long j = 0; j < k; ++j) {
-          Ga.col(j) = Ra.transpose() * rows[group[size_t(j)]].g;
-          Gb.col(j) = Rb.transpose() * rows[group[size_t(j)]].g;
-        }
-        gradient->middleCols(ba.offset, na).noalias() += Ga * Ua.transpose();
-        gradient->middleCols(bb.offset, nb).noalias() += Gb * Ub.transpose();
-      }
+      const contact::PairSide first{ba.vertices.a, ba.placement.linear()}, second{bb.vertices.a, bb.placement.linear()};
+      if (gradient && (moving(A) || moving(B)))
+        contact::add_pair_gradient(first, second, sided, pairs[pi], gradient->middleCols(ba.offset, ba.vertices.a.rows()),
+                                   gradient->middleCols(bb.offset, bb.vertices.a.rows()));
       if (!hessian) continue;
-      std::vector<Eigen::Matrix3d> caa(static_cast<size_t>(k)), cab(caa), cbb(caa);
-      for (long j = 0; j < k; ++j) {
-        const Eigen::Matrix3d& H = rows[group[size_t(j)]].H;
-        caa[size_t(j)] = Ra.transpose() * H * Ra;
-        cab[size_t(j)] = Ra.transpose() * H * Rb;
-        cbb[size_t(j)] = Rb.transpose() * H * Rb;
-      }
       // the blocks of the moving bodies (a body standing still has no part)
       const long pa = part_of(A), pb = part_of(B);
       MatrixX* Haa = pa >= 0 ? &hessian->diagonal(pa) : nullptr;
       MatrixX* Hbb = pb >= 0 ? &hessian->diagonal(pb) : nullptr;
       MatrixX* Hab = pa < 0 || pb < 0 ? nullptr : pa < pb ? &hessian->coupling(pa, pb) : &hessian->coupling(pb, pa);
-      // block (r, r') of a body's own part is U diag(c_j(r, r')) U^T; the c_j are symmetric, so
-      // block (r', r) is its transpose: six products per body instead of nine
-      VectorX c(k);
-      MatrixX T, P;
-      auto own = [&](MatrixX& H, const MatrixX& U, const std::vector<Eigen::Matrix3d>& cs) {
-        const long nu = U.rows();
-        for (int r = 0; r < 3; ++r)
-          for (int rr = r; rr < 3; ++rr) {
-            for (long j = 0; j < k; ++j) c(j) = cs[size_t(j)](r, rr);
-            T.noalias() = U * c.asDiagonal();
-            P.noalias() = T * U.transpose();
-            H.block(r * nu, rr * nu, nu, nu) += P;
-            if (rr != r) H.block(rr * nu, r * nu, nu, nu) += P.transpose();
-          }
-      };
-      if (Haa) own(*Haa, Ua, caa);
-      if (Hbb) own(*Hbb, Ub, cbb);
-      if (Hab)
-        for (int r = 0; r < 3; ++r)
-          for (int rr = 0; rr < 3; ++rr) {
-            for (long j = 0; j < k; ++j) c(j) = cab[size_t(j)](r, rr);
-            T.noalias() = Ua * c.asDiagonal();
-            if (pa < pb) Hab->block(r * na, rr * nb, na, nb).noalias() += T * Ub.transpose();
-            else Hab->block(rr * nb, r * na, nb, na).noalias() += Ub * T.transpose();
-          }
+      contact::add_pair_hessian(first, second, sided, pairs[pi], Haa, Hbb, Hab, pa > pb);
     }
   }
 
