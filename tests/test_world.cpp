@@ -41,6 +41,23 @@ constexpr double kPi = 3.14159265358979323846;
 /// The cube's contact surface (rest frame): 6 x 6 cells per face.
 geometry::TriangleMesh cube_surface() { return io::box_surface({0, 0, 0}, {kSide, kSide, kSide}, 6); }
 
+/// The cube's surface as a contact body of S's handles (columns from `offset` of the joint
+/// state), with a wide barrier band (0.05 m) so that faces, edges and corners fall in it.
+sim::ContactBody cube_contact_body(sim::Simulator& S, const Eigen::Isometry3d& placement, long offset, const std::string& name) {
+  sim::ContactBody b;
+  const geometry::TriangleMesh s = cube_surface();
+  b.vertices = S.skin(Points(s.V));
+  b.faces = s.F;
+  b.placement = placement;
+  b.offset = offset;
+  b.stiffness = 10;
+  b.distance = 0.05;
+  b.slip_velocity = 0.05;
+  b.closed = true;
+  b.name = name;
+  return b;
+}
+
 Eigen::Isometry3d placed_at(const Eigen::Vector3d& t) {
   Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
   p.translation() = t;
@@ -173,19 +190,8 @@ TEST(World, ContactGradientMatchesFiniteDifferencesOfItsEnergy) {
   o.use_modes = 6;
   sim::Simulator A(ms, o), B(ms, o);
   const long n4 = A.state().cols();
-  auto body = [&](sim::Simulator& S, const Eigen::Isometry3d& placement, long offset, const std::string& name) {
-    sim::ContactBody b;
-    const geometry::TriangleMesh s = cube_surface();
-    b.vertices = S.skin(Points(s.V));
-    b.faces = s.F;
-    b.placement = placement;
-    b.offset = offset;
-    b.stiffness = 10;
-    b.distance = 0.05;
-    b.slip_velocity = 0.05;
-    b.closed = true;
-    b.name = name;
-    return b;
+  const auto body = [](sim::Simulator& S, const Eigen::Isometry3d& placement, long offset, const std::string& name) {
+    return cube_contact_body(S, placement, offset, name);
   };
   // turned, its lowest corner 0.02 above the lower cube's top face, over it
   Eigen::Isometry3d turned(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, 0.4).normalized()));
@@ -226,6 +232,51 @@ TEST(World, ContactGradientMatchesFiniteDifferencesOfItsEnergy) {
   const Eigen::SelfAdjointEigenSolver<MatrixX> eig(H);
   EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-9 * eig.eigenvalues().maxCoeff());
   EXPECT_GT(eig.eigenvalues().maxCoeff(), 0);
+}
+
+TEST(World, ContactKeptBetweenEvaluationsFindsWhatAFreshSearchFinds) {
+  // the term keeps the feature pairs it found while no vertex moves more than a margin (a few
+  // dhat) from where it found them; a cube turned over another, its lowest corner sliding across
+  // the lower one's top face (30 dhat in 60 moves, beyond any margin) while sinking from above
+  // the barrier band to a fifth of it, evaluated by one term along the way and by a fresh term
+  // at every state (its own search there)
+  const auto& ms = stiff_cube();
+  sim::SimulatorOptions o;
+  o.use_modes = 6;
+  sim::Simulator A(ms, o), B(ms, o);
+  const long n4 = A.state().cols();
+  Eigen::Isometry3d turned(Eigen::AngleAxisd(0.5, Eigen::Vector3d(0.3, 1, 0.2).normalized()));
+  Eigen::Vector3d corner(0, kSide, 0);
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d v = turned.linear() * Eigen::Vector3d(c & 1, (c >> 1) & 1, (c >> 2) & 1) * kSide;
+    if (v.y() < corner.y()) corner = v;
+  }
+  const double dh = 0.01;
+  turned.pretranslate(Eigen::Vector3d(0.1, kSide + 1.2 * dh, 0.25) - corner);
+  std::vector<sim::ContactBody> bodies = {cube_contact_body(A, Eigen::Isometry3d::Identity(), 0, "lower"),
+                                          cube_contact_body(B, turned, n4, "upper")};
+  for (sim::ContactBody& b : bodies) b.distance = dh;
+  HandleMatrix Z = HandleMatrix::Zero(3, 2 * n4);
+  sim::ObjectContactTerm kept(bodies, 0, Z);
+  // the handle change c^T that moves every vertex by one unit (the weights hold the constants):
+  // a^T c = 1 in the least-squares sense
+  const MatrixX& a = bodies[1].vertices.a;
+  const VectorX c = (a * a.transpose()).ldlt().solve(a * VectorX::Ones(a.cols()));
+  ASSERT_LT((a.transpose() * c - VectorX::Ones(a.cols())).cwiseAbs().maxCoeff(), 1e-8);
+  int touching = 0;
+  for (int k = 1; k <= 60; ++k) {
+    // the upper cube (in its own frame): across by dhat / 2, down by dhat / 60
+    const Eigen::Vector3d move = turned.linear().transpose() * Eigen::Vector3d(0.5 * dh, -dh / 60, 0);
+    Z.middleCols(n4, n4) += move * c.transpose();
+    HandleMatrix G = HandleMatrix::Zero(3, 2 * n4), G_fresh = G;
+    const double E = kept.evaluate(Z, &G, nullptr);
+    const double E_fresh = sim::ObjectContactTerm(bodies, 0, Z).evaluate(Z, &G_fresh, nullptr);
+    ASSERT_TRUE(std::isfinite(E_fresh)) << "move " << k;
+    EXPECT_NEAR(E, E_fresh, 1e-12 * std::max(1.0, std::abs(E_fresh))) << "move " << k;
+    EXPECT_LT((G - G_fresh).cwiseAbs().maxCoeff(), 1e-10 * std::max(1.0, G_fresh.cwiseAbs().maxCoeff())) << "move " << k;
+    if (E_fresh > 0) ++touching;
+  }
+  EXPECT_GT(touching, 30) << "the moves should bring the corner into the band";
 }
 
 TEST(World, AHeadOnCollisionConservesMomentumAndTheCubesNeverOverlap) {

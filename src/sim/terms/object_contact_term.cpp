@@ -28,6 +28,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 using contact::kKeptGap;
 using contact::kTouching;
 constexpr double kMostBoost = 1024;  // the adaptive stiffness's largest factor
+// how far (x dhat) a vertex may move before the contact's candidate pairs are found again
+constexpr double kCandidateMargin = 4;
 
 using WorldPoints = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
@@ -154,24 +156,82 @@ struct ObjectContactTerm::Impl {
     return best;
   }
 
+  /// Box p grown by `margin`.
+  static std::pair<Eigen::Vector3d, Eigen::Vector3d> grown(const std::pair<Eigen::Vector3d, Eigen::Vector3d>& p, double margin) {
+    return {p.first.array() - margin, p.second.array() + margin};
+  }
   /// Where the boxes of a and b overlap, grown by `margin`.
   static std::pair<Eigen::Vector3d, Eigen::Vector3d> overlap_of(const std::pair<Eigen::Vector3d, Eigen::Vector3d>& p,
                                                                 const std::pair<Eigen::Vector3d, Eigen::Vector3d>& q, double margin) {
     return {p.first.cwiseMax(q.first).array() - margin, p.second.cwiseMin(q.second).array() + margin};
   }
 
-  /// Visits every (vertex of a, nearest triangle of b != a within the pair's dhat) at x, of the
-  /// pairs the solve moves (or all); stops and returns false when a distance is not positive.
-  template <class Visit>
-  bool for_each_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
+  /// The feature pairs that can come within dhat while no vertex moves farther than `margin`
+  /// from `at`, the positions they were found at: per vertex of a and other body b, the
+  /// triangles of b within dhat + 2 margin there, and per edge of a and body b > a the edges of b
+  /// as near (a feature pair closer than dhat at x was closer than dhat + 2 |x - at| at `at`).
+  /// Found with grids of the triangles and edges where the two bodies' boxes overlap, and kept
+  /// while every vertex stays within `margin`: a Newton solve's line search and its next
+  /// iterations, and the next groups and steps, look up a few pairs each instead of rebuilding
+  /// the grids per evaluation. A feature whose nearest pair was farther than dhat + (how far
+  /// both bodies moved since) is skipped without a distance.
+  struct Candidates {
+    struct Feature {
+      long a, i, b;       // feature i (a vertex, or an edge) of body a, near body b's
+      size_t begin, end;  // features near[begin, end) of b
+      double nearest;     // the nearest one's distance at `at`
+    };
+    bool valid = false;
+    double margin = 0;
+    std::vector<WorldPoints> at;
+    std::vector<Feature> vertices, edges;
+    std::vector<int> near_triangles, near_edges;
+    std::vector<double> moved;           // per body: its vertices' largest move from `at`, at the last lookup
+    std::vector<double> standing_moved;  // per body: the same of its standing positions (infinite: not yet measured)
+  };
+  mutable Candidates candidates;
+
+  double largest_move(const WorldPoints& x, size_t b) const {
+    return std::sqrt((x - candidates.at[b]).rowwise().squaredNorm().maxCoeff());
+  }
+  /// The candidates of every pair of bodies for positions x (found again when a vertex left the
+  /// margin); the solve's own pairs are picked from them. A body standing still is measured once
+  /// per place it stands at (set_moving).
+  const Candidates& candidates_at(const std::vector<WorldPoints>& x) const {
+    Candidates& c = candidates;
+    bool valid = c.valid;
+    for (size_t b = 0; valid && b < bodies.size(); ++b) {
+      if (moving(long(b))) c.moved[b] = largest_move(x[b], b);
+      else {
+        if (std::isinf(c.standing_moved[b])) c.standing_moved[b] = largest_move(x[b], b);
+        c.moved[b] = c.standing_moved[b];
+      }
+      valid = c.moved[b] <= c.margin;
+    }
+    if (!valid) find_candidates(x);
+    return c;
+  }
+  /// The vertex or edge v cannot be within dhat of the other body at the last lookup's x.
+  bool apart(const Candidates::Feature& v) const {
+    return v.nearest - candidates.moved[size_t(v.a)] - candidates.moved[size_t(v.b)] >= pair_distance(v.a, v.b);
+  }
+
+  void find_candidates(const std::vector<WorldPoints>& x) const {
+    Candidates& c = candidates;
+    c = Candidates{};
+    c.at = x;
+    c.moved.assign(bodies.size(), 0);
+    for (size_t b = 0; b < bodies.size(); ++b) c.standing_moved.push_back(moving(long(b)) ? kInf : 0);
+    c.margin = kInf;
+    for (const ContactBody& body : bodies) c.margin = std::min(c.margin, kCandidateMargin * body.distance);
     const auto box = boxes(x, 0);
     std::vector<geometry::TriangleGrid::Boxes> triangle_boxes(bodies.size());
     std::vector<int> scratch;
     for (long b = 0; b < long(bodies.size()); ++b)
       for (long a = 0; a < long(bodies.size()); ++a) {
-        if (a == b || !counts(a, b, all_pairs)) continue;
-        const double dh = pair_distance(a, b);
-        const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], dh);
+        if (a == b) continue;
+        const double radius = pair_distance(a, b) + 2 * c.margin;
+        const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], radius);
         if ((lo.array() > hi.array()).any()) continue;
         if (triangle_boxes[size_t(b)].rows() == 0) triangle_boxes[size_t(b)] = geometry::TriangleGrid::boxes_of(x[size_t(b)], bodies[size_t(b)].faces);
         const Patch near = patch(triangle_boxes[size_t(b)], lo, hi);
@@ -179,12 +239,70 @@ struct ObjectContactTerm::Impl {
         for (long i = 0; i < x[size_t(a)].rows(); ++i) {
           const Eigen::Vector3d p = x[size_t(a)].row(i).transpose();
           if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
-          const Nearest n = nearest(x, b, near, p, dh, scratch);
-          if (n.triangle < 0) continue;
-          if (!(n.distance > 0)) return false;
-          if (n.distance < dh) visit(a, i, b, n, p);
+          const size_t begin = c.near_triangles.size();
+          double nearest = kInf;
+          near.grid.candidates(p, p, radius, scratch);
+          for (int k : scratch) {
+            const int t = near.triangles[size_t(k)];
+            const geometry::ClosestPoint q = geometry::closest_on_triangle(p, vertex(x, b, t, 0), vertex(x, b, t, 1), vertex(x, b, t, 2));
+            const double d = (p - q.point).norm();
+            if (d > radius) continue;
+            c.near_triangles.push_back(t);
+            nearest = std::min(nearest, d);
+          }
+          if (c.near_triangles.size() > begin) c.vertices.push_back({a, i, b, begin, c.near_triangles.size(), nearest});
         }
       }
+    for (long a = 0; a < long(bodies.size()); ++a)
+      for (long b = a + 1; b < long(bodies.size()); ++b) {
+        const double radius = pair_distance(a, b) + 2 * c.margin;
+        const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], radius);
+        if ((lo.array() > hi.array()).any()) continue;
+        const Patch patch_b = patch(edge_boxes(x, b), lo, hi);
+        if (patch_b.triangles.empty()) continue;
+        const EdgeList& ea = edges[size_t(a)];
+        const EdgeList& eb = edges[size_t(b)];
+        for (long e = 0; e < ea.rows(); ++e) {
+          const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
+          const Eigen::Vector3d elo = p0.cwiseMin(p1), ehi = p0.cwiseMax(p1);
+          if ((ehi.array() < lo.array()).any() || (elo.array() > hi.array()).any()) continue;
+          const size_t begin = c.near_edges.size();
+          double nearest = kInf;
+          patch_b.grid.candidates(elo, ehi, radius, scratch);
+          for (int k : scratch) {
+            const int f = patch_b.triangles[size_t(k)];
+            const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
+            const Eigen::Vector2d st = geometry::closest_between_segments(p0, p1, q0, q1);
+            const double d = (p0 + st(0) * (p1 - p0) - q0 - st(1) * (q1 - q0)).norm();
+            if (d > radius) continue;
+            c.near_edges.push_back(f);
+            nearest = std::min(nearest, d);
+          }
+          if (c.near_edges.size() > begin) c.edges.push_back({a, e, b, begin, c.near_edges.size(), nearest});
+        }
+      }
+    c.valid = true;
+  }
+
+  /// Visits every (vertex of a, nearest triangle of b != a within the pair's dhat) at x, of the
+  /// pairs the solve moves (or all); stops and returns false when a distance is not positive.
+  template <class Visit>
+  bool for_each_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
+    const Candidates& c = candidates_at(x);
+    for (const Candidates::Feature& v : c.vertices) {
+      if (!counts(v.a, v.b, all_pairs) || apart(v)) continue;
+      const double dh = pair_distance(v.a, v.b);
+      const Eigen::Vector3d p = x[size_t(v.a)].row(v.i).transpose();
+      Nearest best;
+      for (size_t k = v.begin; k < v.end; ++k) {
+        const int t = c.near_triangles[k];
+        const geometry::ClosestPoint q = geometry::closest_on_triangle(p, vertex(x, v.b, t, 0), vertex(x, v.b, t, 1), vertex(x, v.b, t, 2));
+        const double d = (p - q.point).norm();
+        if (d < best.distance) best = {t, d, q};
+      }
+      if (!(best.distance > 0)) return false;
+      if (best.distance < dh) visit(v.a, v.i, v.b, best, p);
+    }
     return true;
   }
 
@@ -259,37 +377,27 @@ struct ObjectContactTerm::Impl {
   /// edges touch.
   template <class Visit>
   bool for_each_edge_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
-    const auto box = boxes(x, 0);
-    std::vector<int> near;
-    for (long a = 0; a < long(bodies.size()); ++a)
-      for (long b = a + 1; b < long(bodies.size()); ++b) {
-        if (!counts(a, b, all_pairs)) continue;
-        const double dh = pair_distance(a, b);
-        const auto [lo, hi] = overlap_of(box[size_t(a)], box[size_t(b)], dh);
-        if ((lo.array() > hi.array()).any()) continue;
-        const Patch patch_b = patch(edge_boxes(x, b), lo, hi);
-        if (patch_b.triangles.empty()) continue;
-        const EdgeList& ea = edges[size_t(a)];
-        const EdgeList& eb = edges[size_t(b)];
-        for (long e = 0; e < ea.rows(); ++e) {
-          const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
-          const Eigen::Vector3d elo = p0.cwiseMin(p1), ehi = p0.cwiseMax(p1);
-          if ((ehi.array() < lo.array()).any() || (elo.array() > hi.array()).any()) continue;
-          patch_b.grid.candidates(elo, ehi, dh, near);
-          for (int k : near) {
-            const long f = patch_b.triangles[size_t(k)];
-            const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
-            // closest points inside both edges only: at an endpoint the contact is a vertex's, which
-            // the vertex-triangle terms hold
-            const Eigen::Vector2d st = geometry::closest_between_segments(p0, p1, q0, q1);
-            if (st(0) <= 0 || st(0) >= 1 || st(1) <= 0 || st(1) >= 1) continue;
-            const Eigen::Vector3d p = p0 + st(0) * (p1 - p0), q = q0 + st(1) * (q1 - q0);
-            const double d = (p - q).norm();
-            if (!(d > 0)) return false;
-            if (d < dh) visit(a, e, b, f, st, d, p, q);
-          }
-        }
+    const Candidates& c = candidates_at(x);
+    for (const Candidates::Feature& edge : c.edges) {
+      const long a = edge.a, e = edge.i, b = edge.b;
+      if (!counts(a, b, all_pairs) || apart(edge)) continue;
+      const double dh = pair_distance(a, b);
+      const EdgeList& ea = edges[size_t(a)];
+      const EdgeList& eb = edges[size_t(b)];
+      const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
+      for (size_t k = edge.begin; k < edge.end; ++k) {
+        const long f = c.near_edges[k];
+        const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
+        // closest points inside both edges only: at an endpoint the contact is a vertex's, which
+        // the vertex-triangle terms hold
+        const Eigen::Vector2d st = geometry::closest_between_segments(p0, p1, q0, q1);
+        if (st(0) <= 0 || st(0) >= 1 || st(1) <= 0 || st(1) >= 1) continue;
+        const Eigen::Vector3d p = p0 + st(0) * (p1 - p0), q = q0 + st(1) * (q1 - q0);
+        const double d = (p - q).norm();
+        if (!(d > 0)) return false;
+        if (d < dh) visit(a, e, b, f, st, d, p, q);
       }
+    }
     return true;
   }
 
@@ -395,10 +503,12 @@ ObjectContactTerm::ObjectContactTerm(std::vector<ContactBody> bodies, double fri
   const auto box = s.boxes(x, 0);
   std::vector<int> scratch;
   for (long b = 0; b < long(s.bodies.size()); ++b) {
-    const Impl::Patch grid = Impl::patch(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces),
-                                         Eigen::Vector3d::Constant(-kInf), Eigen::Vector3d::Constant(kInf));
+    Impl::Patch grid;  // of b's triangles, once another body's box nears b's
     for (long a = 0; a < long(s.bodies.size()); ++a) {
-      if (a == b || !Impl::overlap(s.boxes(x, s.pair_distance(a, b))[size_t(a)], box[size_t(b)])) continue;
+      if (a == b || !Impl::overlap(Impl::grown(box[size_t(a)], s.pair_distance(a, b)), box[size_t(b)])) continue;
+      if (grid.triangles.empty())
+        grid = Impl::patch(geometry::TriangleGrid::boxes_of(x[size_t(b)], s.bodies[size_t(b)].faces), Eigen::Vector3d::Constant(-kInf),
+                           Eigen::Vector3d::Constant(kInf));
       for (long i = 0; i < x[size_t(a)].rows(); ++i) {
         const Eigen::Vector3d p = x[size_t(a)].row(i).transpose();
         const double d = s.nearest(x, b, grid, p, s.pair_distance(a, b), scratch).distance;
@@ -458,6 +568,7 @@ void ObjectContactTerm::set_moving(const std::vector<long>& moving, const Handle
     if (s.standing[b].rows() == body.vertices.rest.rows() && s.standing_at[b] == handles) continue;
     s.standing[b] = s.body_positions(b, Z);
     s.standing_at[b] = handles;
+    if (s.candidates.valid) s.candidates.standing_moved[b] = kInf;  // measured where it stands now
   }
   s.part = std::move(part);
 }
