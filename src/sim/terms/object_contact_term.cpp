@@ -186,6 +186,7 @@ struct ObjectContactTerm::Impl {
     std::vector<WorldPoints> at;
     std::vector<Feature> vertices, edges;
     std::vector<int> near_triangles, near_edges;
+    std::vector<double> triangle_distance, edge_distance;  // each near feature's distance at `at`
     std::vector<double> moved;           // per body: its vertices' largest move from `at`, at the last lookup
     std::vector<double> standing_moved;  // per body: the same of its standing positions (infinite: not yet measured)
   };
@@ -248,6 +249,7 @@ struct ObjectContactTerm::Impl {
             const double d = (p - q.point).norm();
             if (d > radius) continue;
             c.near_triangles.push_back(t);
+            c.triangle_distance.push_back(d);
             nearest = std::min(nearest, d);
           }
           if (c.near_triangles.size() > begin) c.vertices.push_back({a, i, b, begin, c.near_triangles.size(), nearest});
@@ -276,6 +278,7 @@ struct ObjectContactTerm::Impl {
             const double d = (p0 + st(0) * (p1 - p0) - q0 - st(1) * (q1 - q0)).norm();
             if (d > radius) continue;
             c.near_edges.push_back(f);
+            c.edge_distance.push_back(d);
             nearest = std::min(nearest, d);
           }
           if (c.near_edges.size() > begin) c.edges.push_back({a, e, b, begin, c.near_edges.size(), nearest});
@@ -293,8 +296,10 @@ struct ObjectContactTerm::Impl {
       if (!counts(v.a, v.b, all_pairs) || apart(v)) continue;
       const double dh = pair_distance(v.a, v.b);
       const Eigen::Vector3d p = x[size_t(v.a)].row(v.i).transpose();
+      const double moved = c.moved[size_t(v.a)] + c.moved[size_t(v.b)];
       Nearest best;
       for (size_t k = v.begin; k < v.end; ++k) {
+        if (c.triangle_distance[k] - moved >= dh) continue;  // farther than dhat still
         const int t = c.near_triangles[k];
         const geometry::ClosestPoint q = geometry::closest_on_triangle(p, vertex(x, v.b, t, 0), vertex(x, v.b, t, 1), vertex(x, v.b, t, 2));
         const double d = (p - q.point).norm();
@@ -385,7 +390,9 @@ struct ObjectContactTerm::Impl {
       const EdgeList& ea = edges[size_t(a)];
       const EdgeList& eb = edges[size_t(b)];
       const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
+      const double moved = c.moved[size_t(a)] + c.moved[size_t(b)];
       for (size_t k = edge.begin; k < edge.end; ++k) {
+        if (c.edge_distance[k] - moved >= dh) continue;  // farther than dhat still
         const long f = c.near_edges[k];
         const Eigen::Vector3d q0 = x[size_t(b)].row(eb(f, 0)).transpose(), q1 = x[size_t(b)].row(eb(f, 1)).transpose();
         // closest points inside both edges only: at an endpoint the contact is a vertex's, which
@@ -646,12 +653,92 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> swept(x.size());
   for (size_t b = 0; b < x.size(); ++b) swept[b] = {box0[b].first.cwiseMin(box1[b].first), box0[b].second.cwiseMax(box1[b].second)};
   double alpha = 1;
-  std::vector<int> tri, scratch;
+  bool clear = true;  // no pair touches at Z
+  // vertex i of a against triangle t of b, and edge e of a against edge f of b: alpha shrunk to
+  // keep their distance above the floor over the part of the step not yet excluded
+  const auto vertex_triangle = [&](long a, long i, long b, long t) {
+    const ContactBody& body = s.bodies[size_t(b)];
+    const Eigen::Vector3d p = x[size_t(a)].row(i).transpose(), dp = dx[size_t(a)].row(i).transpose();
+    geometry::MovingHull<1> point;
+    geometry::MovingHull<3> triangle;
+    point.at[0] = p;
+    point.move[0] = alpha * dp;
+    for (int c = 0; c < 3; ++c) {
+      triangle.at[size_t(c)] = s.vertex(x, b, t, c);
+      triangle.move[size_t(c)] = alpha * dx[size_t(b)].row(body.faces(t, c)).transpose();
+    }
+    const auto closest = [&](double at) {
+      const Eigen::Vector3d q = point.vertex(0, at);
+      return std::pair{q, geometry::closest_on_triangle(q, triangle.vertex(0, at), triangle.vertex(1, at), triangle.vertex(2, at)).point};
+    };
+    const auto [on_point, on_triangle] = closest(0);
+    const double d0 = (on_point - on_triangle).norm();
+    if (!(d0 > 0)) return clear = false;
+    const double floor_gap = contact::floor_gap(d0, s.pair_distance(a, b));
+    const auto& [v, dv] = triangle;
+    alpha *= geometry::conservative_advance(point, triangle, closest, floor_gap, [&] {
+      return geometry::plane_advance(p - v[0], point.move[0] - dv[0], v[1] - v[0], dv[1] - dv[0], v[2] - v[0], dv[2] - dv[0], floor_gap);
+    });
+    return true;
+  };
+  const auto edge_edge = [&](long a, long e, long b, long f) {
+    const Impl::EdgeList &ea = s.edges[size_t(a)], &eb = s.edges[size_t(b)];
+    geometry::MovingHull<2> edge, other;
+    for (int c = 0; c < 2; ++c) {
+      edge.at[size_t(c)] = x[size_t(a)].row(ea(e, c)).transpose();
+      edge.move[size_t(c)] = alpha * dx[size_t(a)].row(ea(e, c)).transpose();
+      other.at[size_t(c)] = x[size_t(b)].row(eb(f, c)).transpose();
+      other.move[size_t(c)] = alpha * dx[size_t(b)].row(eb(f, c)).transpose();
+    }
+    const auto closest = [&](double at) {
+      const Eigen::Vector3d a0 = edge.vertex(0, at), a1 = edge.vertex(1, at), b0 = other.vertex(0, at), b1 = other.vertex(1, at);
+      const Eigen::Vector2d st = geometry::closest_between_segments(a0, a1, b0, b1);
+      return std::pair<Eigen::Vector3d, Eigen::Vector3d>{a0 + st(0) * (a1 - a0), b0 + st(1) * (b1 - b0)};
+    };
+    const auto [on_edge, on_other] = closest(0);
+    const double d0 = (on_edge - on_other).norm();
+    if (!(d0 > 0)) return clear = false;
+    const double floor_gap = contact::floor_gap(d0, s.pair_distance(a, b));
+    const auto &[p, dp] = edge;
+    const auto &[q, dq] = other;
+    alpha *= geometry::conservative_advance(edge, other, closest, floor_gap, [&] {
+      return geometry::plane_advance(q[0] - p[0], dq[0] - dp[0], p[1] - p[0], dp[1] - dp[0], q[1] - q[0], dq[1] - dq[0], floor_gap);
+    });
+    return true;
+  };
+  // A short step needs only the kept candidates (Impl::Candidates): a feature pair outside them
+  // is farther than dhat + 2 margin - (both bodies' moves since), and closes at most by both
+  // bodies' largest moves along the step, so it stays above the floor (at most kKeptGap dhat)
+  // while those four moves sum to at most 2 margin + (1 - kKeptGap) dhat; and a candidate pair
+  // that stays above kKeptGap dhat so is skipped. Longer steps sweep the boxes of the pair's
+  // overlap.
+  const Impl::Candidates& kept = s.candidates_at(x);
+  std::vector<double> reach(x.size(), 0);  // per body: its vertices' largest move along the step
+  for (size_t b = 0; b < x.size(); ++b)
+    if (s.moving(long(b)) && dx[b].rows() > 0) reach[b] = std::sqrt(dx[b].rowwise().squaredNorm().maxCoeff());
+  const auto closes = [&](long a, long b) { return kept.moved[size_t(a)] + kept.moved[size_t(b)] + reach[size_t(a)] + reach[size_t(b)]; };
+  const auto short_step = [&](long a, long b) {
+    return closes(a, b) <= 2 * kept.margin + (1 - contact::kKeptGap) * s.pair_distance(a, b);
+  };
+  const auto stays_apart = [&](double distance, long a, long b) {
+    return distance - closes(a, b) >= contact::kKeptGap * s.pair_distance(a, b);
+  };
+  for (const Impl::Candidates::Feature& v : kept.vertices) {
+    if (!s.counts(v.a, v.b, false) || !short_step(v.a, v.b) || stays_apart(v.nearest, v.a, v.b)) continue;
+    for (size_t k = v.begin; k < v.end; ++k)
+      if (!stays_apart(kept.triangle_distance[k], v.a, v.b) && !vertex_triangle(v.a, v.i, v.b, kept.near_triangles[k])) return 0;
+  }
+  for (const Impl::Candidates::Feature& v : kept.edges) {
+    if (!s.counts(v.a, v.b, false) || !short_step(v.a, v.b) || stays_apart(v.nearest, v.a, v.b)) continue;
+    for (size_t k = v.begin; k < v.end; ++k)
+      if (!stays_apart(kept.edge_distance[k], v.a, v.b) && !edge_edge(v.a, v.i, v.b, kept.near_edges[k])) return 0;
+  }
+  std::vector<int> tri;
   for (long b = 0; b < long(s.bodies.size()); ++b) {
     const ContactBody& body = s.bodies[size_t(b)];
     geometry::TriangleGrid::Boxes swept_boxes;
     for (long a = 0; a < long(s.bodies.size()); ++a) {
-      if (a == b || !s.counts(a, b, false)) continue;
+      if (a == b || !s.counts(a, b, false) || short_step(a, b)) continue;
       const auto [lo_ab, hi_ab] = Impl::overlap_of(swept[size_t(a)], swept[size_t(b)], 0);
       if ((lo_ab.array() > hi_ab.array()).any()) continue;
       if (swept_boxes.rows() == 0) {
@@ -662,7 +749,6 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
       }
       const Impl::Patch near = Impl::patch(swept_boxes, lo_ab, hi_ab);
       if (near.triangles.empty()) continue;
-      const double dh = s.pair_distance(a, b);
       for (long i = 0; i < x[size_t(a)].rows(); ++i) {
         const Eigen::Vector3d p = x[size_t(a)].row(i).transpose(), dp = dx[size_t(a)].row(i).transpose();
         const Eigen::Vector3d lo = p.cwiseMin(p + dp), hi = p.cwiseMax(p + dp);
@@ -674,27 +760,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
           if ((hi.array() < swept_boxes.row(t).head<3>().transpose().array()).any() ||
               (lo.array() > swept_boxes.row(t).tail<3>().transpose().array()).any())
             continue;
-          geometry::MovingHull<1> point;
-          geometry::MovingHull<3> triangle;
-          point.at[0] = p;
-          point.move[0] = alpha * dp;  // the part of the step not yet excluded
-          for (int c = 0; c < 3; ++c) {
-            triangle.at[size_t(c)] = s.vertex(x, b, t, c);
-            triangle.move[size_t(c)] = alpha * dx[size_t(b)].row(body.faces(t, c)).transpose();
-          }
-          const auto closest = [&](double at) {
-            const Eigen::Vector3d q = point.vertex(0, at);
-            return std::pair{q, geometry::closest_on_triangle(q, triangle.vertex(0, at), triangle.vertex(1, at), triangle.vertex(2, at)).point};
-          };
-          const auto [on_point, on_triangle] = closest(0);
-          const double d0 = (on_point - on_triangle).norm();
-          if (!(d0 > 0)) return 0;
-          const double floor_gap = contact::floor_gap(d0, dh);
-          const auto& [v, dv] = triangle;
-          alpha *= geometry::conservative_advance(point, triangle, closest, floor_gap, [&] {
-            return geometry::plane_advance(p - v[0], point.move[0] - dv[0], v[1] - v[0], dv[1] - dv[0], v[2] - v[0], dv[2] - dv[0],
-                                           floor_gap);
-          });
+          if (!vertex_triangle(a, i, b, t)) return 0;
         }
       }
     }
@@ -702,7 +768,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   // edges against edges, each pair of objects once
   for (long a = 0; a < long(s.bodies.size()); ++a)
     for (long b = a + 1; b < long(s.bodies.size()); ++b) {
-      if (!s.counts(a, b, false)) continue;
+      if (!s.counts(a, b, false) || short_step(a, b)) continue;
       const auto [lo_ab, hi_ab] = Impl::overlap_of(swept[size_t(a)], swept[size_t(b)], 0);
       if ((lo_ab.array() > hi_ab.array()).any()) continue;
       geometry::TriangleGrid::Boxes swept_b = s.edge_boxes(x, b);
@@ -713,16 +779,11 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
       }
       const Impl::Patch near = Impl::patch(swept_b, lo_ab, hi_ab);
       if (near.triangles.empty()) continue;
-      const double dh = s.pair_distance(a, b);
-      const Impl::EdgeList &ea = s.edges[size_t(a)], &eb = s.edges[size_t(b)];
+      const Impl::EdgeList& ea = s.edges[size_t(a)];
       for (long e = 0; e < ea.rows(); ++e) {
-        geometry::MovingHull<2> edge;
-        for (int c = 0; c < 2; ++c) {
-          edge.at[size_t(c)] = x[size_t(a)].row(ea(e, c)).transpose();
-          edge.move[size_t(c)] = alpha * dx[size_t(a)].row(ea(e, c)).transpose();
-        }
-        const Eigen::Vector3d lo = edge.vertex(0, 0).cwiseMin(edge.vertex(1, 0)).cwiseMin(edge.vertex(0, 1)).cwiseMin(edge.vertex(1, 1));
-        const Eigen::Vector3d hi = edge.vertex(0, 0).cwiseMax(edge.vertex(1, 0)).cwiseMax(edge.vertex(0, 1)).cwiseMax(edge.vertex(1, 1));
+        const Eigen::Vector3d p0 = x[size_t(a)].row(ea(e, 0)).transpose(), p1 = x[size_t(a)].row(ea(e, 1)).transpose();
+        const Eigen::Vector3d q0 = p0 + alpha * dx[size_t(a)].row(ea(e, 0)).transpose(), q1 = p1 + alpha * dx[size_t(a)].row(ea(e, 1)).transpose();
+        const Eigen::Vector3d lo = p0.cwiseMin(p1).cwiseMin(q0).cwiseMin(q1), hi = p0.cwiseMax(p1).cwiseMax(q0).cwiseMax(q1);
         if ((hi.array() < lo_ab.array()).any() || (lo.array() > hi_ab.array()).any()) continue;
         near.grid.candidates(lo, hi, 0, tri);
         for (int k : tri) {
@@ -730,31 +791,11 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
           if ((hi.array() < swept_b.row(f).head<3>().transpose().array()).any() ||
               (lo.array() > swept_b.row(f).tail<3>().transpose().array()).any())
             continue;
-          geometry::MovingHull<2> other;
-          for (int c = 0; c < 2; ++c) {
-            edge.move[size_t(c)] = alpha * dx[size_t(a)].row(ea(e, c)).transpose();  // the part of the step not yet excluded
-            other.at[size_t(c)] = x[size_t(b)].row(eb(f, c)).transpose();
-            other.move[size_t(c)] = alpha * dx[size_t(b)].row(eb(f, c)).transpose();
-          }
-          const auto closest = [&](double at) {
-            const Eigen::Vector3d a0 = edge.vertex(0, at), a1 = edge.vertex(1, at), b0 = other.vertex(0, at), b1 = other.vertex(1, at);
-            const Eigen::Vector2d st = geometry::closest_between_segments(a0, a1, b0, b1);
-            return std::pair<Eigen::Vector3d, Eigen::Vector3d>{a0 + st(0) * (a1 - a0), b0 + st(1) * (b1 - b0)};
-          };
-          const auto [on_edge, on_other] = closest(0);
-          const double d0 = (on_edge - on_other).norm();
-          if (!(d0 > 0)) return 0;
-          const double floor_gap = contact::floor_gap(d0, dh);
-          const auto &[p, dp] = edge;
-          const auto &[q, dq] = other;
-          alpha *= geometry::conservative_advance(edge, other, closest, floor_gap, [&] {
-            return geometry::plane_advance(q[0] - p[0], dq[0] - dp[0], p[1] - p[0], dp[1] - dp[0], q[1] - q[0], dq[1] - dq[0],
-                                           floor_gap);
-          });
+          if (!edge_edge(a, e, b, f)) return 0;
         }
       }
     }
-  return alpha;
+  return clear ? alpha : 0;
 }
 
 Eigen::Vector3d ObjectContactTerm::force_on(long body, const HandleMatrix& Z) const {
