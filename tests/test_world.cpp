@@ -190,15 +190,13 @@ TEST(World, ContactGradientMatchesFiniteDifferencesOfItsEnergy) {
   o.use_modes = 6;
   sim::Simulator A(ms, o), B(ms, o);
   const long n4 = A.state().cols();
-  const auto body = [](sim::Simulator& S, const Eigen::Isometry3d& placement, long offset, const std::string& name) {
-    return cube_contact_body(S, placement, offset, name);
-  };
   // turned, its lowest corner 0.02 above the lower cube's top face, over it
   Eigen::Isometry3d turned(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, 0.4).normalized()));
   double lowest = 1;
   for (int c = 0; c < 8; ++c) lowest = std::min(lowest, (turned.linear() * Eigen::Vector3d(c & 1, (c >> 1) & 1, (c >> 2) & 1) * kSide).y());
   turned.pretranslate(Eigen::Vector3d(0.05, kSide + 0.02 - lowest, 0.05));
-  std::vector<sim::ContactBody> bodies = {body(A, Eigen::Isometry3d::Identity(), 0, "lower"), body(B, turned, n4, "upper")};
+  std::vector<sim::ContactBody> bodies = {cube_contact_body(A, Eigen::Isometry3d::Identity(), 0, "lower"),
+                                          cube_contact_body(B, turned, n4, "upper")};
   HandleMatrix Z = HandleMatrix::Zero(3, 2 * n4);
   sim::ObjectContactTerm term(bodies, 0.4, Z);
   term.begin_step(Z, 1.0 / 60);

@@ -212,6 +212,15 @@ struct ObjectContactTerm::Impl {
     if (!valid) find_candidates(x);
     return c;
   }
+  /// Per pair of bodies (pair_index): their boxes at x, grown by the pair's dhat, meet (pairs
+  /// apart skip their candidates: two objects standing side by side, just beyond dhat).
+  std::vector<char> boxes_meet(const std::vector<WorldPoints>& x) const {
+    const auto box = boxes(x, 0);
+    std::vector<char> out(bodies.size() * bodies.size(), 0);
+    for (long a = 0; a < long(bodies.size()); ++a)
+      for (long b = a + 1; b < long(bodies.size()); ++b) out[pair_index(a, b)] = overlap(grown(box[size_t(a)], pair_distance(a, b)), box[size_t(b)]);
+    return out;
+  }
   /// The vertex or edge v cannot be within dhat of the other body at the last lookup's x.
   bool apart(const Candidates::Feature& v) const {
     return v.nearest - candidates.moved[size_t(v.a)] - candidates.moved[size_t(v.b)] >= pair_distance(v.a, v.b);
@@ -292,8 +301,9 @@ struct ObjectContactTerm::Impl {
   template <class Visit>
   bool for_each_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
     const Candidates& c = candidates_at(x);
+    const std::vector<char> meet = boxes_meet(x);
     for (const Candidates::Feature& v : c.vertices) {
-      if (!counts(v.a, v.b, all_pairs) || apart(v)) continue;
+      if (!counts(v.a, v.b, all_pairs) || !meet[pair_index(v.a, v.b)] || apart(v)) continue;
       const double dh = pair_distance(v.a, v.b);
       const Eigen::Vector3d p = x[size_t(v.a)].row(v.i).transpose();
       const double moved = c.moved[size_t(v.a)] + c.moved[size_t(v.b)];
@@ -383,9 +393,10 @@ struct ObjectContactTerm::Impl {
   template <class Visit>
   bool for_each_edge_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
     const Candidates& c = candidates_at(x);
+    const std::vector<char> meet = boxes_meet(x);
     for (const Candidates::Feature& edge : c.edges) {
       const long a = edge.a, e = edge.i, b = edge.b;
-      if (!counts(a, b, all_pairs) || apart(edge)) continue;
+      if (!counts(a, b, all_pairs) || !meet[pair_index(a, b)] || apart(edge)) continue;
       const double dh = pair_distance(a, b);
       const EdgeList& ea = edges[size_t(a)];
       const EdgeList& eb = edges[size_t(b)];
@@ -710,8 +721,8 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   // is farther than dhat + 2 margin - (both bodies' moves since), and closes at most by both
   // bodies' largest moves along the step, so it stays above the floor (at most kKeptGap dhat)
   // while those four moves sum to at most 2 margin + (1 - kKeptGap) dhat; and a candidate pair
-  // that stays above kKeptGap dhat so is skipped. Longer steps sweep the boxes of the pair's
-  // overlap.
+  // that stays above kKeptGap dhat so, or whose swept boxes do not meet, is skipped. Longer
+  // steps sweep the boxes of the pair's overlap.
   const Impl::Candidates& kept = s.candidates_at(x);
   std::vector<double> reach(x.size(), 0);  // per body: its vertices' largest move along the step
   for (size_t b = 0; b < x.size(); ++b)
@@ -723,15 +734,35 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   const auto stays_apart = [&](double distance, long a, long b) {
     return distance - closes(a, b) >= contact::kKeptGap * s.pair_distance(a, b);
   };
+  // the swept boxes of points (of body b, vertices v) over the whole step
+  const auto swept_box = [&](long b, std::initializer_list<long> v) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = -lo;
+    for (long i : v) {
+      const Eigen::Vector3d p = x[size_t(b)].row(i).transpose(), q = x1[size_t(b)].row(i).transpose();
+      lo = lo.cwiseMin(p).cwiseMin(q), hi = hi.cwiseMax(p).cwiseMax(q);
+    }
+    return std::pair{lo, hi};
+  };
+  const auto sweeps_meet = [&](long a, long b) { return Impl::overlap(swept[size_t(a)], swept[size_t(b)]); };
   for (const Impl::Candidates::Feature& v : kept.vertices) {
-    if (!s.counts(v.a, v.b, false) || !short_step(v.a, v.b) || stays_apart(v.nearest, v.a, v.b)) continue;
-    for (size_t k = v.begin; k < v.end; ++k)
-      if (!stays_apart(kept.triangle_distance[k], v.a, v.b) && !vertex_triangle(v.a, v.i, v.b, kept.near_triangles[k])) return 0;
+    if (!s.counts(v.a, v.b, false) || !short_step(v.a, v.b) || !sweeps_meet(v.a, v.b) || stays_apart(v.nearest, v.a, v.b)) continue;
+    const auto point = swept_box(v.a, {v.i});
+    for (size_t k = v.begin; k < v.end; ++k) {
+      const int t = kept.near_triangles[k];
+      const auto& f = s.bodies[size_t(v.b)].faces;
+      if (stays_apart(kept.triangle_distance[k], v.a, v.b) || !Impl::overlap(point, swept_box(v.b, {f(t, 0), f(t, 1), f(t, 2)}))) continue;
+      if (!vertex_triangle(v.a, v.i, v.b, t)) return 0;
+    }
   }
   for (const Impl::Candidates::Feature& v : kept.edges) {
-    if (!s.counts(v.a, v.b, false) || !short_step(v.a, v.b) || stays_apart(v.nearest, v.a, v.b)) continue;
-    for (size_t k = v.begin; k < v.end; ++k)
-      if (!stays_apart(kept.edge_distance[k], v.a, v.b) && !edge_edge(v.a, v.i, v.b, kept.near_edges[k])) return 0;
+    if (!s.counts(v.a, v.b, false) || !short_step(v.a, v.b) || !sweeps_meet(v.a, v.b) || stays_apart(v.nearest, v.a, v.b)) continue;
+    const Impl::EdgeList &ea = s.edges[size_t(v.a)], &eb = s.edges[size_t(v.b)];
+    const auto edge = swept_box(v.a, {ea(v.i, 0), ea(v.i, 1)});
+    for (size_t k = v.begin; k < v.end; ++k) {
+      const int f = kept.near_edges[k];
+      if (stays_apart(kept.edge_distance[k], v.a, v.b) || !Impl::overlap(edge, swept_box(v.b, {eb(f, 0), eb(f, 1)}))) continue;
+      if (!edge_edge(v.a, v.i, v.b, f)) return 0;
+    }
   }
   std::vector<int> tri;
   for (long b = 0; b < long(s.bodies.size()); ++b) {
