@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -212,15 +213,29 @@ struct ObjectContactTerm::Impl {
     if (!valid) find_candidates(x);
     return c;
   }
-  /// Per pair of bodies (pair_index): their boxes at x, grown by the pair's dhat, meet (pairs
-  /// apart skip their candidates: two objects standing side by side, just beyond dhat).
-  std::vector<char> boxes_meet(const std::vector<WorldPoints>& x) const {
-    const auto box = boxes(x, 0);
-    std::vector<char> out(bodies.size() * bodies.size(), 0);
-    for (long a = 0; a < long(bodies.size()); ++a)
-      for (long b = a + 1; b < long(bodies.size()); ++b) out[pair_index(a, b)] = overlap(grown(box[size_t(a)], pair_distance(a, b)), box[size_t(b)]);
-    return out;
-  }
+  /// Whether two bodies' boxes at x, one grown by the pair's dhat, meet (pairs apart skip their
+  /// candidates: two objects standing side by side, just beyond dhat), for the pairs asked
+  /// about: only their bodies' boxes are computed, once each.
+  class BoxesMeet {
+  public:
+    BoxesMeet(const Impl& s, const std::vector<WorldPoints>& x) : s_(s), x_(x), box_(x.size()), meet_(x.size() * x.size(), -1) {}
+    bool operator()(long a, long b) {
+      signed char& m = meet_[s_.pair_index(a, b)];
+      if (m < 0) m = overlap(grown(box(a), s_.pair_distance(a, b)), box(b));
+      return m;
+    }
+
+  private:
+    const std::pair<Eigen::Vector3d, Eigen::Vector3d>& box(long b) {
+      auto& out = box_[size_t(b)];
+      if (!out) out = std::pair<Eigen::Vector3d, Eigen::Vector3d>{x_[size_t(b)].colwise().minCoeff().transpose(), x_[size_t(b)].colwise().maxCoeff().transpose()};
+      return *out;
+    }
+    const Impl& s_;
+    const std::vector<WorldPoints>& x_;
+    std::vector<std::optional<std::pair<Eigen::Vector3d, Eigen::Vector3d>>> box_;
+    std::vector<signed char> meet_;
+  };
   /// The vertex or edge v cannot be within dhat of the other body at the last lookup's x.
   bool apart(const Candidates::Feature& v) const {
     return v.nearest - candidates.moved[size_t(v.a)] - candidates.moved[size_t(v.b)] >= pair_distance(v.a, v.b);
@@ -301,9 +316,9 @@ struct ObjectContactTerm::Impl {
   template <class Visit>
   bool for_each_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
     const Candidates& c = candidates_at(x);
-    const std::vector<char> meet = boxes_meet(x);
+    BoxesMeet meet(*this, x);
     for (const Candidates::Feature& v : c.vertices) {
-      if (!counts(v.a, v.b, all_pairs) || !meet[pair_index(v.a, v.b)] || apart(v)) continue;
+      if (!counts(v.a, v.b, all_pairs) || apart(v) || !meet(v.a, v.b)) continue;
       const double dh = pair_distance(v.a, v.b);
       const Eigen::Vector3d p = x[size_t(v.a)].row(v.i).transpose();
       const double moved = c.moved[size_t(v.a)] + c.moved[size_t(v.b)];
@@ -393,10 +408,10 @@ struct ObjectContactTerm::Impl {
   template <class Visit>
   bool for_each_edge_contact(const std::vector<WorldPoints>& x, bool all_pairs, Visit&& visit) const {
     const Candidates& c = candidates_at(x);
-    const std::vector<char> meet = boxes_meet(x);
+    BoxesMeet meet(*this, x);
     for (const Candidates::Feature& edge : c.edges) {
       const long a = edge.a, e = edge.i, b = edge.b;
-      if (!counts(a, b, all_pairs) || !meet[pair_index(a, b)] || apart(edge)) continue;
+      if (!counts(a, b, all_pairs) || apart(edge) || !meet(a, b)) continue;
       const double dh = pair_distance(a, b);
       const EdgeList& ea = edges[size_t(a)];
       const EdgeList& eb = edges[size_t(b)];
