@@ -94,11 +94,9 @@ long local(const std::vector<long>& vertices, long v) {
 }
 
 void by_vertices(const PairSide& first, const PairSide& second, const std::vector<PointPair>& rows, const std::vector<size_t>& group,
-                 const Coefficients& cs, const std::vector<long>& va, MatrixX* first_block, MatrixX* second_block,
-                 MatrixX* coupling, bool transposed) {
-  const long na = first.a.rows(), nb = second.a.rows(), nva = long(va.size()), k = long(group.size());
-  const std::vector<long> vb = touched(rows, group, false);
-  const long nvb = long(vb.size());
+                 const Coefficients& cs, const std::vector<long>& va, const std::vector<long>& vb, MatrixX* first_block,
+                 MatrixX* second_block, MatrixX* coupling, bool transposed) {
+  const long na = first.a.rows(), nb = second.a.rows(), nva = long(va.size()), nvb = long(vb.size()), k = long(group.size());
   MatrixX Aa(na, nva), Ab(nb, nvb);  // the touched vertices' skinning weights
   for (long p = 0; p < nva; ++p) Aa.col(p) = first.a.col(va[size_t(p)]);
   for (long q = 0; q < nvb; ++q) Ab.col(q) = second.a.col(vb[size_t(q)]);
@@ -179,19 +177,19 @@ PairHessianForm add_pair_hessian(const PairSide& first, const PairSide& second, 
   if (group.empty() || !(first_block || second_block || coupling))
     return form == PairHessianForm::automatic ? PairHessianForm::rows : form;
   const Coefficients cs = coefficients(first, second, rows, group);
-  const std::vector<long> va = touched(rows, group, true);
+  const std::vector<long> va = touched(rows, group, true), vb = touched(rows, group, false);
   if (form == PairHessianForm::automatic) {
     // the products' flops of each form: the rows' own n x k x n' per block; the vertices' n x
     // nv x n' and the scatter of each row's map onto its (at most three) vertices
     const double na = double(first.a.rows()), nb = double(second.a.rows()), k = double(group.size());
-    const double nva = double(va.size()), nvb = double(touched(rows, group, false).size());
+    const double nva = double(va.size()), nvb = double(vb.size());
     const double own_a = first_block ? 6 * na * na : 0, own_b = second_block ? 6 * nb * nb : 0, across = coupling ? 9 * na * nb : 0;
     const double by_row = k * (own_a + own_b + across);
     const double scatter = 3 * k * ((first_block ? 6 * na : 0) + (second_block ? 6 * nb : 0) + (coupling ? 9 * nb : 0));
     const double by_vertex = nva * (own_a + across) + nvb * own_b + scatter;
     form = by_vertex < by_row ? PairHessianForm::vertices : PairHessianForm::rows;
   }
-  if (form == PairHessianForm::vertices) by_vertices(first, second, rows, group, cs, va, first_block, second_block, coupling, coupling_transposed);
+  if (form == PairHessianForm::vertices) by_vertices(first, second, rows, group, cs, va, vb, first_block, second_block, coupling, coupling_transposed);
   else by_rows(first, second, rows, group, cs, first_block, second_block, coupling, coupling_transposed);
   return form;
 }

@@ -679,9 +679,9 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> swept(x.size());
   for (size_t b = 0; b < x.size(); ++b) swept[b] = {box0[b].first.cwiseMin(box1[b].first), box0[b].second.cwiseMax(box1[b].second)};
   double alpha = 1;
-  bool clear = true;  // no pair touches at Z
   // vertex i of a against triangle t of b, and edge e of a against edge f of b: alpha shrunk to
-  // keep their distance above the floor over the part of the step not yet excluded
+  // keep their distance above the floor over the part of the step not yet excluded; false when
+  // the two touch at Z
   const auto vertex_triangle = [&](long a, long i, long b, long t) {
     const ContactBody& body = s.bodies[size_t(b)];
     const Eigen::Vector3d p = x[size_t(a)].row(i).transpose(), dp = dx[size_t(a)].row(i).transpose();
@@ -699,7 +699,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
     };
     const auto [on_point, on_triangle] = closest(0);
     const double d0 = (on_point - on_triangle).norm();
-    if (!(d0 > 0)) return clear = false;
+    if (!(d0 > 0)) return false;
     const double floor_gap = contact::floor_gap(d0, s.pair_distance(a, b));
     const auto& [v, dv] = triangle;
     alpha *= geometry::conservative_advance(point, triangle, closest, floor_gap, [&] {
@@ -723,7 +723,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
     };
     const auto [on_edge, on_other] = closest(0);
     const double d0 = (on_edge - on_other).norm();
-    if (!(d0 > 0)) return clear = false;
+    if (!(d0 > 0)) return false;
     const double floor_gap = contact::floor_gap(d0, s.pair_distance(a, b));
     const auto &[p, dp] = edge;
     const auto &[q, dq] = other;
@@ -841,7 +841,7 @@ double ObjectContactTerm::max_step(const HandleMatrix& Z, const HandleMatrix& D)
         }
       }
     }
-  return clear ? alpha : 0;
+  return alpha;
 }
 
 Eigen::Vector3d ObjectContactTerm::force_on(long body, const HandleMatrix& Z) const {
